@@ -1,0 +1,41 @@
+"""Labelled gymnasium environments for cra-lang (Bester 2024, Chapter 4).
+
+Importing this package registers:
+
+* ``LetterWorld-v0``      the A^N B C^N world (Section 4.2.2);
+* ``OfficeWorld-v0``      the classic OfficeWorld map (Icarte et al. 2022);
+* ``OfficeWorldMail-v0``  OfficeWorld with a per-episode amount of mail (Section 4.5.2);
+* ``PuckWorld-v0``        extended PuckWorld with three targets and an enemy (Section 4.6.3).
+
+Every environment truncates its own episodes (``max_steps`` constructor argument), so no
+TimeLimit wrapper is registered; ``gym.make(id, max_steps=...)`` changes the length.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+from cra_lang.envs.base import LabelledEnv
+from cra_lang.envs.letterworld import LetterWorld
+from cra_lang.envs.officeworld import OfficeWorld, OfficeWorldMail
+from cra_lang.envs.puckworld import PuckWorld
+
+ENV_IDS: dict[str, str] = {
+    "LetterWorld-v0": "cra_lang.envs.letterworld:LetterWorld",
+    "OfficeWorld-v0": "cra_lang.envs.officeworld:OfficeWorld",
+    "OfficeWorldMail-v0": "cra_lang.envs.officeworld:OfficeWorldMail",
+    "PuckWorld-v0": "cra_lang.envs.puckworld:PuckWorld",
+}
+
+for _env_id, _entry_point in ENV_IDS.items():
+    if _env_id not in gym.registry:
+        gym.register(id=_env_id, entry_point=_entry_point)
+
+__all__ = [
+    "ENV_IDS",
+    "LabelledEnv",
+    "LetterWorld",
+    "OfficeWorld",
+    "OfficeWorldMail",
+    "PuckWorld",
+]
