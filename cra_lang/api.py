@@ -1,0 +1,45 @@
+"""The small public API: load a spec (parse + check) and compile it to a Machine."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cra_lang import ir
+from cra_lang.diagnostics import CraError
+
+
+def load(source: str | Path, *, file: str | None = None, strict: bool = True) -> ir.Spec:
+    """Parse and check a spec from a path or from spec text; raise `CraError` on any error.
+
+    A string containing a newline or ending in something other than `.cra` is treated as text.
+    """
+    from cra_lang.check import check
+    from cra_lang.parser import parse, parse_file
+
+    if isinstance(source, Path) or (
+        isinstance(source, str) and "\n" not in source and source.endswith(".cra")
+    ):
+        spec, text = parse_file(source)
+    else:
+        text = str(source)
+        spec = parse(text, file or "<string>")
+    diags = check(spec)
+    errors = [d for d in diags if d.severity == "error"]
+    if errors and strict:
+        raise CraError(errors, {spec.file: text})
+    return spec
+
+
+def compile(spec: ir.Spec):  # noqa: A001 - the natural name for the public API
+    """Lower a checked spec to an executable `Machine`."""
+    from cra_lang.lower import lower
+
+    return lower(spec)
+
+
+def load_machine(source: str | Path, **kwargs):
+    """`compile(load(source))`."""
+    return compile(load(source, **kwargs))
+
+
+__all__ = ["CraError", "compile", "load", "load_machine"]

@@ -1,0 +1,1 @@
+"""Emitters: IR and Machine -> text formats (spec text, JSON, Graphviz DOT)."""

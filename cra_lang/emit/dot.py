@@ -1,0 +1,37 @@
+"""Machine -> Graphviz DOT, with guards, updates and rewards on the edges."""
+
+from __future__ import annotations
+
+from cra_lang.machine import KIND_ACCEPT, KIND_REJECT, Machine
+
+
+def _q(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def machine_to_dot(m: Machine) -> str:
+    out = [f"digraph {_q(m.name)} {{", "  rankdir=LR;", '  node [fontname="Helvetica"];',
+           '  edge [fontname="Helvetica", fontsize=10];',
+           '  __start [shape=point, width=0.1, label=""];']
+    for i, (s, kind) in enumerate(zip(m.states, m.kinds, strict=True)):
+        if kind == KIND_ACCEPT:
+            attrs = 'shape=doublecircle, style=filled, fillcolor="#c8f7c5"'
+        elif kind == KIND_REJECT:
+            attrs = 'shape=doubleoctagon, style=filled, fillcolor="#f7c5c5"'
+        else:
+            attrs = "shape=circle"
+        out.append(f"  {_q(s)} [{attrs}];")
+        if i == m.start:
+            out.append(f"  __start -> {_q(s)};")
+    for r in m.rules:
+        parts = [r.guard]
+        if r.updates:
+            parts.append(", ".join(f"{m.counters[c]} {'+=' if a >= 0 else '-='} {abs(a)}"
+                                   for c, a in r.updates))
+        rew = m.rewards[r.reward].text
+        if rew != "0":
+            parts.append(f"r = {rew}")
+        out.append(f"  {_q(m.states[r.source])} -> {_q(m.states[r.target])} "
+                   f"[label={_q(' / '.join(parts))}];")
+    out.append("}")
+    return "\n".join(out) + "\n"
