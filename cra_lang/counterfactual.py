@@ -1,0 +1,213 @@
+"""Counterfactual outcomes of one ground transition from every configuration of a set.
+
+Algorithm 2 (lines 9-13) asks, for one observed ground transition (s, a, s'), what the machine
+would have done from each configuration <u_i, c_i> it could have been in.  That question is the
+same for every learner (tabular CQL, CRM-style replay, CDQN), so it is answered here once, with a
+single `Machine.step_batch` call over the whole set: no Python loop over configurations.
+
+Two configuration sets are offered:
+
+* `ReachableConfigurations`: the exact set reachable within a horizon (a fixed set; the
+  thesis's {1..Γ}^k ranged over, minus the configurations no label sequence can reach);
+* `SeenConfigurations`: the configurations met so far, growing as the learner observes them
+  (the footnote of Section 4.3.2: "a cache of observed counter states").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from cra_lang.configurations import ConfigurationIndex, reachable
+from cra_lang.machine import Machine
+from cra_lang.rewards import Features
+
+
+@runtime_checkable
+class ConfigurationSet(Protocol):
+    """A set of machine configurations with dense ids, as counterfactual learners range over."""
+
+    machine: Machine
+
+    @property
+    def index(self) -> ConfigurationIndex: ...
+
+    @property
+    def states(self) -> np.ndarray: ...
+
+    @property
+    def counters(self) -> np.ndarray: ...
+
+    def __len__(self) -> int: ...
+
+    def observe(self, state, counters) -> np.ndarray:
+        """Record configurations the agent was really in; returns their ids (-1 if outside)."""
+        ...
+
+    def ids_of(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
+        """Ids of successor configurations (a growing set adds them; a fixed one gives -1)."""
+        ...
+
+    def live_ids(self) -> np.ndarray:
+        """Ids of the non-terminal configurations (the ones Algorithm 2 ranges over)."""
+        ...
+
+
+def _as_batch(machine: Machine, state, counters) -> tuple[np.ndarray, np.ndarray]:
+    states = np.atleast_1d(np.asarray(state, dtype=np.int64))
+    counters = np.asarray(counters, dtype=np.int64).reshape(states.shape[0],
+                                                            machine.num_counters)
+    return states, counters
+
+
+class _CachedLive:
+    """Caches the non-terminal ids; a set only grows, so its length tells when to refresh."""
+
+    machine: Machine
+    _live: np.ndarray
+    _live_len: int = -1
+
+    def live_ids(self) -> np.ndarray:
+        n = len(self)  # type: ignore[arg-type]
+        if n != self._live_len:
+            if self._live_len < 0:
+                self._live = np.empty(0, dtype=np.int64)
+                self._live_len = 0
+            start = self._live_len
+            fresh = np.arange(start, n, dtype=np.int64)
+            fresh = fresh[~self.machine.terminal[self.states[start:n]]]  # type: ignore[attr-defined]
+            self._live = np.concatenate([self._live, fresh])
+            self._live_len = n
+        return self._live
+
+
+class ReachableConfigurations(_CachedLive):
+    """The configurations reachable within `horizon` steps under any label sequence (fixed).
+
+    Successors that leave the set (only possible from configurations at depth `horizon`, i.e.
+    past the horizon the set was built for) get id -1 in `Outcomes.next_config_ids`.
+    """
+
+    def __init__(self, machine: Machine, horizon: int | None = None, *,
+                 max_configs: int = 5_000_000):
+        horizon = machine.horizon if horizon is None else horizon
+        if horizon is None:
+            raise ValueError(f"machine {machine.name!r} declares no horizon; pass one")
+        self.machine = machine
+        self.horizon = int(horizon)
+        self.reach = reachable(machine, self.horizon, max_configs=max_configs)
+        if not self.reach.complete:
+            raise ValueError(f"more than {max_configs} configurations are reachable within "
+                             f"{self.horizon} steps; use SeenConfigurations instead")
+
+    @property
+    def index(self) -> ConfigurationIndex:
+        return self.reach.index
+
+    @property
+    def states(self) -> np.ndarray:
+        return self.reach.index.states
+
+    @property
+    def counters(self) -> np.ndarray:
+        return self.reach.index.counters
+
+    def __len__(self) -> int:
+        return len(self.reach)
+
+    def observe(self, state, counters) -> np.ndarray:
+        """No-op for a fixed set: only looks the configurations up."""
+        return self.index.lookup(*_as_batch(self.machine, state, counters))
+
+    def ids_of(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
+        return self.index.lookup(states, counters)
+
+
+class SeenConfigurations(_CachedLive):
+    """The configurations met so far; starts with the initial configuration <u0, c0>.
+
+    With `add_successors` (default) every counterfactual successor joins the set too, so the
+    set is closed under the labels observed so far and every `next_config_ids` is a valid id;
+    without it, only `observe`d configurations join and unseen successors get -1.
+    """
+
+    def __init__(self, machine: Machine, *, add_successors: bool = True):
+        self.machine = machine
+        self.add_successors = add_successors
+        self._index = ConfigurationIndex(machine)
+        u0, c0 = machine.initial()
+        self._index.add(*_as_batch(machine, u0, c0))
+
+    @property
+    def index(self) -> ConfigurationIndex:
+        return self._index
+
+    @property
+    def states(self) -> np.ndarray:
+        return self._index.states
+
+    @property
+    def counters(self) -> np.ndarray:
+        return self._index.counters
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def observe(self, state, counters) -> np.ndarray:
+        return self._index.add(*_as_batch(self.machine, state, counters))
+
+    def ids_of(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
+        if self.add_successors:
+            return self._index.add(states, counters)
+        return self._index.lookup(states, counters)
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """What one ground transition does from each configuration of a set (arrays of length N).
+
+    `next_config_ids` index the same `ConfigurationSet`; -1 marks a successor outside a fixed
+    set (or an unseen one when `SeenConfigurations.add_successors` is off).
+    """
+
+    config_ids: np.ndarray  # (N,) ids of the source configurations
+    states: np.ndarray  # (N,)
+    counters: np.ndarray  # (N, k)
+    next_states: np.ndarray  # (N,)
+    next_counters: np.ndarray  # (N, k)
+    next_config_ids: np.ndarray  # (N,)
+    rewards: np.ndarray  # (N,) float64
+    terminal: np.ndarray  # (N,) bool: the next machine state is terminal
+
+    def __len__(self) -> int:
+        return int(self.config_ids.shape[0])
+
+
+def counterfactual_outcomes(machine: Machine, configs: ConfigurationSet, label,
+                            features: Features | None = None, *,
+                            exclude_terminal: bool = True) -> Outcomes:
+    """Outcomes of reading `label` (an index, or a set of propositions) from every configuration.
+
+    `features` are those of the one ground transition (no batch axis): every configuration
+    scores the same s'.  Terminal configurations are skipped by default, as in Algorithm 2
+    (they self-loop with reward 0 and teach nothing).
+    """
+    if not isinstance(label, int | np.integer):
+        label = machine.label_index(label)
+    ids = configs.live_ids() if exclude_terminal else np.arange(len(configs), dtype=np.int64)
+    states = configs.states[ids]
+    counters = configs.counters[ids]
+    ns, nc, r, term = machine.step_batch(states, counters, int(label), features)
+    next_ids = configs.ids_of(ns, nc)
+    return Outcomes(ids, states, counters, ns, nc, next_ids, r, term)
+
+
+__all__ = [
+    "ConfigurationSet",
+    "Outcomes",
+    "ReachableConfigurations",
+    "SeenConfigurations",
+    "counterfactual_outcomes",
+]
