@@ -54,9 +54,10 @@ class _Checker:
         if spec.name is None:
             self.warning("missing 'machine NAME' declaration; the file name is used",
                          spec.loc, "no-name")
-        hz = spec.setting("horizon")
-        if hz is not None and int(hz.value) <= 0:
-            self.error("the horizon must be a positive number of steps", hz.loc, "horizon")
+        if spec.horizon is not None and spec.horizon <= 0:
+            hz = spec.setting("horizon")
+            self.error("the horizon must be a positive number of steps",
+                       hz.loc if hz else spec.loc, "horizon")
 
         self.kinds: dict[str, tuple[str, Location]] = {}
         decls: list[tuple[str, str, Location]] = (
@@ -74,10 +75,11 @@ class _Checker:
             else:
                 self.kinds[name] = (kind, loc)
 
-        self.props = {p.name: p for p in spec.propositions}
-        self.counters = {c.name: c for c in spec.counters}
-        self.features = {f.name: f for f in spec.features}
-        self.states = {s.name: s for s in spec.states}
+        # the first declaration of a name wins, so a duplicate does not cascade
+        self.props = _first(spec.propositions)
+        self.counters = _first(spec.counters)
+        self.features = _first(spec.features)
+        self.states = _first(spec.states)
         if not spec.exclusive and len(self.props) > MAX_FULL_PROPOSITIONS:
             self.error(f"{len(self.props)} propositions give 2^{len(self.props)} labels; at most "
                        f"{MAX_FULL_PROPOSITIONS} are supported unless they are declared "
@@ -93,15 +95,16 @@ class _Checker:
                 self.error(f"feature '{f.name}' must have dimension >= 1", f.loc,
                            "feature-range")
 
-        start = spec.setting("start")
-        if start is None:
+        start_decl = spec.setting("start")
+        start_loc = start_decl.loc if start_decl else spec.loc
+        if spec.start is None:
             self.error("missing 'start STATE' declaration", spec.loc, "no-start")
-        elif start.value not in self.states:
-            self.error(f"unknown start state '{start.value}'"
-                       f"{did_you_mean(start.value, self.states)}", start.loc, "unknown-state")
-        elif self.states[start.value].kind != "normal":
-            self.error(f"the start state '{start.value}' is terminal; declare it in 'states'",
-                       start.loc, "start-terminal")
+        elif spec.start not in self.states:
+            self.error(f"unknown start state '{spec.start}'"
+                       f"{did_you_mean(spec.start, self.states)}", start_loc, "unknown-state")
+        elif self.states[spec.start].kind != "normal":
+            self.error(f"the start state '{spec.start}' is terminal; declare it in 'states'",
+                       start_loc, "start-terminal")
         if not any(s.kind == "accept" for s in spec.states):
             self.error("no accepting state: declare one with 'accept NAME' (the task could never "
                        "be completed)", spec.loc, "no-accept")
@@ -247,6 +250,8 @@ class _Checker:
         start = spec.start
         if start not in self.states or any(d.code in ("unknown-state",) for d in self.diags):
             return
+        if self.states[start].kind != "normal":
+            return
         succ: dict[str, set[str]] = defaultdict(set)
         for t in rules:
             succ[t.source].add(t.target)
@@ -271,6 +276,13 @@ class _Checker:
                            "never be completed", start_decl.loc if start_decl else spec.loc,
                            "no-accept-reachable",
                            [(f"accepting state '{s.name}'", s.loc) for s in accepting])
+
+
+def _first(decls) -> dict:
+    out: dict = {}
+    for d in decls:
+        out.setdefault(d.name, d)
+    return out
 
 
 def check(spec: ir.Spec) -> list[Diagnostic]:

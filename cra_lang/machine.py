@@ -56,12 +56,13 @@ class Machine:
         assert self.delta.shape == (u, n_labels, n_pats, k)
         assert n_pats == 1 << k
         kinds = np.array(self.kinds)
+        n_cells = u * n_labels * n_pats
         cache = {
             "terminal": kinds != KIND_NORMAL,
             "accepting": kinds == KIND_ACCEPT,
             "rejecting": kinds == KIND_REJECT,
             "_ns": self.next_state.reshape(-1),
-            "_delta": self.delta.reshape(-1, k),
+            "_delta": self.delta.reshape(n_cells, k),
             "_rid": self.reward_id.reshape(-1),
             "_pow2": (1 << np.arange(k, dtype=np.int64)),
             "_const": np.array([r.constant if r.is_constant else 0.0 for r in self.rewards]),
@@ -70,7 +71,7 @@ class Machine:
             "_ns_list": self.next_state.reshape(-1).tolist(),
             "_rid_list": self.reward_id.reshape(-1).tolist(),
             "_delta_list": [tuple(d) if any(d) else None
-                            for d in self.delta.reshape(-1, k).tolist()],
+                            for d in self.delta.reshape(n_cells, k).tolist()],
             "_const_list": [r.constant if r.is_constant else None for r in self.rewards],
             "_shape": (n_labels, n_pats),
         }

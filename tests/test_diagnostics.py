@@ -1,0 +1,69 @@
+"""Golden tests: every malformed spec in tests/golden/diagnostics gives exactly its diagnostic.
+
+Regenerate the expected files after an intended change of wording with
+`python tests/test_diagnostics.py --update` and review the diff.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from cra_lang.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+GOLDEN = Path("tests/golden/diagnostics")
+CASES = sorted((ROOT / GOLDEN).glob("*.cra"))
+
+
+def run_check(rel: Path) -> str:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(["check", str(rel)])
+    return f"{err.getvalue()}{out.getvalue()}exit: {code}\n"
+
+
+@pytest.fixture(autouse=True)
+def _at_root(monkeypatch):
+    monkeypatch.chdir(ROOT)
+
+
+def test_catalogue_is_large_enough():
+    assert len(CASES) >= 25
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.stem for c in CASES])
+def test_golden(case: Path):
+    expected = case.with_suffix(".expected").read_text(encoding="utf-8")
+    assert run_check(GOLDEN / case.name) == expected
+
+
+@pytest.mark.parametrize("case", CASES[:5], ids=[c.stem for c in CASES[:5]])
+def test_json_format_has_locations(case: Path, capsys):
+    code = main(["check", "--format", "json", str(GOLDEN / case.name)])
+    data = json.loads(capsys.readouterr().out)
+    assert data["file"].endswith(case.name)
+    errors = [d for d in data["diagnostics"] if d["severity"] == "error"]
+    assert code == (1 if errors else 0)
+    for d in data["diagnostics"]:
+        assert d["line"] >= 1 and d["column"] >= 1 and d["message"]
+
+
+def test_every_error_case_fails_and_every_warning_case_passes():
+    for case in CASES:
+        expected = case.with_suffix(".expected").read_text(encoding="utf-8")
+        has_error = ": error: " in expected
+        assert expected.endswith(f"exit: {1 if has_error else 0}\n"), case.name
+
+
+if __name__ == "__main__" and "--update" in sys.argv:
+    os.chdir(ROOT)
+    for case in CASES:
+        case.with_suffix(".expected").write_text(run_check(GOLDEN / case.name), encoding="utf-8")
+    print(f"updated {len(CASES)} golden files")
