@@ -30,7 +30,7 @@ def load(source: str | Path, *, file: str | None = None, strict: bool = True) ->
     return spec
 
 
-def compile(spec: ir.Spec):  # noqa: A001 - the natural name for the public API
+def compile(spec: ir.Spec):
     """Lower a checked spec to an executable `Machine`."""
     from cra_lang.lower import lower
 

@@ -88,6 +88,10 @@ def cmd_compile(args: argparse.Namespace) -> int:
     return 0
 
 
+def _of_kind(m, kind: str) -> list[str]:
+    return [s for s, k in zip(m.states, m.kinds, strict=True) if k == kind]
+
+
 def _summary(m) -> str:
     lines = [
         f"machine {m.name}",
@@ -96,8 +100,8 @@ def _summary(m) -> str:
         f"  counters     : {', '.join(m.counters) or '(none)'}",
         f"  states       : {len(m.states)} ({', '.join(m.states)})",
         f"  start        : {m.states[m.start]}",
-        f"  accept       : {', '.join(s for s, k in zip(m.states, m.kinds) if k == 'accept')}",
-        f"  reject       : {', '.join(s for s, k in zip(m.states, m.kinds) if k == 'reject')}",
+        f"  accept       : {', '.join(_of_kind(m, 'accept'))}",
+        f"  reject       : {', '.join(_of_kind(m, 'reject'))}",
         f"  transitions  : {len(m.rules)} rules; table {'x'.join(map(str, m.next_state.shape))}"
         f" (state x label x zero-pattern)",
         f"  rewards      : {', '.join(r.text for r in m.rewards)}"

@@ -103,7 +103,7 @@ class ConfigurationIndex:
         new = ids < 0
         if new.any():
             key = self.keys(states[new], counters[new])
-            uniq, first = np.unique(key, return_index=True)
+            _, first = np.unique(key, return_index=True)
             order = np.sort(first)  # keep first-seen order among the new ones
             new_states = states[new][order]
             new_counters = counters[new][order]

@@ -8,7 +8,7 @@ Lark or numpy.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Union
+from typing import Literal
 
 from cra_lang.diagnostics import Location
 
@@ -58,7 +58,7 @@ class GOr:
     loc: Location
 
 
-Guard = Union[GConst, GProp, GZero, GNot, GAnd, GOr]
+Guard = GConst | GProp | GZero | GNot | GAnd | GOr
 
 # ---------------------------------------------------------------------------- reward terms
 
@@ -100,7 +100,7 @@ class TCall:
     loc: Location
 
 
-Term = Union[TNum, TFeature, TUnary, TBinary, TCall]
+Term = TNum | TFeature | TUnary | TBinary | TCall
 
 # ---------------------------------------------------------------------------- declarations
 

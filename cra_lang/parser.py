@@ -55,7 +55,7 @@ def _cache_file(name: str, text: str) -> str | bool:
     return False
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def lark_parser(name: str = "cra.lark") -> Lark:
     text = grammar_text(name)
     return Lark(
@@ -283,7 +283,7 @@ class _ToIR(Transformer):
     def t_neg(self, meta, c):
         return ir.TUnary("neg", c[0], self._loc(meta))
 
-    def _bin(op):  # noqa: N805 - a small factory used at class creation
+    def _bin(op):  # a small factory used at class creation
         @v_args(meta=True)
         def f(self, meta, c):
             return ir.TBinary(op, c[0], c[1], self._loc(meta))

@@ -158,7 +158,7 @@ s -> s otherwise reward -dist(agent, goal)
     m = cra_lang.compile(cra_lang.load(text))
     f = {"agent": np.array([0.0, 0.0]), "goal": np.array([3.0, 4.0])}
     assert m.step(0, (), m.label_index(()), f)[2] == -5.0
-    ns, _, r, term = m.step_batch(np.array([0, 0]), np.zeros((2, 0)), m.label_index(()), f)
+    _, _, r, term = m.step_batch(np.array([0, 0]), np.zeros((2, 0)), m.label_index(()), f)
     assert list(r) == [-5.0, -5.0] and not term.any()
     # batched ground transitions: features with a leading axis, one label per row
     fb = {"agent": np.zeros((2, 2)), "goal": np.array([[3.0, 4.0], [6.0, 8.0]])}

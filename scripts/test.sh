@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# Install everything the tests need into .venv (from this repo's own files) and run them.
+# torch is pinned first to the CPU build 2.13.0 so that nothing pulls a multi-GB CUDA build.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python3}
+[ -x .venv/bin/python ] || "$PY" -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip
+.venv/bin/python -m pip install -q "torch==2.13.0"
+.venv/bin/python -m pip install -q -e ".[all,test]"
+.venv/bin/ruff check .
+.venv/bin/python -m pytest -q -p no:cacheprovider
