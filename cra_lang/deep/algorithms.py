@@ -1,0 +1,365 @@
+"""The deep algorithms as parameters of one SB3 DQN + the counterfactual buffer.
+
+DQN, CRM-DQN (Algorithm 3), CDQN (Algorithm 4) and their RS-CRA variants (Section 6.4.2) are
+the same `stable_baselines3.DQN`; they differ only in which counterfactual set the buffer
+stores, how batch and buffer are scaled and how many gradient steps follow each env step (β).
+HCRA-DQN and HRM-DQN (Algorithm 6) add an option layer, in `cra_lang.deep.hierarchical`.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from cra_lang.counterfactual import counterfactual_outcomes
+from cra_lang.deep.buffer import CounterfactualReplayBuffer, Experience, Generator
+from cra_lang.deep.presets import Preset, get_preset
+from cra_lang.machine import Machine
+from cra_lang.product import CRAEnv, as_machine
+
+
+@dataclass(frozen=True)
+class DeepAlgo:
+    """One registry entry: what differs between the thesis's deep algorithms.
+
+    `counterfactuals`: "none" (real transition only), "states" (every machine state at the real
+    counter values: CRM on the machine's states) or "configs" (every configuration of the
+    reachable set: CDQN).  `scale` multiplies batch and buffer by the number of non-terminal
+    machine states |U| (Algorithms 3, 4 line 1 and 15/20).  `beta` True uses the preset's β.
+    """
+
+    name: str
+    counterfactuals: str
+    scale: bool
+    beta: bool
+    shaping: bool = False
+    hierarchical: bool = False
+    description: str = ""
+
+
+ALGORITHMS: dict[str, DeepAlgo] = {a.name: a for a in (
+    DeepAlgo("dqn", "none", False, False, description="DQN on the product MDP (baseline)"),
+    DeepAlgo("crm-dqn", "states", True, False,
+             description="Algorithm 3: counterfactuals over machine states, batch/buffer × |U|"),
+    DeepAlgo("cdqn", "configs", True, True,
+             description="Algorithm 4: counterfactuals over configurations, β gradient steps"),
+    DeepAlgo("crm-dqn+rs", "states", True, False, shaping=True,
+             description="CRM-DQN trained on the RS-CRA shaped reward"),
+    DeepAlgo("cdqn+rs", "configs", True, True, shaping=True,
+             description="CDQN trained on the RS-CRA shaped reward (Section 6.4.2)"),
+    DeepAlgo("hcra-dqn", "configs", True, True, hierarchical=True,
+             description="Algorithm 6: options between configurations, one network each level"),
+    DeepAlgo("hrm-dqn", "states", True, False, hierarchical=True,
+             description="HRM: options between machine states, CRM-style counterfactuals"),
+)}
+
+
+def get_algo(name: str) -> DeepAlgo:
+    try:
+        return ALGORITHMS[name]
+    except KeyError:
+        raise ValueError(f"unknown deep algorithm {name!r} (known: {', '.join(ALGORITHMS)})"
+                         ) from None
+
+
+# ---------------------------------------------------------------------- product and encoding
+def counter_scale(machine: Machine, configs) -> float:
+    """Divide counters by their largest reachable magnitude so the network sees [-1, 1]."""
+    c = np.abs(configs.counters)
+    return float(max(1, c.max())) if c.size else 1.0
+
+
+def make_product(env_id: str, machine: Machine, seed: int | None = None,
+                 env_kwargs: dict[str, Any] | None = None, scale: float | None = None
+                 ) -> CRAEnv:
+    import cra_lang.envs  # noqa: F401 - registers the environments
+
+    ground = gym.make(env_id, **(env_kwargs or {}))
+    try:
+        env = CRAEnv(ground, machine, configurations="reachable", counter_scale=scale)
+    except ValueError:  # too many reachable configurations: the growing set of seen ones
+        env = CRAEnv(ground, machine, configurations="seen", counter_scale=scale)
+    if seed is not None:
+        env.reset(seed=seed)
+        env.action_space.seed(seed)
+    return env
+
+
+@dataclass(frozen=True)
+class Decoder:
+    """Machine configurations back from product observations (Appendix C layout, batched)."""
+
+    n_states: int
+    n_counters: int
+    scale: float
+
+    @classmethod
+    def of(cls, env: CRAEnv) -> Decoder:
+        return cls(env.machine.num_states, env.machine.num_counters, env.counter_scale or 1.0)
+
+    def __call__(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        obs = np.asarray(obs).reshape(-1, np.asarray(obs).shape[-1])
+        k, u = self.n_counters, self.n_states
+        end = obs.shape[1] - k
+        states = np.argmax(obs[:, end - u:end], axis=1)
+        counters = np.rint(obs[:, end:].astype(np.float64) * self.scale).astype(np.int64)
+        return states, counters
+
+
+class _StatesAt:
+    """The configuration set {<u, c_t> : u non-terminal} for the real counters c_t (CRM)."""
+
+    def __init__(self, machine: Machine, counters: np.ndarray):
+        live = np.flatnonzero(~machine.terminal)
+        self.machine = machine
+        self.states = live
+        self.counters = np.repeat(np.asarray(counters, dtype=np.int64).reshape(1, -1),
+                                  live.size, axis=0)
+
+    def __len__(self) -> int:
+        return int(self.states.size)
+
+    def live_ids(self) -> np.ndarray:
+        return np.arange(self.states.size)
+
+    def ids_of(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
+        return np.full(np.asarray(states).shape, -1, dtype=np.int64)
+
+
+class StateGenerator:
+    """CRM's counterfactuals: every machine state at the real counter values (Algorithm 3).
+
+    The outcomes come from `counterfactual_outcomes` (one batched step) over `_StatesAt`; the
+    real counters are read back from the product observation.
+    """
+
+    def __init__(self, env: CRAEnv):
+        self.env = env
+        self.decode = Decoder.of(env)
+
+    def __call__(self, obs, action, next_obs, info) -> Experience:
+        env = self.env
+        _, c = self.decode(obs)
+        label = info.get("label")
+        if label is None:
+            label = env.label_of(info["labels"])
+        feats = info.get("features") if env._features_needed else None
+        out = counterfactual_outcomes(env.machine, _StatesAt(env.machine, c[0]), label, feats)
+        o = env.encode(env.ground_part(obs), out.states, out.counters)
+        o_next = env.encode(env.ground_part(next_obs), out.next_states, out.next_counters)
+        actions = np.repeat(np.asarray(action)[None], len(out), axis=0)
+        terminal = out.terminal | bool(info.get("ground_terminated", False))
+        return o, actions, out.rewards, o_next, terminal
+
+
+class Shaped:
+    """RS-CRA: a generator whose rewards become r + γΦ(u', c') − Φ(u, c) (Section 6.4.2).
+
+    Φ is 0 on terminal configurations, so shaping leaves episodic optimal policies unchanged.
+    """
+
+    def __init__(self, generator: Generator, phi: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                 gamma: float, decoder: Decoder, terminal: np.ndarray):
+        self.generator, self.phi, self.gamma = generator, phi, gamma
+        self.decode, self.terminal = decoder, terminal
+
+    def __call__(self, obs, action, next_obs, info) -> Experience:
+        o, a, r, o_next, term = self.generator(obs, action, next_obs, info)
+        s, c = self.decode(o)
+        s2, c2 = self.decode(o_next)
+        phi2 = np.where(self.terminal[s2], 0.0, self.phi(s2, c2))
+        return o, a, r + self.gamma * phi2 - self.phi(s, c), o_next, term
+
+
+def potential(machine: Machine, gamma: float, omega: float):
+    """The RS-CRA potential Φ(states, counters) from `cra_lang.analysis.potentials`."""
+    try:
+        from cra_lang.analysis import potentials
+    except ImportError as e:  # pragma: no cover - depends on the analysis package landing
+        raise RuntimeError("+RS algorithms need cra_lang.analysis.potentials") from e
+    return potentials.rs_cra_potential(machine, gamma=gamma, omega=omega)
+
+
+def make_generator(algo: DeepAlgo, env: CRAEnv, preset: Preset) -> Generator | None:
+    if algo.counterfactuals == "none":
+        gen = None
+    elif algo.counterfactuals == "states":
+        gen = StateGenerator(env)
+    else:
+        gen = env.counterfactual_experience
+    if algo.shaping:
+        phi = potential(env.machine, preset.gamma, preset.omega)
+        gen = Shaped(gen, phi, preset.gamma, Decoder.of(env), env.machine.terminal)
+    return gen
+
+
+def rows_per_step(algo: DeepAlgo, env: CRAEnv) -> int:
+    if algo.counterfactuals == "none":
+        return 1
+    if algo.counterfactuals == "states":
+        return int((~env.machine.terminal).sum())
+    return max(1, len(env.configs.live_ids()))
+
+
+def num_live_states(machine: Machine) -> int:
+    return max(1, int((~machine.terminal).sum()))
+
+
+def dqn_kwargs(algo: DeepAlgo, preset: Preset, machine: Machine, total_steps: int,
+               rows: int) -> dict[str, Any]:
+    """SB3 DQN arguments for `algo`: |U| scaling, β, and a buffer no larger than can fill."""
+    kw = preset.sb3_kwargs()
+    if algo.scale:
+        u = num_live_states(machine)
+        kw["batch_size"] *= u
+        kw["buffer_size"] *= u
+    if algo.beta:
+        kw["gradient_steps"] *= preset.beta
+    # memory only: a ring that never wraps within the run behaves identically
+    kw["buffer_size"] = int(min(kw["buffer_size"], total_steps * rows + 1))
+    return kw
+
+
+# ---------------------------------------------------------------------- evaluation
+@dataclass(frozen=True)
+class Curve:
+    """Greedy-evaluation learning curve of one run."""
+
+    steps: tuple[int, ...]
+    returns: tuple[float, ...]
+    success: tuple[float, ...]
+    wall_s: float
+    env_steps_per_s: float
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def greedy_episodes(policy: Callable[[np.ndarray], int], env: CRAEnv, episodes: int,
+                    seed: int) -> tuple[float, float]:
+    """Mean undiscounted machine return and acceptance rate over greedy episodes."""
+    total, wins = 0.0, 0
+    for ep in range(episodes):
+        obs, _ = env.reset(seed=seed + ep)
+        done = False
+        while not done:
+            obs, r, term, trunc, _ = env.step(policy(obs))
+            total += r
+            done = term or trunc
+        wins += bool(env.machine.accepting[env.state])
+    return total / episodes, wins / episodes
+
+
+def _eval_callback(evaluate: Callable[[], tuple[float, float]], every: int, record: list):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Evaluate(BaseCallback):
+        """Greedy episodes every `every` env steps; results also go to the SB3 logger."""
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps // every > len(record) - 1:
+                ret, win = evaluate()
+                record.append((self.num_timesteps, ret, win))
+                self.logger.record("eval/return", ret)
+                self.logger.record("eval/success", win)
+            return True
+
+    return Evaluate()
+
+
+def configure_logger(out_dir: Path | None):
+    """SB3 CSV logger, plus TensorBoard when the `tensorboard` package is installed."""
+    from stable_baselines3.common.logger import configure
+
+    if out_dir is None:
+        return configure(None, [])
+    formats = ["csv"]
+    try:
+        import tensorboard  # noqa: F401
+
+        formats.append("tensorboard")
+    except ImportError:
+        pass
+    return configure(str(out_dir), formats)
+
+
+def build_dqn(algo: DeepAlgo, machine: Machine, env_id: str, preset: Preset, seed: int,
+              total_steps: int, n_envs: int = 1, env_kwargs: dict[str, Any] | None = None):
+    """(SB3 DQN, generator env) for a non-hierarchical algorithm."""
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    probe = make_product(env_id, machine, env_kwargs=env_kwargs)
+    scale = counter_scale(machine, probe.configs)
+    gen_env = make_product(env_id, machine, env_kwargs=env_kwargs, scale=scale)
+    venv = DummyVecEnv([lambda i=i: make_product(env_id, machine, seed + 1000 * i, env_kwargs,
+                                                 scale) for i in range(n_envs)])
+    venv.seed(seed)
+    kw = dqn_kwargs(algo, preset, machine, total_steps, rows_per_step(algo, gen_env))
+    model = DQN("MlpPolicy", venv, seed=seed, device="cpu",
+                replay_buffer_class=CounterfactualReplayBuffer,
+                replay_buffer_kwargs={"generator": make_generator(algo, gen_env, preset)}, **kw)
+    return model, gen_env
+
+
+def train_deep(algo: str, spec: str | Path | Machine, env_id: str, steps: int, seed: int,
+               out_dir: str | Path | None = None, preset: str | Preset = "a3-sparse",
+               n_envs: int = 1, env_kwargs: dict[str, Any] | None = None,
+               threads: int = 1) -> Curve:
+    """Train one deep algorithm for `steps` env steps; greedy evaluation every `eval_every`.
+
+    Writes (when `out_dir` is given) curve.csv, curve.json and SB3's progress.csv there.
+    """
+    import torch
+
+    torch.set_num_threads(threads)
+    a = get_algo(algo)
+    p = get_preset(preset) if isinstance(preset, str) else preset
+    machine = as_machine(spec)
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    if a.hierarchical:
+        from cra_lang.deep.hierarchical import build_hierarchical
+
+        model, evaluate = build_hierarchical(a, machine, env_id, p, seed, steps, env_kwargs)
+    else:
+        model, gen_env = build_dqn(a, machine, env_id, p, seed, steps, n_envs, env_kwargs)
+        eval_env = make_product(env_id, machine, env_kwargs=env_kwargs,
+                                scale=gen_env.counter_scale)
+
+        def policy(obs: np.ndarray) -> int:
+            return int(model.predict(obs, deterministic=True)[0])
+
+        def evaluate() -> tuple[float, float]:
+            return greedy_episodes(policy, eval_env, p.eval_episodes, 10_000 + seed * 100)
+
+    model.set_logger(configure_logger(out))
+    record: list[tuple[int, float, float]] = [(0, *evaluate())]
+    t0 = time.perf_counter()
+    model.learn(steps, callback=_eval_callback(evaluate, p.eval_every, record))
+    wall = time.perf_counter() - t0
+    if record[-1][0] < model.num_timesteps:
+        record.append((model.num_timesteps, *evaluate()))
+    curve = Curve(tuple(r[0] for r in record), tuple(r[1] for r in record),
+                  tuple(r[2] for r in record), wall, model.num_timesteps / wall)
+    if out is not None:
+        with open(out / "curve.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["step", "return", "success"])
+            w.writerows(record)
+        meta = {"algo": a.name, "env": env_id, "machine": machine.name, "seed": seed,
+                "steps": steps, "preset": asdict(p), **curve.to_json()}
+        (out / "curve.json").write_text(json.dumps(meta, indent=1))
+    return curve
+
+
+__all__ = ["ALGORITHMS", "Curve", "DeepAlgo", "get_algo", "train_deep"]
