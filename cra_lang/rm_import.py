@@ -19,10 +19,12 @@ Meaning, which the generated spec reproduces exactly (Theorem 4 of Bester 2024: 
 without counters):
 
 * From state u the transitions of u are tried in file order; the first whose formula holds
-  fires.  The importer turns this first-match order into guards that exclude each other: a later
-  guard g_i becomes `g_i and not (g_j or ...)` for the earlier g_j that overlap it (overlap is
-  decided over the spec's label alphabet, so `exclusive` propositions need no exclusions), which
-  is what the determinism check of `cra check` requires.  A transition that can never fire
+  fires.  The importer turns this first-match order into guards that exclude each other, as the
+  determinism check of `cra check` requires: a later guard g_i becomes
+  `g_i and not (g_1 or ... or g_{i-1})`, where only the disjuncts of earlier formulas that
+  overlap g_i are kept (the others are false wherever g_i holds, so dropping them changes
+  nothing; overlap is decided over the spec's label alphabet, which is why `exclusive`
+  propositions usually need no exclusions at all).  A transition that can never fire
   (earlier formulas cover it, or its formula is unsatisfiable) becomes a comment.
 * If no formula holds, the RM "falls off": the episode ends with reward 0.  This becomes an
   explicit `uN -> fail otherwise` transition into a rejecting terminal `fail` (only for states
@@ -34,11 +36,11 @@ without counters):
   line, since their rewards depend on the environment state and have no `.cra` counterpart here.
 
 Accepting vs rejecting terminals: the RM format has only "terminal".  We call an RM terminal
-*accepting* iff some (non-ignored) transition into it pays a positive reward: reaching it is the
+*accepting* iff some transition into it that can fire pays a positive reward: reaching it is the
 task's success (OfficeWorld: delivering coffee pays 1).  Every other RM terminal, i.e. one only
 entered with reward <= 0 (a penalty or neutral sink), is *rejecting*, and so is the fall-off
-terminal `fail`.  Terminals listed on line 2 but never entered are left out of the spec (with a
-comment), because `cra check` would report them unreachable.
+terminal `fail`.  Terminals listed on line 2 but never entered (no transition that can fire
+leads there) are left out of the spec with a comment, as `cra check` would call them unreachable.
 
 The published-code quirk (`published_fall_off_reward=True`, `--published-fall-off-reward`): the
 (u1, u2)-keyed version of reward_machines' `RewardMachine` maps every terminal to the single id
@@ -190,7 +192,9 @@ def _syntax_error(err: UnexpectedInput, file: str, line_off: int = 0,
             found = "end of formula" if line_off or col_off else "end of file"
         else:
             where = loc(tok.line or 1, tok.column or 1, max(len(str(tok.value)), 1))
-            found = "a new line" if tok.type == "_NL" else f"'{tok.value}'"
+            value = str(tok.value)
+            found = ("a new line" if tok.type == "_NL"
+                     else f'"{value}"' if "'" in value else f"'{value}'")
         msg = f"syntax error: unexpected {found}; expected {_describe(err.expected)}"
         return Diagnostic("error", msg, where, code="rm-syntax")
     if isinstance(err, UnexpectedCharacters):
@@ -306,7 +310,7 @@ def parse_rm(text: str, filename: str) -> RewardMachineFile:
                 "error", f"duplicate transition ({t.source}, {t.target}): line {t.line} would "
                 f"silently overwrite line {prev.line} in reward_machines; merge the two "
                 "formulas with '|' instead", t.loc,
-                ((f"line {prev.line}: first transition ({t.source}, {t.target})", prev.loc),),
+                ((f"the first line for ({t.source}, {t.target})", prev.loc),),
                 code="rm-duplicate"))
             continue
         first_line[(t.source, t.target)] = t
@@ -380,30 +384,21 @@ def _render_dnf(dnf: Dnf) -> str:
         else "(" + " and ".join(_render_lit(lit) for lit in c) + ")" for c in dnf)
 
 
-def _render_negation(dnf: Dnf) -> str:
-    dnf = _simplify(dnf)
-    if len(dnf) == 1 and len(dnf[0]) == 1:
-        lit = dnf[0][0]
-        return _render_lit(Literal(lit.prop, not lit.positive))
-    return f"not ({_render_dnf(dnf)})"
-
-
-def _render_guard(own: Dnf, excluded: Sequence[Dnf]) -> str:
-    """`own and not (e1 or e2 ...)`, as flat as precedence allows."""
+def _render_guard(own: Dnf, excluded: Sequence[Conj]) -> str:
+    """`own and not (e1 or e2 ...)` as flat as precedence allows (`not a and not b` if simple)."""
     base = _render_dnf(own)
+    excluded = [c for c in dict.fromkeys(_simplify(tuple(excluded))) if c]
     if not excluded:
         return base
+    if all(len(c) == 1 for c in excluded):
+        neg = " and ".join(_render_lit(Literal(c[0].prop, not c[0].positive)) for c in excluded)
+    else:
+        neg = f"not ({_render_dnf(tuple(excluded))})"
+    if base == "true":
+        return neg
     if len(_simplify(own)) > 1:
         base = f"({base})"
-    if base == "true":
-        base = ""
-    if len(excluded) == 1:
-        neg = _render_negation(excluded[0])
-    else:
-        neg = "not (" + " or ".join(
-            f"({_render_dnf(e)})" if len(_simplify(e)) == 1 and len(_simplify(e)[0]) > 1
-            else _render_dnf(e) for e in excluded) + ")"
-    return f"{base} and {neg}" if base else neg
+    return f"{base} and {neg}"
 
 
 def _format_number(x: float) -> str:
@@ -487,6 +482,7 @@ def import_rm(text: str, filename: str, *, published_fall_off_reward: bool = Fal
     # -- transitions, state by state, with first-match turned into exclusive guards
     rule_lines: list[tuple[str, str, str]] = []  # (lhs, rhs, trailing comment); lhs "" = comment
     needs_fail = False
+    fired: list[RmTransition] = []  # the transitions that can fire
     for u in normal:
         ts = by_state.get(u, [])
         mentioned = sorted({lit.prop for t in ts for c in t.formula for lit in c
@@ -503,13 +499,15 @@ def import_rm(text: str, filename: str, *, published_fall_off_reward: bool = Fal
                     rule_lines.append(("", "", f"line {t.line}: ({t.source}, {t.target}, "
                                        f"'{t.formula_text}') never fires: {why}"))
                     continue
-                excluded = [e.formula for e, eh in live if eh is not None and eh & holds]
+                excluded = [c for e, _ in live for c in e.formula
+                            if any(eval_dnf((c,), lab) for lab in holds)]
                 covered |= holds
             else:
                 holds = None
-                excluded = [e.formula for e, _ in live if _overlap(e.formula, t.formula,
-                                                                   exclusive)]
+                excluded = [c for e, _ in live for c in e.formula
+                            if _overlap((c,), t.formula, exclusive)]
             live.append((t, holds))
+            fired.append(t)
             lhs = f"{sname(u)} -> {sname(t.target)}"
             rhs = "on " + _render_guard(t.formula, excluded)
             if t.reward != 0:
@@ -525,9 +523,8 @@ def import_rm(text: str, filename: str, *, published_fall_off_reward: bool = Fal
                 note += f" (published-code reward of line {via.line})"  # type: ignore[union-attr]
             rule_lines.append((f"{sname(u)} -> {FALL_OFF_STATE}", rhs, note))
 
-    entered = {t.target for t in rm.transitions if t.target in terminals}
-    accept = sorted(u for u in entered if any(t.reward > 0 for t in rm.transitions
-                                              if t.target == u))
+    entered = {t.target for t in fired if t.target in terminals}
+    accept = sorted(u for u in entered if any(t.reward > 0 for t in fired if t.target == u))
     reject = sorted(entered - set(accept))
 
     # -- text
