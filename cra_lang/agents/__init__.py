@@ -1,0 +1,113 @@
+"""The algorithm registry: one name -> how to build an agent for a (machine, environment).
+
+Tabular algorithms are variants of two learners (`qlearning.QLearning`,
+`hierarchical.HierarchicalQ`) chosen by parameters.  Other families (deep RL, issue 6) plug in
+with `register`; their names are reserved now so that users get a clear message instead of an
+"unknown algorithm".
+
+An agent offers `begin(obs)`, `act(obs) -> action`, `learn(obs, action, next_obs, labels,
+features, terminated, truncated) -> done`, `policy(rng)` (a greedy policy with `reset(obs)`,
+`act(obs)`, `advance(labels, features)`), `stats()` and a `flux` attribute (reward that entered
+learning so far).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cra_lang.machine import Machine
+from cra_lang.presets import Hyper
+
+Factory = Callable[[Machine, Any, Hyper, np.random.Generator, int], Any]
+
+
+@dataclass(frozen=True)
+class AlgorithmSpec:
+    name: str
+    description: str
+    factory: Factory
+    family: str = "tabular"
+
+
+ALGORITHMS: dict[str, AlgorithmSpec] = {}
+RESERVED: dict[str, str] = {
+    name: "needs the deep extra (issue 6: deep RL agents), not implemented yet"
+    for name in ("dqn", "cdqn", "crm-dqn", "hrm-dqn", "hcra-dqn", "ddpg", "cddpg", "td3", "sac")
+}
+
+
+class UnknownAlgorithm(KeyError):
+    def __str__(self) -> str:  # KeyError quotes its message otherwise
+        return str(self.args[0])
+
+
+def register(spec: AlgorithmSpec) -> None:
+    """Add an algorithm (also replaces a reserved name)."""
+    ALGORITHMS[spec.name] = spec
+    RESERVED.pop(spec.name, None)
+
+
+def get_algorithm(name: str) -> AlgorithmSpec:
+    if name in ALGORITHMS:
+        return ALGORITHMS[name]
+    if name in RESERVED:
+        raise UnknownAlgorithm(f"algorithm {name!r} {RESERVED[name]}")
+    raise UnknownAlgorithm(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}")
+
+
+def _tabular(name: str, description: str, *, hierarchical: bool, counterfactual: bool,
+             emulating: bool, shaping: str | None) -> AlgorithmSpec:
+    def factory(task: Machine, env: Any, hyper: Hyper, rng: np.random.Generator,
+                total_steps: int) -> Any:
+        from cra_lang.agents.hierarchical import HierarchicalQ, HParams
+        from cra_lang.agents.qlearning import QLearning, QParams
+        from cra_lang.agents.shaping import emulating_machine, potential
+        from cra_lang.agents.tabular import EpsilonSchedule
+
+        machine = emulating_machine(task, task.horizon) if emulating else task
+        pot = None
+        if shaping is not None:
+            machine, pot = potential(shaping, machine, hyper.shaping_gamma or hyper.gamma,
+                                     hyper.omega, hyper.trap_penalty)
+        eps = EpsilonSchedule(hyper.eps_start, hyper.eps_end,
+                              int(hyper.eps_decay_fraction * total_steps))
+        n_obs, n_act = int(env.observation_space.n), int(env.action_space.n)
+        if hierarchical:
+            hp = HParams(hyper.gamma, hyper.lr, eps, hyper.q_init, hyper.r_plus, hyper.r_minus,
+                         hyper.shaping_gamma)
+            return HierarchicalQ(machine, n_obs, n_act, hp, rng, pot)
+        qp = QParams(hyper.gamma, hyper.lr, eps, hyper.q_init, counterfactual,
+                     "reachable" if emulating else "seen", machine.horizon or task.horizon,
+                     hyper.shaping_gamma)
+        return QLearning(machine, n_obs, n_act, qp, rng, pot)
+
+    return AlgorithmSpec(name, description, factory)
+
+
+for _spec in (
+    _tabular("ql", "Q-learning on the product MDP (Algorithm 1)", hierarchical=False,
+             counterfactual=False, emulating=False, shaping=None),
+    _tabular("cql", "counterfactual Q-learning over seen configurations (Algorithm 2)",
+             hierarchical=False, counterfactual=True, emulating=False, shaping=None),
+    _tabular("crm", "counterfactual QL on the emulating reward machine (Theorem 5)",
+             hierarchical=False, counterfactual=True, emulating=True, shaping=None),
+    _tabular("hcra", "options between configurations (Algorithm 5)", hierarchical=True,
+             counterfactual=True, emulating=False, shaping=None),
+    _tabular("hrm", "HCRA on the emulating reward machine (Theorem 9)", hierarchical=True,
+             counterfactual=True, emulating=True, shaping=None),
+    _tabular("ql+rs", "QL with automated shaping (Algorithm 7)", hierarchical=False,
+             counterfactual=False, emulating=False, shaping="automated"),
+    _tabular("cql+rs", "CQL with RS-CRA shaping (Section 6.3)", hierarchical=False,
+             counterfactual=True, emulating=False, shaping="rs-cra"),
+    _tabular("crm+rs", "CRM with automated shaping (Algorithm 7)", hierarchical=False,
+             counterfactual=True, emulating=True, shaping="automated"),
+    _tabular("hcra+rs", "HCRA with RS-CRA shaping of the policy over options",
+             hierarchical=True, counterfactual=True, emulating=False, shaping="rs-cra"),
+    _tabular("hrm+rs", "HRM with automated shaping of the policy over options",
+             hierarchical=True, counterfactual=True, emulating=True, shaping="automated"),
+):
+    register(_spec)
