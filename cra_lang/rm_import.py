@@ -30,8 +30,10 @@ without counters):
   explicit `uN -> fail otherwise` transition into a rejecting terminal `fail` (only for states
   where some label is left unmatched).
 * Lines leaving a terminal state are ignored, as reward_machines ignores them.
-* A second line for the same (u1, u2) pair is an error: reward_machines keys transitions by
-  (u1, u2) and would let the later line silently overwrite the earlier one.
+* A second line for the same (u1, u2) pair is an error: the (u1, u2)-keyed loader of
+  reward_machines (`delta_u[u1][u2] = dnf_formula`) lets the later line silently overwrite the
+  earlier one.  So is a second line with the same (u1, FORMULA): the formula-keyed loader of
+  later versions (`delta_u[u1][dnf_formula] = u2`) overwrites those instead.
 * Only `ConstantRewardFunction(r)` is supported; other reward classes are reported with their
   line, since their rewards depend on the environment state and have no `.cra` counterpart here.
 
@@ -43,14 +45,17 @@ terminal `fail`.  Terminals listed on line 2 but never entered (no transition th
 leads there) are left out of the spec with a comment, as `cra check` would call them unreachable.
 
 The published-code quirk (`published_fall_off_reward=True`, `--published-fall-off-reward`): the
-(u1, u2)-keyed version of reward_machines' `RewardMachine` maps every terminal to the single id
-`terminal_u = -1`, stores rewards as `delta_r[u1][u2]`, and on a fall-off returns `terminal_u`
-and then pays `delta_r[u1][terminal_u]` if it exists.  So a fall-off from a state with an
-explicit transition into a terminal pays *that* transition's reward (OfficeWorld coffee task:
-stepping on a decoration while carrying coffee ends the episode with reward 1).  With the flag
-the `otherwise` transition of such a state carries that reward; a state with transitions into
-two different terminals is then an error, because the published code merges them into one entry
-(the later line overwrites the earlier), which no faithful spec can reproduce.
+(u1, u2)-keyed version of reward_machines' `reward_machine.py` maps every terminal to the single
+id `self.terminal_u = -1` when loading (`if u2 in terminal_states: u2 = self.terminal_u`, then
+`self.delta_r[u1][u2] = reward_function`); on a fall-off `_compute_next_state` returns
+`self.terminal_u`, and `_get_reward` pays `self.delta_r[u1][u2]` whenever that key exists.  So a
+fall-off from a state with an explicit transition into a terminal pays *that* transition's
+reward (OfficeWorld coffee task: stepping on a decoration while carrying coffee ends the episode
+with reward 1).  With the flag the `otherwise` transition of such a state carries that reward; a
+state with transitions into two different terminals is then an error, because the published code
+merges them into one entry (the later line overwrites the earlier), which no faithful spec can
+reproduce.  (The formula-keyed version pays 0 on a fall-off, `phi == "no formula"`, i.e. the
+documented meaning, which is our default.)
 """
 
 from __future__ import annotations
@@ -291,6 +296,7 @@ def parse_rm(text: str, filename: str) -> RewardMachineFile:
     used: list[RmTransition] = []
     ignored: list[RmTransition] = []
     first_line: dict[tuple[int, int], RmTransition] = {}
+    first_formula: dict[tuple[int, str], RmTransition] = {}
     for node in tree.children:
         if node.data != "transition":
             continue
@@ -313,7 +319,17 @@ def parse_rm(text: str, filename: str) -> RewardMachineFile:
                 ((f"the first line for ({t.source}, {t.target})", prev.loc),),
                 code="rm-duplicate"))
             continue
+        prev = first_formula.get((t.source, t.formula_text))
+        if prev is not None:
+            diags.append(Diagnostic(
+                "error", f"duplicate formula '{t.formula_text}' out of state {t.source}: line "
+                f"{t.line} would silently overwrite line {prev.line} in the formula-keyed "
+                "reward_machines loader; remove one of them", t.loc,
+                ((f"the first line with this formula out of {t.source}", prev.loc),),
+                code="rm-duplicate"))
+            continue
         first_line[(t.source, t.target)] = t
+        first_formula[(t.source, t.formula_text)] = t
         used.append(t)
     if diags:
         raise CraError(diags, sources)

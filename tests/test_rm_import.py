@@ -276,6 +276,15 @@ def test_duplicate_pair_names_both_lines() -> None:
     assert "    (0,1,'b',ConstantRewardFunction(0))\n    ^~~~" in out
 
 
+def test_duplicate_formula_names_both_lines() -> None:
+    text = "0\n[2]\n(0,1,'a',ConstantRewardFunction(0))\n(0,2,'a',ConstantRewardFunction(1))\n"
+    with pytest.raises(CraError) as info:
+        import_rm(text, "x.txt")
+    out = info.value.render()
+    assert out.startswith("x.txt:4:1: error: duplicate formula 'a' out of state 0: line 4")
+    assert "x.txt:3:1: note: the first line with this formula out of 0" in out
+
+
 def test_unsupported_reward_class() -> None:
     out = _error("tests/data/rm/unsupported.txt")
     assert out.startswith("tests/data/rm/unsupported.txt:4:10: error: unsupported reward "
@@ -375,8 +384,8 @@ def test_random_rm_agrees_with_reference(text: str, exclusive: bool, published: 
     try:
         cra = import_rm(text, "r.txt", propositions=_FORMULA_PROPS, exclusive=exclusive,
                         published_fall_off_reward=published)
-    except CraError as err:  # only the documented published-mode limitation
-        assert published and "merges into one" in str(err)
+    except CraError as err:  # a repeated formula, or the documented published-mode limitation
+        assert "duplicate formula" in str(err) or (published and "merges into one" in str(err))
         return
     ref, sim = RmReference(text, published), SpecTreeSim(cra)
     for _ in range(5):
