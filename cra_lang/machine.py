@@ -9,6 +9,7 @@ IR: a Machine can be built from any source (specs, imported reward machines, emu
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
@@ -78,6 +79,53 @@ class Machine:
         for key, value in cache.items():
             object.__setattr__(self, key, value)
         self.terminal.setflags(write=False)
+        object.__setattr__(self, "step", self._make_step())
+
+    def _make_step(self):
+        """Specialised scalar step (a closure over one row list); the profile-driven fast path.
+
+        One row per table cell holds (next state, delta or None, constant reward or None,
+        reward id), so a step is one list index; one-counter machines skip the pattern loop.
+        """
+        rows = [(ns, d, self._const_list[rid], rid) for ns, d, rid in
+                zip(self._ns_list, self._delta_list, self._rid_list, strict=True)]
+        rewards = self.rewards
+        n_labels, n_pats = self._shape
+        add = operator.add
+        k = self.num_counters
+
+        if k == 0:
+            def step(state, counters, label, features=None):
+                ns, _, r, rid = rows[state * n_labels + label]
+                if r is None:
+                    r = float(rewards[rid](features))
+                return ns, counters, r
+        elif k == 1:
+            def step(state, counters, label, features=None):
+                c0 = counters[0]
+                ns, d, r, rid = rows[((state * n_labels + label) << 1) | (1 if c0 else 0)]
+                if d is not None:
+                    counters = (c0 + d[0],)
+                if r is None:
+                    r = float(rewards[rid](features))
+                return ns, counters, r
+        else:
+            def step(state, counters, label, features=None):
+                z = 0
+                bit = 1
+                for c in counters:
+                    if c:
+                        z |= bit
+                    bit <<= 1
+                ns, d, r, rid = rows[(state * n_labels + label) * n_pats + z]
+                if d is not None:
+                    counters = tuple(map(add, counters, d))
+                if r is None:
+                    r = float(rewards[rid](features))
+                return ns, counters, r
+
+        step.__doc__ = Machine.step.__doc__
+        return step
 
     # ------------------------------------------------------------------ sizes and names
     @property
@@ -123,7 +171,10 @@ class Machine:
     def step(self, state: int, counters: tuple[int, ...], label: int,
              features: Mapping[str, np.ndarray] | None = None
              ) -> tuple[int, tuple[int, ...], float]:
-        """One transition from <state, counters> on `label`: (next state, counters, reward)."""
+        """One transition from <state, counters> on `label`: (next state, counters, reward).
+
+        Replaced per instance by the specialised closure of `_make_step`; this is the reference.
+        """
         z = 0
         for i, c in enumerate(counters):
             if c:
