@@ -63,11 +63,19 @@ def _as_batch(machine: Machine, state, counters) -> tuple[np.ndarray, np.ndarray
 
 
 class _CachedLive:
-    """Caches the non-terminal ids; a set only grows, so its length tells when to refresh."""
+    """Caches derived from the set: a set only grows, so its length tells when to refresh.
+
+    Holds the non-terminal ids, the ids of configurations observed one at a time (a dict hit
+    instead of an index lookup on every real step), and outcomes of constant-reward machines per
+    label (they depend only on the set and the label, so steady-state learning reuses them).
+    """
 
     machine: Machine
     _live: np.ndarray
     _live_len: int = -1
+    _scalar_ids: dict
+    _outcomes: dict
+    _outcomes_len: int = -1
 
     def live_ids(self) -> np.ndarray:
         n = len(self)  # type: ignore[arg-type]
@@ -81,6 +89,34 @@ class _CachedLive:
             self._live = np.concatenate([self._live, fresh])
             self._live_len = n
         return self._live
+
+    def _observe_scalar(self, state, counters, add) -> np.ndarray | None:
+        """Fast path for one configuration given as Python ints; None when not scalar."""
+        if not isinstance(state, int | np.integer) or not isinstance(counters, tuple):
+            return None
+        if not hasattr(self, "_scalar_ids"):
+            self._scalar_ids = {}
+        key = (int(state), counters)
+        cid = self._scalar_ids.get(key)
+        if cid is None:
+            ids = add(*_as_batch(self.machine, state, counters))
+            cid = int(ids[0])
+            if cid >= 0:
+                self._scalar_ids[key] = cid
+        return np.array([cid], dtype=np.int64)
+
+    def cached_outcomes(self, key) -> Outcomes | None:
+        if self._outcomes_len != len(self):  # type: ignore[arg-type]
+            return None
+        return self._outcomes.get(key)
+
+    def store_outcomes(self, key, out: Outcomes, size_before: int) -> None:
+        n = len(self)  # type: ignore[arg-type]
+        if n != size_before:
+            return  # the set grew while computing: the next call sees more configurations
+        if self._outcomes_len != n:
+            self._outcomes, self._outcomes_len = {}, n
+        self._outcomes[key] = out
 
 
 class ReachableConfigurations(_CachedLive):
@@ -119,6 +155,9 @@ class ReachableConfigurations(_CachedLive):
 
     def observe(self, state, counters) -> np.ndarray:
         """No-op for a fixed set: only looks the configurations up."""
+        fast = self._observe_scalar(state, counters, self.index.lookup)
+        if fast is not None:
+            return fast
         return self.index.lookup(*_as_batch(self.machine, state, counters))
 
     def ids_of(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
@@ -156,6 +195,9 @@ class SeenConfigurations(_CachedLive):
         return len(self._index)
 
     def observe(self, state, counters) -> np.ndarray:
+        fast = self._observe_scalar(state, counters, self._index.add)
+        if fast is not None:
+            return fast
         return self._index.add(*_as_batch(self.machine, state, counters))
 
     def ids_of(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
@@ -192,16 +234,29 @@ def counterfactual_outcomes(machine: Machine, configs: ConfigurationSet, label,
 
     `features` are those of the one ground transition (no batch axis): every configuration
     scores the same s'.  Terminal configurations are skipped by default, as in Algorithm 2
-    (they self-loop with reward 0 and teach nothing).
+    (they self-loop with reward 0 and teach nothing).  For constant-reward machines the result
+    is cached per label until the set grows; its arrays are then read-only.
     """
     if not isinstance(label, int | np.integer):
         label = machine.label_index(label)
+    label = int(label)
+    cacheable = machine.is_constant and hasattr(configs, "cached_outcomes")
+    if cacheable:
+        hit = configs.cached_outcomes((label, exclude_terminal))
+        if hit is not None:
+            return hit
+    size_before = len(configs)
     ids = configs.live_ids() if exclude_terminal else np.arange(len(configs), dtype=np.int64)
     states = configs.states[ids]
     counters = configs.counters[ids]
-    ns, nc, r, term = machine.step_batch(states, counters, int(label), features)
+    ns, nc, r, term = machine.step_batch(states, counters, label, features)
     next_ids = configs.ids_of(ns, nc)
-    return Outcomes(ids, states, counters, ns, nc, next_ids, r, term)
+    out = Outcomes(ids, states, counters, ns, nc, next_ids, r, term)
+    if cacheable:
+        for arr in (ids, states, counters, ns, nc, next_ids, r, term):
+            arr.setflags(write=False)  # shared by every later call with this label
+        configs.store_outcomes((label, exclude_terminal), out, size_before)
+    return out
 
 
 __all__ = [

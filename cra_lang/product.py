@@ -133,6 +133,7 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._label_cache: dict[frozenset, int] = {}
         self._terminal = machine.terminal.tolist()
         self._features_needed = bool(reward_features(machine))
+        self._part_cache: dict[int, tuple] = {}
 
         ground_space = env.observation_space
         if isinstance(ground_space, spaces.Discrete):
@@ -210,6 +211,44 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 out[self._c_off:] /= self.counter_scale
         return out
 
+    def machine_part(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
+        """The machine columns of flat observations: one-hot state, then (scaled) counters."""
+        states = np.asarray(states, dtype=np.int64)
+        n = states.shape[0]
+        out = np.zeros((n, self.obs_dim - self._g_dim), dtype=np.float32)
+        out[np.arange(n), states] = 1.0
+        if self.machine.num_counters:
+            out[:, self._c_off - self._g_dim:] = self._scaled(
+                np.asarray(counters).reshape(n, self.machine.num_counters))
+        return out
+
+    def _with_ground(self, ground_obs: Any, part: np.ndarray) -> np.ndarray:
+        """Flat observations: ground columns from `ground_obs` (one, or one per row) + `part`."""
+        return self._fill_ground(self._template(part), ground_obs)
+
+    def _template(self, part: np.ndarray) -> np.ndarray:
+        """Flat observations with zero ground columns and the given machine columns."""
+        out = np.zeros((part.shape[0], self.obs_dim), dtype=np.float32)
+        out[:, self._g_dim:] = part
+        return out
+
+    def _fill_ground(self, out: np.ndarray, ground_obs: Any) -> np.ndarray:
+        """Write the ground columns into `out`, whose ground columns are zero."""
+        if self._g_discrete:
+            if isinstance(ground_obs, int | np.integer):
+                out[:, int(ground_obs) - self._g_start] = 1.0
+                return out
+            g = np.asarray(ground_obs, dtype=np.int64) - self._g_start
+            if g.ndim == 0:
+                out[:, int(g)] = 1.0
+            else:
+                out[np.arange(out.shape[0]), g] = 1.0
+        else:
+            g = np.asarray(ground_obs, dtype=np.float32)
+            n = out.shape[0]
+            out[:, :self._g_dim] = g.reshape(n if g.size == n * self._g_dim else 1, -1)
+        return out
+
     def encode(self, ground_obs: Any, states: np.ndarray, counters: np.ndarray) -> Any:
         """Product observations for N configurations over one ground observation (or N of them).
 
@@ -224,20 +263,7 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             if g.shape == tuple(ground_shape):
                 g = np.broadcast_to(g, (n, *g.shape)).copy()
             return {"ground": g, "state": states.copy(), "counters": self._scaled(counters)}
-        out = np.zeros((n, self.obs_dim), dtype=np.float32)
-        if self._g_discrete:
-            g = np.asarray(ground_obs, dtype=np.int64) - self._g_start
-            if g.ndim == 0:
-                out[:, int(g)] = 1.0
-            else:
-                out[np.arange(n), g] = 1.0
-        else:
-            g = np.asarray(ground_obs, dtype=np.float32)
-            out[:, :self._g_dim] = g.reshape(n if g.size == n * self._g_dim else 1, -1)
-        out[np.arange(n), self._u_off + states] = 1.0
-        if counters.shape[1]:
-            out[:, self._c_off:] = self._scaled(counters)
-        return out
+        return self._with_ground(ground_obs, self.machine_part(states, counters))
 
     def ground_part(self, obs: Any) -> Any:
         """The ground observation inside a product observation (inverse of the encoding)."""
@@ -245,7 +271,9 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             return obs["ground"]
         g = np.asarray(obs)[..., :self._g_dim]
         if self._g_discrete:
-            return np.argmax(g, axis=-1) + self._g_start
+            if g.ndim == 1:
+                return int(g.argmax()) + self._g_start
+            return g.argmax(axis=-1) + self._g_start
         return g.reshape(*g.shape[:-1], *self.env.observation_space.shape)
 
     # ------------------------------------------------------------------ gymnasium API
@@ -294,12 +322,34 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self.configs.observe(info["machine_state"], info["counters"])
         out = counterfactual_outcomes(self.machine, self.configs, label, feats)
         g, g_next = self.ground_part(obs), self.ground_part(next_obs)
-        o = self.encode(g, out.states, out.counters)
-        o_next = self.encode(g_next, out.next_states, out.next_counters)
+        if self.dict_obs:
+            o = self.encode(g, out.states, out.counters)
+            o_next = self.encode(g_next, out.next_states, out.next_counters)
+        else:
+            src, dst = self._templates(out)
+            o, o_next = self._fill_ground(src.copy(), g), self._fill_ground(dst.copy(), g_next)
         n = len(out)
-        actions = np.repeat(np.asarray(action)[None], n, axis=0)
-        terminal = out.terminal | bool(info.get("ground_terminated", False))
-        return o, actions, out.rewards, o_next, terminal
+        if isinstance(action, int | np.integer):
+            actions = np.full(n, action)
+        else:
+            actions = np.repeat(np.asarray(action)[None], n, axis=0)
+        ground_end = bool(info.get("ground_terminated"))
+        terminal = np.ones(n, dtype=bool) if ground_end else out.terminal.copy()
+        return o, actions, out.rewards.copy(), o_next, terminal
+
+    def _templates(self, out) -> tuple[np.ndarray, np.ndarray]:
+        """Flat observations of an Outcomes' sources and successors with zero ground columns;
+        kept while `counterfactual_outcomes` keeps reusing the same (cached) Outcomes."""
+        hit = self._part_cache.get(id(out))
+        if hit is not None and hit[0] is out:
+            return hit[1], hit[2]
+        parts = (self._template(self.machine_part(out.states, out.counters)),
+                 self._template(self.machine_part(out.next_states, out.next_counters)))
+        if not out.rewards.flags.writeable:  # cached by counterfactual_outcomes: reused
+            if len(self._part_cache) > 4 * self.machine.num_labels:
+                self._part_cache.clear()
+            self._part_cache[id(out)] = (out, *parts)
+        return parts
 
 
 __all__ = ["CRAEnv", "ProductError", "as_machine", "check_compatible", "reward_features"]
