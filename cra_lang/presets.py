@@ -28,6 +28,7 @@ class Hyper:
     r_minus: float = -1.0
     shaping_gamma: float | None = None  # None: the learning γ
     trap_penalty: float = -1.0  # RS-CRA trap-state reward p
+    rm_horizon: int | None = None  # emulating-RM horizon (None: the spec's horizon)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

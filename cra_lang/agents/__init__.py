@@ -68,11 +68,12 @@ def _tabular(name: str, description: str, *, hierarchical: bool, counterfactual:
         from cra_lang.agents.shaping import emulating_machine, potential
         from cra_lang.agents.tabular import EpsilonSchedule
 
-        machine = emulating_machine(task, task.horizon) if emulating else task
+        machine = emulating_machine(task, hyper.rm_horizon or task.horizon) if emulating else task
         pot = None
         if shaping is not None:
             machine, pot = potential(shaping, machine, hyper.shaping_gamma or hyper.gamma,
-                                     hyper.omega, hyper.trap_penalty)
+                                     hyper.omega, hyper.trap_penalty,
+                                     hyper.rm_horizon or task.horizon)
         eps = EpsilonSchedule(hyper.eps_start, hyper.eps_end,
                               int(hyper.eps_decay_fraction * total_steps))
         n_obs, n_act = int(env.observation_space.n), int(env.action_space.n)

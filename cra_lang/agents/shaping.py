@@ -30,18 +30,41 @@ def emulating_machine(machine: Machine, horizon: int | None) -> Machine:
     """The emulating reward machine of `machine` (itself when it has no counters)."""
     if machine.num_counters == 0:
         return machine
-    mod = _analysis("emulating")
-    return mod.emulating_rm(machine, horizon)
+    mod = _analysis("emulating_rm")
+    if horizon is None:
+        raise ValueError(f"machine {machine.name!r} declares no horizon, which its emulating "
+                         f"reward machine needs (set rm_horizon)")
+    try:
+        return mod.emulate(machine, int(horizon)).machine()
+    except mod.TooLarge as err:
+        raise MissingAnalysis(f"the emulating reward machine of {machine.name!r} is too large "
+                              f"({err}); set a smaller rm_horizon") from None
 
 
 def potential(kind: str, machine: Machine, gamma: float, omega: float,
-              trap_penalty: float) -> tuple[Machine, Any]:
-    """(machine to learn on, potential with a vectorised `phi(states, counters)`)."""
+              trap_penalty: float, horizon: int | None) -> tuple[Machine, Any]:
+    """(machine to learn on, potential with a vectorised `phi(states, counters)`).
+
+    "automated": Algorithm 7 (Φ = -V*) on the machine if it has no counters, else on its
+    emulating RM.  "rs-cra": learn on the trap-state CRA (Definition 4), whose failing
+    transitions lead to a non-terminal trap, with the RS-CRA potential (Section 6.3.1).
+    """
+    mod = _analysis("potentials")
     if kind == "automated":
-        mod = _analysis("potentials")
-        return machine, mod.automated_potential(machine, gamma)
+        if machine.num_counters == 0:
+            return machine, mod.value_iteration_potential(machine, gamma)
+        return machine, mod.emulating_rm_value_potential(machine, _horizon(machine, horizon),
+                                                         gamma)
     if kind == "rs-cra":
-        mod = _analysis("potentials")
-        trap = mod.trap_state_machine(machine, penalty=trap_penalty)
-        return trap, mod.rs_cra_potential(trap, omega=omega)
+        trap = _analysis("trap_state").trap_state_machine(machine, trap_penalty)
+        pot = mod.rs_cra_potential(machine, _horizon(machine, horizon), trap_penalty, omega)
+        return trap, pot
     raise ValueError(f"unknown shaping {kind!r}")
+
+
+def _horizon(machine: Machine, horizon: int | None) -> int:
+    h = horizon or machine.horizon
+    if h is None:
+        raise ValueError(f"machine {machine.name!r} declares no horizon, which shaping "
+                         f"potentials need (set rm_horizon)")
+    return int(h)

@@ -29,6 +29,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-episodes", type=int, default=None, help="greedy episodes per eval")
     p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="environment constructor argument (int, float, or string)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                   help="override a hyperparameter of every algorithm (e.g. lr=0.1)")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
     p.add_argument("--ray-address", default=None, help="join this Ray cluster")
@@ -85,6 +87,14 @@ def run(args: argparse.Namespace) -> int:
                 raise
     except KeyError as err:
         return _error(str(err).strip("'\""))
+    for item in args.overrides:
+        key, sep, val = item.partition("=")
+        if not sep or key not in next(iter(hypers.values()), {}):
+            known = ", ".join(next(iter(hypers.values()), {}))
+            return _error(f"--set {item!r}: not KEY=VALUE with a known hyperparameter "
+                          f"({known})")
+        for h in hypers.values():
+            h[key] = None if val == "none" else _value(val)
     config = ExperimentConfig(
         spec_path=str(spec), spec_text=spec.read_text(encoding="utf-8"), env_id=args.env,
         algos=tuple(algos), preset=preset.name, hypers=hypers,

@@ -1,0 +1,59 @@
+"""Every registered tabular algorithm must learn the corridor task, not merely run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cra_lang.agents import ALGORITHMS, get_algorithm
+from cra_lang.agents.shaping import MissingAnalysis
+from cra_lang.presets import Hyper
+from cra_lang.runner import ExperimentConfig, train_run
+from tests.agents.corridor import ENV_ID, SPEC
+
+HYPER = Hyper(gamma=0.9, lr=0.5, eps_start=0.3, eps_end=0.3, eps_decay_fraction=0.0)
+
+
+def config(algo: str, steps: int = 3000, **kw) -> ExperimentConfig:
+    return ExperimentConfig("corridor.cra", SPEC, ENV_ID, (algo,), "test",
+                            {algo: HYPER.to_dict() | kw}, steps, 1, eval_every=500,
+                            eval_episodes=4)
+
+
+@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
+def test_algorithm_learns_corridor(algo):
+    try:
+        curve = train_run(config(algo), algo, seed=3)
+    except MissingAnalysis as err:
+        pytest.skip(str(err))
+    assert curve["success"][0] < 1.0 or curve["eval_length"][0] > 6  # not solved by luck
+    assert curve["final_success"] == 1.0
+    assert curve["eval_success_length"][-1] == 6  # the shortest a-then-g path
+    assert curve["steps_to_solve"] is not None
+
+
+def test_counterfactual_updates_every_seen_configuration():
+    curve = train_run(config("cql"), "cql", seed=1)
+    ql = train_run(config("ql"), "ql", seed=1)
+    assert ql["agent"]["updates"] == 3000
+    # u0, u1 and the terminal(s): more than one update per step once u1 has been seen
+    assert curve["agent"]["updates"] > 1.5 * 3000
+
+
+def test_reserved_deep_names_say_what_they_need():
+    with pytest.raises(KeyError, match="deep extra"):
+        get_algorithm("dqn")
+    with pytest.raises(KeyError, match="unknown algorithm"):
+        get_algorithm("sarsa")
+
+
+def test_greedy_evaluation_does_not_change_the_learner():
+    from cra_lang.evaluation import evaluate
+    from cra_lang.runner import load_task, make_env
+
+    task = load_task(SPEC, "corridor.cra")
+    env = make_env(ENV_ID, {})
+    agent = get_algorithm("cql").factory(task, env, HYPER, np.random.default_rng(0), 100)
+    before = agent.q.data.copy(), len(agent.configs)
+    evaluate(agent, task, make_env(ENV_ID, {}), range(3))
+    assert np.array_equal(before[0], agent.q.data) and before[1] == len(agent.configs)
