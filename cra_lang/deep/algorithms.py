@@ -243,18 +243,26 @@ class Curve:
         return asdict(self)
 
 
+def machine_of(env: gym.Env) -> Machine:
+    """The machine of a CRAEnv, or of the CRAEnv inside a wrapper."""
+    while not isinstance(env, CRAEnv):
+        env = env.env
+    return env.machine
+
+
 def greedy_episodes(policy: Callable[[np.ndarray], int], env: CRAEnv, episodes: int,
                     seed: int) -> tuple[float, float]:
     """Mean undiscounted machine return and acceptance rate over greedy episodes."""
     total, wins = 0.0, 0
+    accepting = machine_of(env).accepting
     for ep in range(episodes):
-        obs, _ = env.reset(seed=seed + ep)
+        obs, info = env.reset(seed=seed + ep)
         done = False
         while not done:
-            obs, r, term, trunc, _ = env.step(policy(obs))
+            obs, r, term, trunc, info = env.step(policy(obs))
             total += r
             done = term or trunc
-        wins += bool(env.machine.accepting[env.state])
+        wins += bool(accepting[info["machine_state"]])
     return total / episodes, wins / episodes
 
 
@@ -330,9 +338,11 @@ def train_deep(algo: str, spec: str | Path | Machine, env_id: str, steps: int, s
     if a.hierarchical:
         from cra_lang.deep.hierarchical import build_hierarchical
 
-        model, evaluate = build_hierarchical(a, machine, env_id, p, seed, steps, env_kwargs)
+        model, evaluate, extra = build_hierarchical(a, machine, env_id, p, seed, steps,
+                                                    env_kwargs)
     else:
         model, gen_env = build_dqn(a, machine, env_id, p, seed, steps, n_envs, env_kwargs)
+        extra = []
         eval_env = make_product(env_id, machine, env_kwargs=env_kwargs,
                                 scale=gen_env.counter_scale)
 
@@ -345,7 +355,10 @@ def train_deep(algo: str, spec: str | Path | Machine, env_id: str, steps: int, s
     model.set_logger(configure_logger(out))
     record: list[tuple[int, float, float]] = [(0, *evaluate())]
     t0 = time.perf_counter()
-    model.learn(steps, callback=_eval_callback(evaluate, p.eval_every, record))
+    from stable_baselines3.common.callbacks import CallbackList
+
+    model.learn(steps, callback=CallbackList(
+        [*extra, _eval_callback(evaluate, p.eval_every, record)]))
     wall = time.perf_counter() - t0
     if record[-1][0] < model.num_timesteps:
         record.append((model.num_timesteps, *evaluate()))

@@ -59,7 +59,7 @@ A3_SPARSE = Preset("a3-sparse")
 A4_DENSE = Preset("a4-dense")
 SMOKE = Preset("smoke", learning_starts=200, learning_rate=1e-3, exploration_fraction=0.3,
                exploration_final_eps=0.05, buffer_size=50_000, target_update_interval=250,
-               train_freq=1, beta=2, eval_every=500, eval_episodes=10)
+               train_freq=2, beta=2, eval_every=400, eval_episodes=10)
 
 PRESETS: dict[str, Preset] = {p.name: p for p in (A3_SPARSE, A4_DENSE, SMOKE)}
 
