@@ -137,3 +137,17 @@ def test_machine_without_horizon_needs_one():
             ReachableConfigurations(m)
     else:
         assert len(ReachableConfigurations(m)) > 0
+
+
+def test_constant_reward_outcomes_are_cached_until_the_set_grows():
+    m = _spec(ANBCN)
+    configs = ReachableConfigurations(m, 8)
+    a = counterfactual_outcomes(m, configs, 0)
+    assert counterfactual_outcomes(m, configs, 0) is a
+    assert not a.rewards.flags.writeable and not a.next_states.flags.writeable
+    seen = SeenConfigurations(m)
+    label_a = m.label_index({"A"})
+    first = counterfactual_outcomes(m, seen, label_a)  # adds n = 1: the set grew
+    second = counterfactual_outcomes(m, seen, label_a)
+    assert second is not first and len(second) == len(first) + 1
+    _check_against_scalar(m, seen, second, label_a)
