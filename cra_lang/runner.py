@@ -140,6 +140,19 @@ def validate(config: ExperimentConfig) -> None:
     if not hasattr(env.observation_space, "n"):
         raise ExperimentError(f"{config.env_id} has a continuous observation space; the "
                               f"tabular algorithms need a Discrete one")
+    from cra_lang.presets import Hyper
+
+    for algo in config.algos:  # build each agent once: emulating RMs, potentials, memory
+        try:
+            Hyper(**config.hypers[algo])
+            get_algorithm(algo).factory(task, env, Hyper(**config.hypers[algo]),
+                                        np.random.default_rng(0), config.steps)
+        except (RuntimeError, ValueError, TypeError, MemoryError) as err:
+            raise ExperimentError(f"{algo}: {err}") from None
+        except Exception as err:  # analysis.TooLarge and friends
+            if type(err).__name__ in ("TooLarge", "NoGoal"):
+                raise ExperimentError(f"{algo}: {err}") from None
+            raise
 
 
 def atomic_write_json(path: Path, data: Any) -> None:
@@ -204,7 +217,8 @@ def train_run(config: ExperimentConfig, algo: str, seed: int,
         curve["success"].append(res.success)
         curve["eval_return"].append(res.ret)
         curve["eval_length"].append(res.length)
-        curve["eval_success_length"].append(res.success_length)
+        curve["eval_success_length"].append(
+            None if np.isnan(res.success_length) else res.success_length)
         curve["train_return"].append(float(np.mean(ep_returns)) if ep_returns else None)
         curve["train_success"].append(float(np.mean(ep_success)) if ep_success else None)
         curve["episodes"].append(n_episodes)

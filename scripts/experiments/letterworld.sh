@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${1:-20}
 ALGOS=${2:-ql,cql,crm,hcra,hrm,cql+rs,crm+rs,hcra+rs,hrm+rs}
-OUT=docs/results/letterworld
+OUT=${3:-docs/results/letterworld}
 .venv/bin/cra train specs/letterworld/anbcn.cra --env LetterWorld-v0 --algo "$ALGOS" \
   --preset thesis-letterworld --steps 100000 --seeds "$SEEDS" --workers 2 --quiet \
   --out "$OUT" --resume
