@@ -1,0 +1,64 @@
+"""`cra diff A.cra B.cra --horizon H`: are two specs the same reward function up to H steps?
+
+Exit 0 when every label trace of length ≤ H gives the same rewards and terminations, 1 when not
+(a shortest differing trace is printed, in `cra simulate --trace` tokens), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+HELP = "compare two specs on every label trace up to a horizon"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("a", metavar="A.cra")
+    p.add_argument("b", metavar="B.cra")
+    p.add_argument("--horizon", type=int, default=None,
+                   help="trace length H (default: the smaller declared horizon)")
+    p.add_argument("--json", action="store_true")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from cra_lang.analysis.equivalence import AlphabetMismatch, compare
+    from cra_lang.api import load_machine
+
+    a, b = load_machine(Path(args.a)), load_machine(Path(args.b))
+    horizon = args.horizon
+    if horizon is None:
+        declared = [h for h in (a.horizon, b.horizon) if h is not None]
+        if not declared:
+            print("error: neither spec declares a `horizon`; pass --horizon H", file=sys.stderr)
+            return 2
+        horizon = min(declared)
+    if horizon <= 0:
+        print("error: the horizon must be a positive number of steps", file=sys.stderr)
+        return 2
+    try:
+        result = compare(a, b, horizon)
+    except AlphabetMismatch as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    d = result.difference
+    if args.json:
+        print(json.dumps({
+            "equivalent": d is None, "horizon": horizon, "notes": list(result.notes),
+            "labels_compared": result.labels_compared, "pairs_explored": result.pairs_explored,
+            "difference": None if d is None else {
+                "trace": " ".join(d.trace), "step": d.step, "reward": list(d.reward),
+                "terminal": list(d.terminal), "state": list(d.state)},
+        }, indent=2))
+    else:
+        for note in result.notes:
+            print(f"note: {note}", file=sys.stderr)
+        if d is None:
+            print(f"{args.a} and {args.b}: same rewards and terminations on every trace of "
+                  f"length ≤ {horizon} ({result.pairs_explored:,} configuration pairs)")
+        else:
+            print(f"{args.a} and {args.b} {d.describe()}")
+            print(f"  cra simulate {args.a} --trace '{' '.join(d.trace)}'")
+    return 0 if d is None else 1

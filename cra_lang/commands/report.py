@@ -1,0 +1,46 @@
+"""`cra report FILE --horizons 10:200:10 --out DIR`: complexity vs horizon (Figures 4.6-4.7)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "write a complexity report (markdown, JSON, plots) over a sweep of horizons"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--horizons", required=True, help="START:STOP:STEP (stop included) or a,b,c")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--max-states", type=int, default=None,
+                   help="largest emulating RM to materialise (default 2,000,000)")
+    p.add_argument("--no-code", action="store_true", help="skip radon cyclomatic complexity")
+
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from cra_lang.analysis.emulating_rm import DEFAULT_MAX_STATES
+    from cra_lang.analysis.report import parse_horizons, sweep, write_report
+    from cra_lang.analysis.summary import AnalysisError
+    from cra_lang.api import load_machine
+
+    try:
+        horizons = parse_horizons(args.horizons)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    m = load_machine(Path(args.file))
+    max_states = args.max_states or DEFAULT_MAX_STATES
+    try:
+        rows = sweep(m, horizons, max_states, code=not args.no_code)
+    except AnalysisError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2 if "horizon" in str(err) else 1
+    command = (f"cra report {args.file} --horizons {args.horizons} --out {args.out}"
+               + (f" --max-states {args.max_states}" if args.max_states else "")
+               + (" --no-code" if args.no_code else ""))
+    files = write_report(m, rows, Path(args.out), command)
+    for f in files:
+        print(f"wrote {f}")
+    return 0
