@@ -179,13 +179,13 @@ class Shaped:
         return o, a, r + self.gamma * phi2 - self.phi(s, c), o_next, term
 
 
-def potential(machine: Machine, gamma: float, omega: float):
-    """The RS-CRA potential Φ(states, counters) from `cra_lang.analysis.potentials`."""
-    try:
-        from cra_lang.analysis import potentials
-    except ImportError as e:  # pragma: no cover - depends on the analysis package landing
-        raise RuntimeError("+RS algorithms need cra_lang.analysis.potentials") from e
-    return potentials.rs_cra_potential(machine, gamma=gamma, omega=omega)
+def potential(machine: Machine, omega: float) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The RS-CRA potential Φ(states, counters) of Section 6.3.1 (`cra_lang.analysis`)."""
+    from cra_lang.analysis.potentials import rs_cra_potential
+
+    if machine.horizon is None:
+        raise ValueError(f"+RS needs a horizon; spec {machine.name!r} declares none")
+    return rs_cra_potential(machine, machine.horizon, omega=omega).phi
 
 
 def make_generator(algo: DeepAlgo, env: CRAEnv, preset: Preset) -> Generator | None:
@@ -196,7 +196,7 @@ def make_generator(algo: DeepAlgo, env: CRAEnv, preset: Preset) -> Generator | N
     else:
         gen = env.counterfactual_experience
     if algo.shaping:
-        phi = potential(env.machine, preset.gamma, preset.omega)
+        phi = potential(env.machine, preset.omega)
         gen = Shaped(gen, phi, preset.gamma, Decoder.of(env), env.machine.terminal)
     return gen
 

@@ -1,0 +1,37 @@
+"""Every deep algorithm learns a trivial counting task (press A three times, then B) quickly."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from cra_lang import load_machine
+from cra_lang.deep.algorithms import ALGORITHMS, get_algo, train_deep
+from cra_lang.deep.presets import get_preset
+from tests.deep import toy
+
+STEPS = 1600
+
+
+@pytest.fixture(scope="module")
+def machine():
+    return load_machine(toy.SPEC)
+
+
+@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
+def test_learns_the_counting_task(algo, machine, tmp_path):
+    curve = train_deep(algo, machine, toy.ENV_ID, STEPS, 0, tmp_path, get_preset("smoke"))
+    assert curve.steps[0] == 0 and curve.steps[-1] >= STEPS
+    # success needs the counter: the greedy policy must press A exactly three times
+    assert curve.success[-1] >= 0.9, curve
+    assert np.mean(curve.returns[-2:]) > curve.returns[0]
+    assert (tmp_path / "curve.csv").read_text().startswith("step,return,success")
+
+
+def test_registry_parameters():
+    assert get_algo("cdqn").beta and not get_algo("crm-dqn").beta
+    assert get_algo("cdqn+rs").shaping and get_algo("hcra-dqn").hierarchical
+    with pytest.raises(ValueError, match="unknown deep algorithm"):
+        get_algo("ppo")
