@@ -72,6 +72,9 @@ def run(args: argparse.Namespace) -> int:
             if rm is None:
                 return _err(f"the emulating RM has more than {max_states:,} states; raise "
                             f"--max-states or lower --horizon to export it")
+            if not info.get("accepting_reachable_within_horizon"):
+                return _err(f"no accepting terminal is reachable within {horizon} steps, so "
+                            f"the emulating RM would have no accepting state; raise --horizon")
             _export_rm(rm, args.emulate_rm)
             written.append(args.emulate_rm)
         if args.trap_state:
