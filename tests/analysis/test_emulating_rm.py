@@ -87,7 +87,7 @@ def test_theorems_6_and_7_on_every_shipped_spec(path):
     if k:
         assert s > cra.num_states  # Theorem 6
     else:
-        assert s == cra.num_states == rm.num_states or rm.num_states <= s
+        assert s == cra.num_states  # (Γ + 1)^0 = 1: an RM is its own emulating RM
     assert t >= cra_transitions(cra)  # Theorem 7
     # the materialised RM lives inside the product the proof counts (counters in [-Γ, Γ])
     assert rm.num_states <= cra.num_states * (2 * gamma + 1) ** k
