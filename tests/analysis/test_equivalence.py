@@ -39,12 +39,14 @@ def test_reward_change_is_found_with_a_shortest_trace():
 
 
 def test_a_late_difference_needs_a_long_enough_horizon():
-    b = _variant("u0 -> u0   on A                         do n += 1",
-                 "u0 -> u0 on A and n != 5 do n += 1\nu0 -> fail on A and n == 5")
-    assert compare(machine(ANBCN), b, 5).difference is None
-    d = compare(machine(ANBCN), b, 6).difference
-    assert d is not None and d.step == 6 and d.trace == ("A",) * 6
-    assert d.terminal == (False, True)
+    # C is no longer a failure in u0: first visible at step 1; a failure on A after B only
+    # after A B (step 3 at the earliest: B needs n != 0)
+    b = _variant("u1 -> fail on (A or B) and n != 0", "u1 -> fail on B and n != 0\n"
+                 "u1 -> u1 on A and n != 0")
+    assert compare(machine(ANBCN), b, 2).difference is None
+    d = compare(machine(ANBCN), b, 3).difference
+    assert d is not None and d.step == 3 and d.trace == ("A", "B", "A")
+    assert d.terminal == (True, False)
 
 
 def test_different_propositions_are_refused():
