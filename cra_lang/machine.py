@@ -75,6 +75,7 @@ class Machine:
                             for d in self.delta.reshape(n_cells, k).tolist()],
             "_const_list": [r.constant if r.is_constant else None for r in self.rewards],
             "_shape": (n_labels, n_pats),
+            "_is_constant": all(r.is_constant for r in self.rewards),
         }
         for key, value in cache.items():
             object.__setattr__(self, key, value)
@@ -147,7 +148,7 @@ class Machine:
     @property
     def is_constant(self) -> bool:
         """True for a CCRA (Definition 2): every reward is a constant."""
-        return all(r.is_constant for r in self.rewards)
+        return self._is_constant
 
     def state_index(self, name: str) -> int:
         try:

@@ -124,9 +124,12 @@ class QLearning:
             if self.potential is not None:
                 rew = rew + self._bonus(o.states, o.counters, o.next_states, o.next_counters,
                                         o.terminal)
-            boot = np.where(nxt >= 0, q[np.maximum(nxt, 0), next_obs].max(axis=-1), p.q_init)
-            cont = ~(done | terminated)
-            target = rew + p.gamma * np.where(cont, boot, 0.0)
+            if nxt.size and nxt.min() >= 0:  # the common case: every successor has a row
+                boot = q[nxt, next_obs].max(axis=-1)
+            else:
+                boot = np.where(nxt >= 0, q[np.maximum(nxt, 0), next_obs].max(axis=-1),
+                                p.q_init)
+            target = rew if terminated else rew + p.gamma * np.where(done, 0.0, boot)
             cur = q[ids, obs, action]
             q[ids, obs, action] = cur + p.lr * (target - cur)
             self.flux += float(rew.sum())
