@@ -77,16 +77,33 @@ def counter_scale(machine: Machine, configs) -> float:
     return float(max(1, c.max())) if c.size else 1.0
 
 
+def configuration_set(machine: Machine):
+    """The reachable configurations within the horizon, else (too many) the growing seen set.
+
+    The search runs on a copy with zero rewards: `reachable` steps with `step_batch`, which
+    scores reward terms and would need features it has no use for.
+    """
+    from dataclasses import replace
+
+    from cra_lang.counterfactual import ReachableConfigurations, SeenConfigurations
+    from cra_lang.rewards import ZERO
+
+    if machine.horizon is None:
+        return SeenConfigurations(machine)
+    try:
+        return ReachableConfigurations(replace(machine, rewards=(ZERO,) * len(machine.rewards)))
+    except ValueError:
+        return SeenConfigurations(machine)
+
+
 def make_product(env_id: str, machine: Machine, seed: int | None = None,
                  env_kwargs: dict[str, Any] | None = None, scale: float | None = None
                  ) -> CRAEnv:
     import cra_lang.envs  # noqa: F401 - registers the environments
 
     ground = gym.make(env_id, **(env_kwargs or {}))
-    try:
-        env = CRAEnv(ground, machine, configurations="reachable", counter_scale=scale)
-    except ValueError:  # too many reachable configurations: the growing set of seen ones
-        env = CRAEnv(ground, machine, configurations="seen", counter_scale=scale)
+    env = CRAEnv(ground, machine, configurations=configuration_set(machine),
+                 counter_scale=scale)
     if seed is not None:
         env.reset(seed=seed)
         env.action_space.seed(seed)
@@ -236,8 +253,9 @@ class Curve:
     steps: tuple[int, ...]
     returns: tuple[float, ...]
     success: tuple[float, ...]
-    wall_s: float
-    env_steps_per_s: float
+    progress: tuple[float, ...]
+    wall_s: float  # training wall time, evaluations included
+    env_steps_per_s: float  # evaluations excluded
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
@@ -250,23 +268,33 @@ def machine_of(env: gym.Env) -> Machine:
     return env.machine
 
 
-def greedy_episodes(policy: Callable[[np.ndarray], int], env: CRAEnv, episodes: int,
-                    seed: int) -> tuple[float, float]:
-    """Mean undiscounted machine return and acceptance rate over greedy episodes."""
-    total, wins = 0.0, 0
-    accepting = machine_of(env).accepting
+def greedy_episodes(policy: Callable[[np.ndarray], int], env: gym.Env, episodes: int,
+                    seed: int) -> tuple[float, float, float]:
+    """Mean machine return, acceptance rate and progress over greedy episodes.
+
+    Progress counts the steps on which the configuration changed to a non-rejecting one (for
+    PuckWorld: tracking steps plus phase changes, 33 at most), so a sparse task that no agent
+    completes yet still shows how far its greedy policy gets.
+    """
+    total, wins, progress = 0.0, 0, 0
+    m = machine_of(env)
     for ep in range(episodes):
         obs, info = env.reset(seed=seed + ep)
+        conf = (info["machine_state"], tuple(info["counters"]))
         done = False
         while not done:
             obs, r, term, trunc, info = env.step(policy(obs))
             total += r
             done = term or trunc
-        wins += bool(accepting[info["machine_state"]])
-    return total / episodes, wins / episodes
+            nxt = (info["machine_state"], tuple(info["counters"]))
+            progress += nxt != conf and not m.rejecting[nxt[0]]
+            conf = nxt
+        wins += bool(m.accepting[conf[0]])
+    return total / episodes, wins / episodes, progress / episodes
 
 
-def _eval_callback(evaluate: Callable[[], tuple[float, float]], every: int, record: list):
+def _eval_callback(evaluate: Callable[[], tuple[float, float, float]], every: int,
+                   record: list):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class Evaluate(BaseCallback):
@@ -274,10 +302,11 @@ def _eval_callback(evaluate: Callable[[], tuple[float, float]], every: int, reco
 
         def _on_step(self) -> bool:
             if self.num_timesteps // every > len(record) - 1:
-                ret, win = evaluate()
-                record.append((self.num_timesteps, ret, win))
+                ret, win, prog = evaluate()
+                record.append((self.num_timesteps, ret, win, prog))
                 self.logger.record("eval/return", ret)
                 self.logger.record("eval/success", win)
+                self.logger.record("eval/progress", prog)
             return True
 
     return Evaluate()
@@ -349,25 +378,33 @@ def train_deep(algo: str, spec: str | Path | Machine, env_id: str, steps: int, s
         def policy(obs: np.ndarray) -> int:
             return int(model.predict(obs, deterministic=True)[0])
 
-        def evaluate() -> tuple[float, float]:
+        def evaluate() -> tuple[float, float, float]:
             return greedy_episodes(policy, eval_env, p.eval_episodes, 10_000 + seed * 100)
 
     model.set_logger(configure_logger(out))
-    record: list[tuple[int, float, float]] = [(0, *evaluate())]
+    eval_s = [0.0]
+
+    def timed() -> tuple[float, float, float]:
+        t = time.perf_counter()
+        result = evaluate()
+        eval_s[0] += time.perf_counter() - t
+        return result
+
+    record: list[tuple[int, float, float, float]] = [(0, *evaluate())]
     t0 = time.perf_counter()
     from stable_baselines3.common.callbacks import CallbackList
 
     model.learn(steps, callback=CallbackList(
-        [*extra, _eval_callback(evaluate, p.eval_every, record)]))
+        [*extra, _eval_callback(timed, p.eval_every, record)]))
     wall = time.perf_counter() - t0
     if record[-1][0] < model.num_timesteps:
         record.append((model.num_timesteps, *evaluate()))
-    curve = Curve(tuple(r[0] for r in record), tuple(r[1] for r in record),
-                  tuple(r[2] for r in record), wall, model.num_timesteps / wall)
+    curve = Curve(*(tuple(r[i] for r in record) for i in range(4)), wall,
+                  model.num_timesteps / max(wall - eval_s[0], 1e-9))
     if out is not None:
         with open(out / "curve.csv", "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["step", "return", "success"])
+            w.writerow(["step", "return", "success", "progress"])
             w.writerows(record)
         meta = {"algo": a.name, "env": env_id, "machine": machine.name, "seed": seed,
                 "steps": steps, "preset": asdict(p), **curve.to_json()}

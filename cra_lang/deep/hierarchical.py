@@ -59,7 +59,11 @@ class OptionSpace:
             counters = np.repeat(m.initial_counters.reshape(1, -1), m.num_states, axis=0)
         n = states.shape[0]
         src_rep = np.repeat(np.arange(n), labels.size)
-        ns, nc, _, _ = m.step_batch(states[src_rep], counters[src_rep], np.tile(labels, n))
+        # the tables, not step_batch: successors only, no features to score rewards with
+        lab = np.tile(labels, n)
+        z = np.asarray(m.zero_pattern(counters[src_rep]), dtype=np.int64)
+        ns = m.next_state[states[src_rep], lab, z]
+        nc = counters[src_rep] + m.delta[states[src_rep], lab, z]
         if over == "configs":
             dst = env.configs.ids_of(ns, nc)
             dst_state = ns
@@ -306,7 +310,7 @@ def build_hierarchical(algo: DeepAlgo, machine: Machine, env_id: str, preset: Pr
     def policy(obs: np.ndarray) -> int:
         return int(model.predict(obs, deterministic=True)[0])
 
-    def evaluate() -> tuple[float, float]:
+    def evaluate() -> tuple[float, float, float]:
         return greedy_episodes(policy, eval_env, preset.eval_episodes, 10_000 + seed * 100)
 
     return model, evaluate, [HighLevel()]

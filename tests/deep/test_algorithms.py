@@ -27,7 +27,7 @@ def test_learns_the_counting_task(algo, machine, tmp_path):
     # success needs the counter: the greedy policy must press A exactly three times
     assert curve.success[-1] >= 0.9, curve
     assert np.mean(curve.returns[-2:]) > curve.returns[0]
-    assert (tmp_path / "curve.csv").read_text().startswith("step,return,success")
+    assert (tmp_path / "curve.csv").read_text().startswith("step,return,success,progress")
 
 
 def test_registry_parameters():
