@@ -1,6 +1,6 @@
 """Benchmark: materialising emulating reward machines (rate and peak memory).
 
-    .venv/bin/python scripts/bench_emulating_rm.py [--horizon 1415] [--repeat 3]
+    .venv/bin/python scripts/bench_emulating_rm.py [--horizon 1415] [--repeat 5]
 
 Times the BFS (`cra_lang.configurations.reachable`, not ours) and the table fill
 (`cra_lang.analysis.emulating_rm.materialise`) separately on OfficeWorld's mail_coffee spec,
@@ -11,6 +11,7 @@ RM states per second and the process's peak resident memory (`resource.getrusage
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import statistics
 import time
@@ -26,7 +27,7 @@ SPEC = Path(__file__).resolve().parents[1] / "specs" / "officeworld" / "mail_cof
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--horizon", type=int, default=1415)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     m = cra_lang.load_machine(SPEC)
     bfs, fill = [], []
@@ -42,9 +43,11 @@ def main() -> None:
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     b, f = statistics.median(bfs), statistics.median(fill)
     print(f"spec {SPEC.name}, H = {args.horizon}: {n:,} RM states, "
-          f"{rm.num_transitions:,} transitions (median of {args.repeat})")
+          f"{rm.num_transitions:,} transitions (median of {args.repeat}; "
+          f"load average {os.getloadavg()[0]:.1f})")
     print(f"  table fill (materialise): {f:.3f} s = {n / f:,.0f} RM states/s "
-          f"({rm.num_transitions / f:,.0f} transitions/s)")
+          f"({rm.num_transitions / f:,.0f} transitions/s); best {min(fill):.3f} s = "
+          f"{n / min(fill):,.0f} RM states/s")
     print(f"  BFS (reachable):          {b:.3f} s")
     print(f"  end to end:               {b + f:.3f} s = {n / (b + f):,.0f} RM states/s")
     print(f"  peak RSS: {peak_mb:,.0f} MiB")

@@ -293,27 +293,42 @@ def emulate(machine: Machine, horizon: int, max_states: int = DEFAULT_MAX_STATES
 def materialise(machine: Machine, horizon: int, reach: Reachable) -> EmulatingRM:
     """Fill the RM tables over a reachable set: per label one table lookup over all configs."""
     n, n_l = len(reach), machine.num_labels
-    next_state = np.empty((n, n_l), dtype=np.int64)
-    reward_id = np.empty((n, n_l), dtype=np.int64)
-    cut = np.zeros((n, n_l), dtype=bool)
-    lookup = _DenseLookup.build(machine, reach) or reach.index.lookup
+    # label-major while filling (contiguous writes), transposed to (N, L) at the end
+    next_state = np.empty((n_l, n), dtype=np.int64)
+    reward_id = np.empty((n_l, n), dtype=np.int64)
+    cut = np.zeros((n_l, n), dtype=bool)
+    dense = _DenseLookup.build(machine, reach)
+    lookup = dense or reach.index.lookup
+    # with the dense box, a successor's address is a per-cell offset plus a per-config base
+    cell = dense.cell_offsets(machine) if dense is not None else None
+    rid_flat = machine.reward_id.reshape(-1)
+    n_z = machine.next_state.shape[2]
     per_chunk = max(1, CHUNK_ROWS // max(n_l, 1))
     for lo in range(0, n, per_chunk):  # chunks bound the temporaries; labels are few
         hi = min(n, lo + per_chunk)
         s, c = reach.states[lo:hi], reach.counters[lo:hi]
         z = zero_pattern(c)
         own = np.arange(lo, hi, dtype=np.int64)
+        row = s * (n_l * n_z) + z
+        base = dense.base(c) if dense is not None else None
         for lab in range(n_l):
-            ns, nc, rid = table_step(machine, s, c, lab, z)
-            ids = lookup(ns, nc)
+            if cell is not None:
+                idx = row + lab * n_z
+                ids = dense.table[cell[idx] + base]
+                rid = rid_flat[idx]
+            else:
+                ns, nc, rid = table_step(machine, s, c, lab, z)
+                ids = lookup(ns, nc)
             outside = ids < 0
             if outside.any():
-                ids[outside] = own[outside]
-                cut[lo:hi, lab] = outside
-            next_state[lo:hi, lab] = ids
-            reward_id[lo:hi, lab] = rid
+                ids = np.where(outside, own, ids)
+                cut[lab, lo:hi] = outside
+            next_state[lab, lo:hi] = ids
+            reward_id[lab, lo:hi] = rid
     return EmulatingRM(machine, horizon, gamma_bound(machine, horizon), reach.states,
-                       reach.counters, reach.depth, reach.index, next_state, reward_id, cut)
+                       reach.counters, reach.depth, reach.index, np.ascontiguousarray(
+                           next_state.T), np.ascontiguousarray(reward_id.T),
+                       np.ascontiguousarray(cut.T))
 
 
 @dataclass(frozen=True)
@@ -330,20 +345,44 @@ class _DenseLookup:
 
     @staticmethod
     def build(machine: Machine, reach: Reachable, factor: int = 16) -> _DenseLookup | None:
+        """The box is padded by the largest |increment|, so every successor's address is in it."""
         n = len(reach)
+        pad = int(np.abs(machine.delta).max()) if machine.delta.size else 0
         if machine.num_counters == 0:
             low = np.zeros(0, dtype=np.int64)
             size = np.zeros(0, dtype=np.int64)
         else:
-            low, high = reach.counters.min(axis=0), reach.counters.max(axis=0)
-            size = high - low + 1
+            low = reach.counters.min(axis=0) - pad
+            size = reach.counters.max(axis=0) + pad - low + 1
         cells = machine.num_states * int(np.prod(size, dtype=object))
         if cells > factor * n + 1024:
             return None
-        table = np.full(cells, -1, dtype=np.int64)
+        table = np.full(cells, -1, dtype=np.int32 if n < 2**31 else np.int64)
         lk = _DenseLookup(low, size, table)
-        table[lk._flat(reach.states, reach.counters)[0]] = np.arange(n, dtype=np.int64)
+        table[lk._flat(reach.states, reach.counters)[0]] = np.arange(n, dtype=table.dtype)
         return lk
+
+    @property
+    def strides(self) -> np.ndarray:
+        k = self.size.shape[0]
+        return np.array([int(np.prod(self.size[j + 1:])) for j in range(k)], dtype=np.int64)
+
+    def base(self, counters: np.ndarray) -> np.ndarray:
+        """Σ_j (c_j - low_j) · stride_j per configuration."""
+        out = np.zeros(counters.shape[0], dtype=np.int64)
+        for j, st in enumerate(self.strides):
+            out += (counters[:, j] - self.low[j]) * st
+        return out
+
+    def cell_offsets(self, machine: Machine) -> np.ndarray:
+        """Per table cell (u, σ, z): next state · box size + Σ_j δ_j · stride_j."""
+        box = int(np.prod(self.size)) if self.size.size else 1
+        off = machine.next_state.reshape(-1) * box
+        k = machine.num_counters
+        d = machine.delta.reshape(-1, k) if k else None
+        for j, st in enumerate(self.strides):
+            off = off + d[:, j] * st
+        return off
 
     def _flat(self, states: np.ndarray, counters: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         flat = states.astype(np.int64, copy=True)
