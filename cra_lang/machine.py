@@ -68,11 +68,6 @@ class Machine:
             "_pow2": (1 << np.arange(k, dtype=np.int64)),
             "_const": np.array([r.constant if r.is_constant else 0.0 for r in self.rewards]),
             "_term_ids": tuple(i for i, r in enumerate(self.rewards) if not r.is_constant),
-            # plain lists make the scalar step several times faster than numpy scalar indexing
-            "_ns_list": self.next_state.reshape(-1).tolist(),
-            "_rid_list": self.reward_id.reshape(-1).tolist(),
-            "_delta_list": [tuple(d) if any(d) else None
-                            for d in self.delta.reshape(n_cells, k).tolist()],
             "_const_list": [r.constant if r.is_constant else None for r in self.rewards],
             "_shape": (n_labels, n_pats),
             "_is_constant": all(r.is_constant for r in self.rewards),
@@ -80,7 +75,16 @@ class Machine:
         for key, value in cache.items():
             object.__setattr__(self, key, value)
         self.terminal.setflags(write=False)
-        object.__setattr__(self, "step", self._make_step())
+
+        # The scalar step's Python lists cost ~15 µs per 1,000 table cells to build, which
+        # matters for million-state emulating RMs that are only ever stepped in batches: build
+        # them on the first scalar step.
+        def first_step(state, counters, label, features=None):
+            fast = self._make_step()
+            object.__setattr__(self, "step", fast)
+            return fast(state, counters, label, features)
+
+        object.__setattr__(self, "step", first_step)
 
     def _make_step(self):
         """Specialised scalar step (a closure over one row list); the profile-driven fast path.
@@ -88,8 +92,9 @@ class Machine:
         One row per table cell holds (next state, delta or None, constant reward or None,
         reward id), so a step is one list index; one-counter machines skip the pattern loop.
         """
+        deltas = [tuple(d) if any(d) else None for d in self._delta.tolist()]
         rows = [(ns, d, self._const_list[rid], rid) for ns, d, rid in
-                zip(self._ns_list, self._delta_list, self._rid_list, strict=True)]
+                zip(self._ns.tolist(), deltas, self._rid.tolist(), strict=True)]
         rewards = self.rewards
         n_labels, n_pats = self._shape
         add = operator.add
@@ -176,29 +181,20 @@ class Machine:
 
         Replaced per instance by the specialised closure of `_make_step`; this is the reference.
         """
-        z = 0
-        for i, c in enumerate(counters):
-            if c:
-                z |= 1 << i
-        n_labels, n_pats = self._shape
-        idx = (state * n_labels + label) * n_pats + z
-        d = self._delta_list[idx]
-        if d is not None:
-            counters = tuple([a + b for a, b in zip(counters, d, strict=True)])
-        rid = self._rid_list[idx]
-        r = self._const_list[rid]
-        if r is None:
-            r = float(self.rewards[rid](features))
-        return self._ns_list[idx], counters, r
+        ns, nc, r, _ = self.step_batch(np.array([state]), np.array([counters]), label,
+                                       features)
+        return int(ns[0]), tuple(int(x) for x in nc[0]), float(r[0])
 
     def step_batch(self, states: np.ndarray, counters: np.ndarray, label: int | np.ndarray,
-                   features: Mapping[str, np.ndarray] | None = None
+                   features: Mapping[str, np.ndarray] | None = None, *,
+                   with_rewards: bool = True
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Outcomes for many configurations in one numpy call.
 
         `states` (N,), `counters` (N, k), `label` a scalar or (N,).  Returns next states (N,),
         next counters (N, k), rewards (N,) and whether the next state is terminal (N,).  This is
         the primitive of counterfactual experience generation (Algorithm 2, lines 9-13).
+        `with_rewards=False` skips the rewards (zeros), for searches that need no features.
         """
         states = np.asarray(states, dtype=np.int64)
         counters = np.asarray(counters, dtype=np.int64).reshape(states.shape[0], -1)
@@ -207,6 +203,8 @@ class Machine:
         idx = (states * n_labels + label) * n_pats + z
         ns = self._ns[idx]
         nc = counters + self._delta[idx]
+        if not with_rewards:
+            return ns, nc, np.zeros(ns.shape, dtype=np.float64), self.terminal[ns]
         rid = self._rid[idx]
         r = self._const[rid]
         for j in self._term_ids:
