@@ -207,13 +207,17 @@ class HierarchicalQ:
         if self.option >= 0:
             ret = self.opt_return + p.gamma ** self.opt_t * r_high
             if nid != self.cid or done or terminated or truncated:
+                qh = self.q_high.data
                 if done or terminated:
                     boot = 0.0
+                elif nid == self.cid:
+                    # truncated while the option still runs: it would have continued (options
+                    # are not interrupted), so bootstrap from *its own* value, not the best
+                    # option's; max here leaks value into options that never terminate
+                    boot = float(qh[self.option, next_obs])
                 else:
-                    opts_next = cfg.options_of[nid] if nid >= 0 else np.empty(0, np.int64)
-                    boot = float(self.q_high.data[opts_next, next_obs].max()) \
-                        if opts_next.size else 0.0
-                qh = self.q_high.data
+                    opts_next = cfg.options_of[nid]
+                    boot = float(qh[opts_next, next_obs].max()) if opts_next.size else 0.0
                 target = ret + p.gamma ** (self.opt_t + 1) * boot
                 qh[self.option, self.opt_obs] += p.lr * (target - qh[self.option, self.opt_obs])
                 self.option = -1
