@@ -328,16 +328,41 @@ def configure_logger(out_dir: Path | None):
     return configure(str(out_dir), formats)
 
 
+def vec_env(factories: list[Callable[[], gym.Env]]):
+    """SB3's DummyVecEnv without the per-step deepcopy of every info dict.
+
+    The product env returns a fresh info dict each step (labels, features, configuration), so
+    the defensive deepcopy SB3 makes is pure cost: a third of the non-learning time of a CDQN
+    step on PuckWorld (scripts/bench_cdqn.py --profile).
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    class SharedInfoVecEnv(DummyVecEnv):
+        def step_wait(self):
+            for i in range(self.num_envs):
+                obs, self.buf_rews[i], term, trunc, self.buf_infos[i] = self.envs[i].step(
+                    self.actions[i])
+                self.buf_dones[i] = term or trunc
+                self.buf_infos[i]["TimeLimit.truncated"] = trunc and not term
+                if self.buf_dones[i]:
+                    self.buf_infos[i]["terminal_observation"] = obs
+                    obs, self.reset_infos[i] = self.envs[i].reset()
+                self._save_obs(i, obs)
+            return (self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones),
+                    list(self.buf_infos))
+
+    return SharedInfoVecEnv(factories)
+
+
 def build_dqn(algo: DeepAlgo, machine: Machine, env_id: str, preset: Preset, seed: int,
               total_steps: int, n_envs: int = 1, env_kwargs: dict[str, Any] | None = None):
     """(SB3 DQN, generator env) for a non-hierarchical algorithm."""
     from stable_baselines3 import DQN
-    from stable_baselines3.common.vec_env import DummyVecEnv
 
     probe = make_product(env_id, machine, env_kwargs=env_kwargs)
     scale = counter_scale(machine, probe.configs)
     gen_env = make_product(env_id, machine, env_kwargs=env_kwargs, scale=scale)
-    venv = DummyVecEnv([lambda i=i: make_product(env_id, machine, seed + 1000 * i, env_kwargs,
+    venv = vec_env([lambda i=i: make_product(env_id, machine, seed + 1000 * i, env_kwargs,
                                                  scale) for i in range(n_envs)])
     venv.seed(seed)
     kw = dqn_kwargs(algo, preset, machine, total_steps, rows_per_step(algo, gen_env))

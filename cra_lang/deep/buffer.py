@@ -91,6 +91,8 @@ class CounterfactualReplayBuffer(ReplayBuffer):
                               np.asarray(c_act).reshape(m, self.action_dim),
                               np.asarray(c_rew, dtype=np.float32).reshape(m),
                               cut, cut & ~term))
+        if len(parts) == 1:
+            return parts[0]
         return tuple(np.concatenate(col) for col in zip(*parts, strict=True))
 
     def add(self, obs: np.ndarray, next_obs: np.ndarray, action: np.ndarray,
@@ -111,15 +113,16 @@ class CounterfactualReplayBuffer(ReplayBuffer):
             obs, next_obs, action, reward, done, timeout = (
                 a[-self.buffer_size:] for a in (obs, next_obs, action, reward, done, timeout))
             m = self.buffer_size
-        idx = (self.pos + np.arange(m)) % self.buffer_size
-        self.observations[idx, 0] = obs
-        self.next_observations[idx, 0] = next_obs
-        self.actions[idx, 0] = action
-        self.rewards[idx, 0] = reward
-        self.dones[idx, 0] = done
+        start, end = self.pos, self.pos + m
+        first = min(end, self.buffer_size) - start  # rows before the ring wraps
+        cols = [(self.observations, obs), (self.next_observations, next_obs),
+                (self.actions, action), (self.rewards, reward), (self.dones, done)]
         if self.handle_timeout_termination:
-            self.timeouts[idx, 0] = timeout
-        end = self.pos + m
+            cols.append((self.timeouts, timeout))
+        for dst, src in cols:  # at most two contiguous slice writes per column
+            dst[start:start + first, 0] = src[:first]
+            if first < m:
+                dst[:m - first, 0] = src[first:]
         if end >= self.buffer_size:
             self.full = True
         self.pos = end % self.buffer_size

@@ -34,6 +34,7 @@ from cra_lang.deep.algorithms import (
     dqn_kwargs,
     greedy_episodes,
     make_product,
+    vec_env,
 )
 from cra_lang.deep.buffer import CounterfactualReplayBuffer, Experience
 from cra_lang.deep.presets import Preset
@@ -271,7 +272,6 @@ def build_hierarchical(algo: DeepAlgo, machine: Machine, env_id: str, preset: Pr
     """(option-level SB3 DQN, greedy evaluator, callbacks that drive the high level)."""
     from stable_baselines3 import DQN
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv
 
     over = "configs" if algo.counterfactuals == "configs" else "states"
     probe = make_product(env_id, machine, env_kwargs=env_kwargs)
@@ -292,7 +292,7 @@ def build_hierarchical(algo: DeepAlgo, machine: Machine, env_id: str, preset: Pr
     eval_env = OptionsEnv(make_product(env_id, machine, None, env_kwargs, scale), options,
                           enc, controller, greedy=True)
     gen = OptionGenerator(gen_env, options, enc, preset.r_plus, preset.r_minus)
-    model = DQN("MlpPolicy", DummyVecEnv([lambda: train_env]), seed=seed, device="cpu",
+    model = DQN("MlpPolicy", vec_env([lambda: train_env]), seed=seed, device="cpu",
                 replay_buffer_class=CounterfactualReplayBuffer,
                 replay_buffer_kwargs={"generator": gen}, **kw)
     controller.model.set_logger(_null_logger())

@@ -136,3 +136,38 @@ def test_sac_uses_the_same_buffer():
     rec, buf = _run(n_envs=2, end=None, algo=SAC, continuous=True, steps=20)
     assert buf.size() == sum(c[3][0].shape[0] for c in rec.calls)
     assert buf.actions.shape[-1] == 1
+
+
+def test_product_generator_rows_per_env_with_machine_terminal_flags():
+    """The real generator (CRAEnv over reachable configurations) through the training vec env."""
+    from cra_lang import load_machine
+    from cra_lang.deep.algorithms import Decoder, build_dqn, get_algo
+    from cra_lang.deep.presets import get_preset
+    from tests.deep import toy
+
+    machine = load_machine(toy.SPEC)
+    model, gen_env = build_dqn(get_algo("cdqn"), machine, toy.ENV_ID,
+                               get_preset("smoke", learning_starts=10_000), 0, 64, n_envs=2)
+    buf = model.replay_buffer
+    calls = []
+
+    def recording(obs, action, next_obs, info, _gen=buf.generator):
+        out = _gen(obs, action, next_obs, info)
+        calls.append(out)
+        return out
+
+    buf.generator = recording
+    model.learn(64)
+    assert len(calls) == model.num_timesteps  # one generator call per env per vec step
+    live = len(gen_env.configs.live_ids())
+    assert all(c[0].shape[0] == live for c in calls)  # the whole reachable live set each time
+    obs, nxt, _, rew, done, timeout = buf.stored()
+    np.testing.assert_array_equal(obs, np.concatenate([c[0] for c in calls]))
+    np.testing.assert_array_equal(rew, np.concatenate([c[2] for c in calls]))
+    states, _ = Decoder.of(gen_env)(nxt)
+    terminal = machine.terminal[states]
+    np.testing.assert_array_equal(terminal, np.concatenate([c[4] for c in calls]))
+    # done where the row's own configuration ends or the 8-step limit cut it; timeouts only there
+    assert set(np.flatnonzero(terminal)) <= set(np.flatnonzero(done))
+    assert not (timeout.astype(bool) & terminal).any()
+    assert rew[terminal & (rew > 0)].size > 0  # some counterfactual row reached `done`
