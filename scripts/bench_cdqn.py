@@ -15,7 +15,7 @@ the debug `print` in reset dropped, observations float32 instead of the example'
 path, and `sample_counter_configurations` widened from [(0, 0, 0)] to 11 configurations so both
 sides generate the same number of counterfactuals).
 
-    .venv/bin/python scripts/bench_cdqn.py --steps 4000 --repeats 2 [--profile]
+    .venv/bin/python scripts/bench_cdqn.py --steps 5000 --repeats 3 [--profile] [--no-learning]
 """
 
 from __future__ import annotations
@@ -223,7 +223,7 @@ def build_ours(steps: int):
     from cra_lang.deep.presets import get_preset
 
     machine = load_machine(ROOT / "specs/puckworld/t1t2t3_sparse.cra")
-    kw = {k: v for k, v in COMMON.items() if k not in ("device", "policy_kwargs")}
+    kw = dict(COMMON)
     preset = get_preset("a3-sparse", beta=4, **{k: kw[k] for k in (
         "learning_rate", "learning_starts", "train_freq", "target_update_interval", "tau",
         "exploration_fraction", "exploration_final_eps")}, batch_size=32, gradient_steps=1)
@@ -265,7 +265,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--profile", action="store_true")
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--no-learning", action="store_true",
+                    help="learning_starts past the run: times everything but the gradient steps")
     args = ap.parse_args(argv)
+    if args.no_learning:
+        COMMON["learning_starts"] = 10**9
     import torch
 
     torch.set_num_threads(1)
@@ -278,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"pycrm    CDQN: {t:.0f} env steps/s  (runs: {', '.join(f'{x:.0f}' for x in theirs)})")
     print(f"ratio: {o / t:.2f}x")
     result = {"steps": args.steps, "repeats": args.repeats, "ours": ours, "pycrm": theirs,
+              "no_learning": args.no_learning,
               "ratio": o / t, "counterfactuals_per_step": COUNTERFACTUALS, **{
                   k: v for k, v in COMMON.items() if k != "policy_kwargs"}}
     if args.profile:
