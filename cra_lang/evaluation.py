@@ -64,6 +64,22 @@ def steps_to_solve(steps, success) -> int | None:
     return int(np.asarray(steps)[first])
 
 
+def steps_to_optimal(steps, success, success_length, optimal: float) -> int | None:
+    """First evaluation from which greedy always succeeds *in `optimal` steps* (Experiment 1).
+
+    `success_length` is the mean length of an evaluation's successful episodes; with success 1
+    and no episode shorter than the optimum, a mean equal to it means every episode was optimal.
+    """
+    s = np.asarray(success, dtype=np.float64)
+    lengths = np.array([np.inf if v is None else v for v in success_length], dtype=np.float64)
+    ok = (s >= 1.0) & (lengths <= optimal + 1e-9)
+    if ok.size == 0 or not ok[-1]:
+        return None
+    failing = np.flatnonzero(~ok)
+    first = 0 if failing.size == 0 else int(failing[-1]) + 1
+    return int(np.asarray(steps)[first])
+
+
 def area_under_curve(steps, success) -> float:
     """Mean success over training (trapezoid area / steps covered), in [0, 1]."""
     x = np.asarray(steps, dtype=np.float64)

@@ -13,6 +13,7 @@ experiment loses only the runs in flight.  A run is a pure function of (config, 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -281,8 +282,32 @@ def run_and_save(config_dict: dict[str, Any], out: str, algo: str, seed: int,
 
 
 # ------------------------------------------------------------------------ experiments
-def prepare_out(config: ExperimentConfig, out: Path, resume: bool) -> None:
-    """Refuse another experiment's directory; write config.json for a new one."""
+EXTENDABLE = ("algos", "seeds", "hypers")  # what --resume may grow in an existing directory
+
+
+def merge_configs(old: ExperimentConfig, new: ExperimentConfig) -> ExperimentConfig:
+    """`old` grown by `new`'s extra algorithms and seeds, or ExperimentError if they differ.
+
+    An algorithm both name must have the same hyperparameters: its finished curves are reused.
+    """
+    a, b = old.identity(), new.identity()
+    diff = sorted(k for k in set(a) | set(b) if k not in EXTENDABLE and a.get(k) != b.get(k))
+    diff += sorted(f"hyperparameters of {algo}" for algo in new.algos
+                   if algo in old.hypers and old.hypers[algo] != new.hypers[algo])
+    if diff:
+        raise ExperimentError(f"differs in: {', '.join(diff)}")
+    algos = old.algos + tuple(x for x in new.algos if x not in old.algos)
+    hypers = {**new.hypers, **old.hypers}
+    return dataclasses.replace(old, algos=algos, hypers=hypers,
+                               seeds=max(old.seeds, new.seeds))
+
+
+def prepare_out(config: ExperimentConfig, out: Path, resume: bool) -> ExperimentConfig:
+    """Refuse another experiment's directory; write config.json; return the directory's config.
+
+    With `resume` an experiment may be extended by more seeds or algorithms (config.json is
+    rewritten to the union); anything else that differs is refused without touching the files.
+    """
     cfg_path = out / "config.json"
     if cfg_path.exists():
         try:
@@ -290,17 +315,21 @@ def prepare_out(config: ExperimentConfig, out: Path, resume: bool) -> None:
         except (ValueError, TypeError, KeyError) as err:
             raise ExperimentError(f"{cfg_path} is not a cra train config ({err}); "
                                   f"choose another --out") from None
-        if old.identity() != config.identity():
-            diff = sorted(k for k, v in config.identity().items() if old.identity().get(k) != v)
-            raise ExperimentError(f"{out} holds another experiment (differs in: "
-                                  f"{', '.join(diff)}); choose another --out")
+        try:
+            merged = merge_configs(old, config)
+        except ExperimentError as err:
+            raise ExperimentError(f"{out} holds another experiment ({err}); "
+                                  f"choose another --out") from None
         if not resume:
             raise ExperimentError(f"{out} already holds this experiment; pass --resume to "
-                                  f"finish it or choose another --out")
-        return
+                                  f"finish or extend it, or choose another --out")
+        if merged.identity() != old.identity():
+            atomic_write_json(cfg_path, merged.to_dict())
+        return merged
     if out.exists() and any(out.iterdir()) and not resume:
         raise ExperimentError(f"{out} exists and is not empty; choose another --out")
     atomic_write_json(cfg_path, config.to_dict())
+    return config
 
 
 def pending_runs(config: ExperimentConfig, out: Path) -> list[tuple[str, int]]:
@@ -313,8 +342,8 @@ def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local
                    ray_address: str | None = None, show_progress: bool = True) -> dict:
     """Run every unfinished (algo, seed); returns the summaries.  Raises KeyboardInterrupt."""
     validate(config)
-    prepare_out(config, out, resume)
-    todo = pending_runs(config, out)
+    merged = prepare_out(config, out, resume)
+    todo = pending_runs(config, out)  # this call's runs; the summary covers the directory
     cfg = config.to_dict()
     if todo:
         if backend == "local":
@@ -323,7 +352,7 @@ def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local
             _run_ray(cfg, out, todo, ray_address, show_progress, config.steps)
         else:
             raise ExperimentError(f"unknown backend {backend!r} (local, ray)")
-    return summarize(config, out)
+    return summarize(merged, out)
 
 
 def _progress_bars(show: bool):

@@ -8,7 +8,7 @@ import os
 import pytest
 
 from cra_lang.cli import main
-from cra_lang.evaluation import area_under_curve, steps_to_solve
+from cra_lang.evaluation import area_under_curve, steps_to_optimal, steps_to_solve
 from cra_lang.runner import ExperimentConfig, atomic_write_json, run_experiment, train_run
 from tests.agents.corridor import ENV_ID, SPEC
 from tests.agents.test_learning import HYPER
@@ -35,6 +35,15 @@ def test_steps_to_solve_and_auc():
     assert steps_to_solve(steps, [0, 1, 1, 1, 0]) is None
     assert steps_to_solve(steps, [1, 1, 1, 1, 1]) == 0
     assert area_under_curve([0, 10], [0.0, 1.0]) == pytest.approx(0.5)
+
+
+def test_steps_to_optimal_needs_success_and_the_optimal_length():
+    steps = [0, 10, 20, 30]
+    # solved from 10, but optimal (length 15) only from 30; None = no successful episode
+    assert steps_to_optimal(steps, [0, 1, 1, 1], [None, 40, 15, 15], 15) == 20
+    assert steps_to_optimal(steps, [0, 1, 1, 1], [None, 15, 16, 15], 15) == 30
+    assert steps_to_optimal(steps, [1, 1, 1, 0.5], [15, 15, 15, 15], 15) is None
+    assert steps_to_optimal(steps, [1, 1, 1, 1], [15, 15, 15, 17], 15) is None
 
 
 def test_run_resume_and_summary(tmp_path):
@@ -91,12 +100,26 @@ def test_another_experiments_directory_is_not_overwritten(tmp_path, capsys):
     assert _train(tmp_path, "--algo", "ql") == 0
     cfg_file = tmp_path / "o" / "config.json"
     before = cfg_file.read_bytes()
-    assert _train(tmp_path, "--algo", "cql", "--resume") == 1
-    assert "another experiment" in capsys.readouterr().err
-    assert cfg_file.read_bytes() == before
+    for extra in (["--steps", "900"], ["--set", "lr=0.3"]):  # steps; ql's hyperparameters
+        assert _train(tmp_path, "--algo", "ql", "--resume", *extra) == 1
+        assert "another experiment" in capsys.readouterr().err
+        assert cfg_file.read_bytes() == before
     assert _train(tmp_path, "--algo", "ql") == 1  # same experiment without --resume
     assert "--resume" in capsys.readouterr().err
     assert _train(tmp_path, "--algo", "ql", "--resume") == 0
+
+
+def test_resume_extends_an_experiment_by_algorithms_and_seeds(tmp_path):
+    assert _train(tmp_path, "--algo", "ql") == 0
+    out = tmp_path / "o"
+    ql_curve = (out / "ql" / "seed_0.json").read_bytes()
+    assert _train(tmp_path, "--algo", "cql", "--seeds", "2", "--resume") == 0
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["algos"] == ["ql", "cql"] and cfg["seeds"] == 2
+    assert (out / "ql" / "seed_0.json").read_bytes() == ql_curve  # reused, not rerun
+    assert not (out / "ql" / "seed_1.json").exists()  # only this call's runs are run
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["ql"]["runs"] == 1 and summary["cql"]["runs"] == 2
 
 
 def test_plot_writes_a_figure(tmp_path):

@@ -1,16 +1,36 @@
 #!/usr/bin/env bash
-# Experiment 1: the four OfficeWorld reward-machine tasks, reward_machines tabular preset.
-# Usage: scripts/experiments/officeworld_rm.sh [SEEDS] [STEPS]  (results in docs/results/officeworld_rm)
+# Experiment 1: the four OfficeWorld reward-machine tasks, reward_machines tabular preset
+# (QL, QL+RS, CRM, CRM+RS, HRM).  Also the published fall-off quirk: the same RMs imported with
+# `cra import-rm --published-fall-off-reward` (falling off the RM pays the reward of the state's
+# transition into a terminal), judged by the same true task (reaching the goal state).
+# Usage: scripts/experiments/officeworld_rm.sh [SEEDS] [STEPS] [QUIRK_SEEDS]
+# Results: docs/results/officeworld_rm/<task>, docs/results/officeworld_rm_quirk/<task>
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${1:-10}
 STEPS=${2:-100000}
-for task in rm_t1_coffee rm_t2_mail rm_t3_coffee_mail rm_t4_patrol; do
-  OUT=docs/results/officeworld_rm/$task
-  .venv/bin/cra train specs/officeworld/$task.cra --env OfficeWorld-v0 \
-    --algo ql,ql+rs,crm,crm+rs,hrm --preset reward-machines --steps "$STEPS" --seeds "$SEEDS" \
-    --eval-every 2000 --eval-episodes 2 --workers 2 --quiet --out "$OUT" --resume
-  .venv/bin/cra plot "$OUT" --out "$OUT/success.png"
-done
+QUIRK_SEEDS=${3:-5}
+ALGOS=ql,ql+rs,crm,crm+rs,hrm
+train() {  # SPEC OUT SEEDS
+  .venv/bin/cra train "$1" --env OfficeWorld-v0 --algo "$ALGOS" --preset reward-machines \
+    --steps "$STEPS" --seeds "$3" --eval-every 1000 --eval-episodes 2 --workers 1 --quiet \
+    --out "$2" --resume
+  .venv/bin/cra plot "$2" --out "$2/success.png"
+}
+mkdir -p docs/results/officeworld_rm docs/results/officeworld_rm_quirk/specs
 .venv/bin/python scripts/experiments/officeworld_optimal.py specs/officeworld/rm_t*.cra \
   > docs/results/officeworld_rm/optimal_lengths.json
+for n in 1 2 3 4; do
+  spec=$(ls specs/officeworld/rm_t${n}_*.cra)
+  task=$(basename "$spec" .cra)
+  train "$spec" "docs/results/officeworld_rm/$task" "$SEEDS"
+done
+for n in 1 2 3 4; do
+  spec=$(ls specs/officeworld/rm_t${n}_*.cra)
+  task=$(basename "$spec" .cra)
+  src=$(sed -n 's/^# Imported from \(.*\)$/\1/p' "$spec" | head -1)  # not always t$n.txt
+  quirk=docs/results/officeworld_rm_quirk/specs/${task}_quirk.cra
+  .venv/bin/cra import-rm "$src" --published-fall-off-reward \
+    --exclusive --propositions abcdefgn --horizon 1000 --name "${task}_quirk" -o "$quirk"
+  train "$quirk" "docs/results/officeworld_rm_quirk/$task" "$QUIRK_SEEDS"
+done
