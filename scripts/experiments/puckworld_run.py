@@ -29,14 +29,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--eval-every", type=int, default=5000)
     ap.add_argument("--eval-episodes", type=int, default=5)
     ap.add_argument("--out", default=str(ROOT / "docs/results/puckworld"))
+    ap.add_argument("--set", nargs="*", default=[], metavar="FIELD=INT",
+                    help="integer preset overrides, e.g. target_update_interval=1000")
     args = ap.parse_args(argv)
+    overrides = {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        try:
+            overrides[key] = int(value)
+        except ValueError:
+            ap.error(f"--set {item!r}: expected FIELD=INT")
 
     from cra_lang.deep.algorithms import train_deep
     from cra_lang.deep.presets import get_preset
 
     spec, preset_name = SPECS[args.spec]
-    preset = get_preset(preset_name, eval_every=args.eval_every,
-                        eval_episodes=args.eval_episodes)
+    try:
+        preset = get_preset(preset_name, eval_every=args.eval_every,
+                            eval_episodes=args.eval_episodes, **overrides)
+    except TypeError as e:
+        ap.error(f"--set: {e}")
     for seed in args.seeds:
         for algo in args.algos:
             out = Path(args.out) / args.spec / algo / f"seed{seed}"
