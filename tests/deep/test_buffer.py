@@ -171,3 +171,35 @@ def test_product_generator_rows_per_env_with_machine_terminal_flags():
     assert set(np.flatnonzero(terminal)) <= set(np.flatnonzero(done))
     assert not (timeout.astype(bool) & terminal).any()
     assert rew[terminal & (rew > 0)].size > 0  # some counterfactual row reached `done`
+
+
+@pytest.mark.parametrize("algo_name", ["SAC", "TD3"])
+def test_continuous_agents_with_a_spec(algo_name):
+    """SAC and TD3 take the same buffer and the product generator on a continuous toy env."""
+    import stable_baselines3
+
+    from cra_lang import load_machine
+    from cra_lang.deep.algorithms import configuration_set
+    from cra_lang.product import CRAEnv
+    from tests.deep import toy
+
+    machine = load_machine(toy.SPEC)
+
+    def make():
+        return CRAEnv(gym.make(toy.CONTINUOUS_ENV_ID), machine,
+                      configurations=configuration_set(machine), counter_scale=3.0)
+
+    gen_env = make()
+    venv = DummyVecEnv([make, make])
+    algo = getattr(stable_baselines3, algo_name)
+    model = algo("MlpPolicy", venv, learning_starts=40, buffer_size=5000, seed=0,
+                 train_freq=4, gradient_steps=1, device="cpu",
+                 replay_buffer_class=CounterfactualReplayBuffer,
+                 replay_buffer_kwargs={"generator": gen_env.counterfactual_experience})
+    model.learn(80)
+    live = len(gen_env.configs.live_ids())
+    buf = model.replay_buffer
+    assert buf.size() == model.num_timesteps * live
+    _, _, act, rew, done, _ = buf.stored()
+    assert act.shape[1] == 1 and np.abs(act).max() <= 1.0
+    assert rew.max() == 1.0 and done.any()  # some counterfactual row reached `done`

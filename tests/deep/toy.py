@@ -57,3 +57,19 @@ class Press(LabelledEnv):
 ENV_ID = "PressToy-v0"
 if ENV_ID not in gym.registry:
     gym.register(id=ENV_ID, entry_point="tests.deep.toy:Press")
+
+
+class PressContinuous(Press):
+    """Continuous actions in [-1, 1]: a > 0 reports A, otherwise B (for SAC/TD3)."""
+
+    def __init__(self, max_steps: int = 8):
+        super().__init__(max_steps)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
+    def step(self, action):
+        return super().step(0 if float(np.asarray(action).reshape(-1)[0]) > 0 else 1)
+
+
+CONTINUOUS_ENV_ID = "PressToyContinuous-v0"
+if CONTINUOUS_ENV_ID not in gym.registry:
+    gym.register(id=CONTINUOUS_ENV_ID, entry_point="tests.deep.toy:PressContinuous")
