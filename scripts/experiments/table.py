@@ -29,7 +29,7 @@ def main() -> int:
     args = ap.parse_args()
     config = ExperimentConfig.from_dict(json.loads((args.dir / "config.json").read_text()))
     head = ["algo", "runs", "solved", "steps to solve (censored)", "solved only",
-            "final success", "AUC", "steps/s"]
+            "final success", "final return", "AUC", "steps/s"]
     if args.optimal is not None:
         head += [f"steps to optimal ({args.optimal:g})", "optimal runs"]
     print("| " + " | ".join(head) + " |")
@@ -46,6 +46,7 @@ def main() -> int:
                fmt(bootstrap_ci([config.steps if s is None else s for s in sts]).to_dict()),
                fmt(bootstrap_ci(solved).to_dict()) if solved else "-",
                fmt(bootstrap_ci([c["final_success"] for c in curves]).to_dict(), 2),
+               fmt(bootstrap_ci([c["eval_return"][-1] for c in curves]).to_dict(), 2),
                fmt(bootstrap_ci([c["auc"] for c in curves]).to_dict(), 3),
                f"{sum(c['steps_per_second'] for c in curves) / len(curves):.0f}"]
         if args.optimal is not None:
