@@ -132,18 +132,38 @@ def validate(config: ExperimentConfig) -> None:
             raise ExperimentError(str(err)) from None
     env = make_env(config.env_id, config.env_kwargs)
     task = load_task(config.spec_text, config.spec_path)
+    deep = [a for a in config.algos if get_algorithm(a).family == "deep"]
+    if deep:
+        import importlib.util
+
+        missing_pkgs = [m for m in ("torch", "stable_baselines3")
+                        if importlib.util.find_spec(m) is None]
+        if missing_pkgs:
+            raise ExperimentError(f"{', '.join(deep)} need(s) the deep extra "
+                                  f"({', '.join(missing_pkgs)} missing): pip install "
+                                  f"torch==2.13.0 && pip install 'cra-lang[deep]'")
     env_props = set(getattr(env, "propositions", ()))
     missing = [p for p in task.propositions if p not in env_props]
     if missing:
         raise ExperimentError(
             f"spec {config.spec_path} uses proposition(s) {', '.join(missing)} that "
             f"{config.env_id} never reports (it reports: {', '.join(sorted(env_props))})")
-    if not hasattr(env.observation_space, "n"):
+    tabular = [a for a in config.algos if a not in deep]
+    if tabular and not hasattr(env.observation_space, "n"):
         raise ExperimentError(f"{config.env_id} has a continuous observation space; the "
-                              f"tabular algorithms need a Discrete one")
+                              f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
+                              f"use a deep algorithm (dqn, cdqn, ...)")
+    if deep:
+        from cra_lang.deep.presets import Preset as DeepPreset
+
+        for algo in deep:
+            try:
+                DeepPreset(**config.hypers[algo])
+            except TypeError as err:
+                raise ExperimentError(f"{algo}: bad deep hyperparameters: {err}") from None
     from cra_lang.presets import Hyper
 
-    for algo in config.algos:  # build each agent once: emulating RMs, potentials, memory
+    for algo in tabular:  # build each agent once: emulating RMs, potentials, memory
         try:
             Hyper(**config.hypers[algo])
             get_algorithm(algo).factory(task, env, Hyper(**config.hypers[algo]),
@@ -188,6 +208,9 @@ def train_run(config: ExperimentConfig, algo: str, seed: int,
               progress: Callable[[int], None] | None = None) -> dict[str, Any]:
     """Train one agent and return its learning curve (a JSON-able dict)."""
     from cra_lang.agents import get_algorithm
+
+    if get_algorithm(algo).family == "deep":
+        return _train_deep_run(config, algo, seed)
     from cra_lang.agents.tabular import LabelReader
     from cra_lang.evaluation import area_under_curve, evaluate, steps_to_solve
     from cra_lang.presets import Hyper
@@ -265,6 +288,35 @@ def train_run(config: ExperimentConfig, algo: str, seed: int,
         "auc": area_under_curve(curve["steps"], curve["success"]),
         "wall_time": wall, "steps_per_second": config.steps / wall if wall > 0 else None,
         "agent": agent.stats(),
+    }
+
+
+def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str, Any]:
+    """A deep run (SB3's own loop, `cra_lang.deep`), in the same curve layout as tabular runs."""
+    from dataclasses import replace
+
+    from cra_lang.deep.algorithms import train_deep
+    from cra_lang.deep.presets import Preset as DeepPreset
+    from cra_lang.evaluation import area_under_curve, steps_to_solve
+
+    preset = replace(DeepPreset(**config.hypers[algo]), eval_every=config.eval_every,
+                     eval_episodes=config.eval_episodes)
+    task = load_task(config.spec_text, config.spec_path)
+    c = train_deep(algo, task, config.env_id, config.steps, seed, out_dir=None, preset=preset,
+                   env_kwargs=config.env_kwargs)
+    n = len(c.steps)
+    curve = {"steps": list(c.steps), "success": list(c.success),
+             "eval_return": list(c.returns), "progress": list(c.progress)}
+    for key in ("eval_length", "eval_success_length", "train_return", "train_success",
+                "episodes", "wall", "flux"):
+        curve[key] = [None] * n
+    return {
+        "algo": algo, "seed": seed, "complete": True, "family": "deep", **curve,
+        "steps_to_solve": steps_to_solve(curve["steps"], curve["success"]),
+        "final_success": curve["success"][-1],
+        "auc": area_under_curve(curve["steps"], curve["success"]),
+        "wall_time": c.wall_s, "steps_per_second": c.env_steps_per_s,
+        "agent": {"configurations": None, "q_bytes": None},
     }
 
 
@@ -434,6 +486,11 @@ def _run_ray(cfg, out: Path, todo, address, show, steps) -> None:
 
 
 # ------------------------------------------------------------------------ summaries
+def _mean_or_none(values: list) -> float | None:
+    vals = [v for v in values if v is not None]
+    return float(np.mean(vals)) if vals else None
+
+
 def summarize(config: ExperimentConfig, out: Path, n_resamples: int = 10_000) -> dict:
     """Per-algorithm mean and bootstrap CI over seeds; writes <algo>/summary.json."""
     from cra_lang.stats import bootstrap_ci
@@ -457,8 +514,9 @@ def summarize(config: ExperimentConfig, out: Path, n_resamples: int = 10_000) ->
                                           n_resamples).to_dict(),
             "auc": bootstrap_ci([c["auc"] for c in curves], n_resamples).to_dict(),
             "steps_per_second": float(np.mean([c["steps_per_second"] for c in curves])),
-            "configurations": float(np.mean([c["agent"]["configurations"] for c in curves])),
-            "q_bytes": float(np.mean([c["agent"]["q_bytes"] for c in curves])),
+            "configurations": _mean_or_none([c["agent"].get("configurations")
+                                             for c in curves]),
+            "q_bytes": _mean_or_none([c["agent"].get("q_bytes") for c in curves]),
         }
         atomic_write_json(out / algo / "summary.json", summary)
         result[algo] = summary

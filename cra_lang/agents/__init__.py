@@ -35,8 +35,22 @@ class AlgorithmSpec:
 
 ALGORITHMS: dict[str, AlgorithmSpec] = {}
 RESERVED: dict[str, str] = {
-    name: "needs the deep extra (issue 6: deep RL agents), not implemented yet"
-    for name in ("dqn", "cdqn", "crm-dqn", "hrm-dqn", "hcra-dqn", "ddpg", "cddpg", "td3", "sac")
+    name: "is not implemented: the counterfactual buffer works with SB3's continuous-action "
+          "agents (tests/deep), but no continuous-action environment ships yet"
+    for name in ("ddpg", "cddpg", "td3", "sac")
+}
+
+# Deep algorithms (cra_lang.deep, issue 6) run Stable-Baselines3's own training loop, so the
+# runner calls `cra_lang.deep.algorithms.train_deep` for them instead of an agent factory.
+# Their names are listed here so that `cra train` knows them without importing torch.
+DEEP_ALGORITHMS: dict[str, str] = {
+    "dqn": "DQN on the product MDP (baseline)",
+    "crm-dqn": "Algorithm 3: counterfactuals over machine states, batch/buffer × |U|",
+    "cdqn": "Algorithm 4: counterfactuals over configurations, β gradient steps",
+    "crm-dqn+rs": "CRM-DQN on the RS-CRA shaped reward",
+    "cdqn+rs": "CDQN on the RS-CRA shaped reward (Section 6.4.2)",
+    "hcra-dqn": "Algorithm 6: options between configurations, one network per level",
+    "hrm-dqn": "HRM: options between machine states, CRM-style counterfactuals",
 }
 
 
@@ -51,12 +65,19 @@ def register(spec: AlgorithmSpec) -> None:
     RESERVED.pop(spec.name, None)
 
 
+def _deep_factory(*_args: Any) -> Any:
+    raise TypeError("deep algorithms are trained by cra_lang.deep.algorithms.train_deep")
+
+
 def get_algorithm(name: str) -> AlgorithmSpec:
+    if name in DEEP_ALGORITHMS:
+        return AlgorithmSpec(name, DEEP_ALGORITHMS[name], _deep_factory, family="deep")
     if name in ALGORITHMS:
         return ALGORITHMS[name]
     if name in RESERVED:
         raise UnknownAlgorithm(f"algorithm {name!r} {RESERVED[name]}")
-    raise UnknownAlgorithm(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}")
+    raise UnknownAlgorithm(f"unknown algorithm {name!r}; known: "
+                           f"{', '.join([*ALGORITHMS, *DEEP_ALGORITHMS])}")
 
 
 def _tabular(name: str, description: str, *, hierarchical: bool, counterfactual: bool,
