@@ -40,9 +40,10 @@ def test_counterfactual_updates_every_seen_configuration():
     assert curve["agent"]["updates"] > 1.5 * 3000
 
 
-def test_reserved_deep_names_say_what_they_need():
-    with pytest.raises(KeyError, match="deep extra"):
-        get_algorithm("dqn")
+def test_deep_and_reserved_names_say_what_they_are():
+    assert get_algorithm("dqn").family == "deep"  # trained by cra_lang.deep, not a factory
+    with pytest.raises(KeyError, match="not implemented"):
+        get_algorithm("ddpg")
     with pytest.raises(KeyError, match="unknown algorithm"):
         get_algorithm("sarsa")
 
