@@ -21,3 +21,11 @@ OUT=docs/results/officeworld_mail_$PRESET
 .venv/bin/cra plot "$OUT" --out "$OUT/success.png"
 .venv/bin/python scripts/experiments/officeworld_optimal.py specs/officeworld/mail_coffee.cra \
   --mail 1 --mail 2 --mail 3 > "$OUT/optimal_lengths.json"
+# RS-CRA with the thesis's γ = 1 (Table A.2; Section 6.3.1): with γ < 1 a negative potential pays
+# (1 - γ)|Φ| for every step spent in place, which the reward_machines preset's γ = 0.9 does.
+RS_OUT=${OUT}_rs_gamma1
+.venv/bin/cra train specs/officeworld/mail_coffee.cra --env OfficeWorldMail-v0 \
+  --algo cql+rs,hcra+rs --preset "$PRESET" --set rm_horizon=60 --set gamma=1 \
+  --set shaping_gamma=1 --steps "$STEPS" --seeds "$SEEDS" --eval-every "$EVERY" \
+  --eval-episodes 3 --workers 1 --quiet --out "$RS_OUT" --resume
+.venv/bin/cra plot "$RS_OUT" --out "$RS_OUT/success.png"
