@@ -3,6 +3,7 @@
 Importing this package registers:
 
 * ``LetterWorld-v0``      the A^N B C^N world (Section 4.2.2);
+* ``LetterWorldMarkov-v0`` the same, observing (cell, A replaced) so labels are Markov;
 * ``OfficeWorld-v0``      the classic OfficeWorld map (Icarte et al. 2022);
 * ``OfficeWorldMail-v0``  OfficeWorld with a per-episode amount of mail (Section 4.5.2);
 * ``PuckWorld-v0``        extended PuckWorld with three targets and an enemy (Section 4.6.3).
@@ -16,12 +17,13 @@ from __future__ import annotations
 import gymnasium as gym
 
 from cra_lang.envs.base import LabelledEnv
-from cra_lang.envs.letterworld import LetterWorld
+from cra_lang.envs.letterworld import LetterWorld, LetterWorldMarkov
 from cra_lang.envs.officeworld import OfficeWorld, OfficeWorldMail
 from cra_lang.envs.puckworld import PuckWorld
 
 ENV_IDS: dict[str, str] = {
     "LetterWorld-v0": "cra_lang.envs.letterworld:LetterWorld",
+    "LetterWorldMarkov-v0": "cra_lang.envs.letterworld:LetterWorldMarkov",
     "OfficeWorld-v0": "cra_lang.envs.officeworld:OfficeWorld",
     "OfficeWorldMail-v0": "cra_lang.envs.officeworld:OfficeWorldMail",
     "PuckWorld-v0": "cra_lang.envs.puckworld:PuckWorld",
@@ -35,6 +37,7 @@ __all__ = [
     "ENV_IDS",
     "LabelledEnv",
     "LetterWorld",
+    "LetterWorldMarkov",
     "OfficeWorld",
     "OfficeWorldMail",
     "PuckWorld",

@@ -164,3 +164,25 @@ class LetterWorld(LabelledEnv):
                 row.append("@" if (x, y) == self._pos else letter)
             rows.append(" ".join(row))
         return "\n".join(rows) + "\n"
+
+
+class LetterWorldMarkov(LetterWorld):
+    """LetterWorld whose observation makes the labelling a function of (s, a, s').
+
+    In `LetterWorld` the observation is (cell, letter of the agent's own cell), so whether
+    stepping into the A/B cell is labelled A or B depends on hidden state (how many A's were
+    seen against the episode's N).  Counterfactual experience then credits impossible
+    transitions to configurations (a B entry to <u0, 0>), which destabilises HCRA and RS-CRA
+    (docs/results.md, Experiment 2).  Here the observation is cell * 2 + (A already replaced),
+    from which the label of every move is determined.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.num_states = self.width * self.height * 2
+        self.observation_space = spaces.Discrete(self.num_states)
+
+    def _obs(self) -> int:
+        x, y = self.position
+        replaced = self.letter_at(self.a_cell) != LETTER_A
+        return (y * self.width + x) * 2 + int(replaced)

@@ -2,7 +2,8 @@
 # Experiment 2: A^N B C^N in LetterWorld (N ~ U{1,3}), thesis preset (Table A.1), 100,000 steps.
 # Usage: scripts/experiments/letterworld.sh [SEEDS] [ALGOS] [markov]
 #   results in docs/results/letterworld, or with "markov" docs/results/letterworld_markov (the
-#   diagnostic Markov-observation variant, scripts/experiments/letterworld_markov.py)
+#   diagnostic Markov-observation variant, LetterWorldMarkov-v0; the committed results used
+#   the earlier id letterworld_markov:LetterWorldMarkov-v0, so rerun into a fresh directory)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${1:-20}
@@ -10,8 +11,7 @@ ALGOS=${2:-ql,cql,crm,cql+rs,crm+rs,hcra,hrm,hcra+rs,hrm+rs}
 ENV=LetterWorld-v0
 OUT=docs/results/letterworld
 if [ "${3:-}" = markov ]; then
-  export PYTHONPATH=scripts/experiments
-  ENV=letterworld_markov:LetterWorldMarkov-v0
+  ENV=LetterWorldMarkov-v0
   OUT=docs/results/letterworld_markov
 fi
 .venv/bin/cra train specs/letterworld/anbcn.cra --env "$ENV" --algo "$ALGOS" \
