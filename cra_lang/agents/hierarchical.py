@@ -19,9 +19,9 @@ import numpy as np
 
 from cra_lang.agents.qlearning import Potential
 from cra_lang.agents.tabular import (
+    ConfigurationLearner,
     EpsilonSchedule,
     GrowingTable,
-    LabelReader,
     epsilon_greedy,
     greedy,
 )
@@ -114,35 +114,21 @@ class ExpandedConfigurations:
         return int(self.opt_src.shape[0])
 
 
-class HierarchicalQ:
+class HierarchicalQ(ConfigurationLearner):
     """HCRA / HRM (+RS); see the module docstring."""
 
     def __init__(self, machine: Machine, n_obs: int, n_actions: int, params: HParams,
                  rng: np.random.Generator, potential: Potential | None = None):
-        self.machine, self.params, self.rng = machine, params, rng
-        self.n_obs, self.n_actions = n_obs, n_actions
-        self.labels = LabelReader(machine)
-        self.configs = ExpandedConfigurations(machine)
+        self._setup(machine, n_obs, n_actions, params, rng, potential,
+                    ExpandedConfigurations(machine))
         self.q_opt = GrowingTable((n_obs, n_actions), params.q_init, 16)  # [option, s, a]
         self.q_high = GrowingTable((n_obs,), params.q_init, 16)  # [option, s]
-        self.potential = potential
-        self.shaping_gamma = params.gamma if params.shaping_gamma is None else params.shaping_gamma
-        self._ids: dict[tuple[int, tuple[int, ...]], int] = {}
-        self.flux = 0.0
-        self.updates = 0
-        self.step_count = 0
         self.begin(0)
 
-    def _id(self, u: int, c: tuple[int, ...]) -> int:
-        key = (u, c)
-        cid = self._ids.get(key)
-        if cid is None:
-            cid = int(self.configs.observe(u, c)[0])
-            self._ids[key] = cid
-            n = self.configs.num_options
-            self.q_opt.ensure(n)
-            self.q_high.ensure(n)
-        return cid
+    def _grow(self) -> None:
+        n = self.configs.num_options
+        self.q_opt.ensure(n)
+        self.q_high.ensure(n)
 
     def _shaped(self, u, c, nu, nc, r: float) -> float:
         if self.potential is None:

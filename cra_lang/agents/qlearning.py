@@ -20,9 +20,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from cra_lang.agents.tabular import (
+    ConfigurationLearner,
     EpsilonSchedule,
     GrowingTable,
-    LabelReader,
     epsilon_greedy,
     greedy,
 )
@@ -63,33 +63,18 @@ def make_configurations(machine: Machine, kind: str, horizon: int | None) -> Con
     raise ValueError(f"unknown configuration set {kind!r} (seen, reachable)")
 
 
-class QLearning:
+class QLearning(ConfigurationLearner):
     """QL / CQL / CRM (+RS) over a `Machine`; see the module docstring."""
 
     def __init__(self, machine: Machine, n_obs: int, n_actions: int, params: QParams,
                  rng: np.random.Generator, potential: Potential | None = None):
-        self.machine, self.params, self.rng = machine, params, rng
-        self.n_obs, self.n_actions = n_obs, n_actions
-        self.labels = LabelReader(machine)
-        self.configs = make_configurations(machine, params.configurations, params.horizon)
+        configs = make_configurations(machine, params.configurations, params.horizon)
+        self._setup(machine, n_obs, n_actions, params, rng, potential, configs)
         self.q = GrowingTable((n_obs, n_actions), params.q_init, max(8, len(self.configs)))
-        self.potential = potential
-        self.shaping_gamma = params.gamma if params.shaping_gamma is None else params.shaping_gamma
-        self._ids: dict[tuple[int, tuple[int, ...]], int] = {}
-        self.flux = 0.0  # reward that entered updates (Figure 4.10)
-        self.updates = 0
-        self.step_count = 0
         self.begin(0)
 
-    # ---------------------------------------------------------------- configuration ids
-    def _id(self, u: int, c: tuple[int, ...]) -> int:
-        key = (u, c)
-        cid = self._ids.get(key)
-        if cid is None:
-            cid = int(self.configs.observe(u, c)[0])
-            self._ids[key] = cid
-            self.q.ensure(len(self.configs))
-        return cid
+    def _grow(self) -> None:
+        self.q.ensure(len(self.configs))
 
     def _bonus(self, states, counters, next_states, next_counters, terminal) -> np.ndarray:
         phi = self.potential.phi  # type: ignore[union-attr]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -90,3 +91,38 @@ def epsilon_greedy(values: np.ndarray, eps: float, rng: np.random.Generator) -> 
     if eps > 0.0 and rng.random() < eps:
         return int(rng.integers(values.shape[0]))
     return greedy(values, rng)
+
+
+class ConfigurationLearner:
+    """What QL/CQL/CRM and HCRA/HRM share: labels, configuration ids, shaping γ, statistics.
+
+    Configuration ids come from the learner's configuration set; a dict caches them per
+    (state, counters) so the per-step cost is one lookup, and `_grow` lets a learner extend its
+    tables when a new configuration appears.
+    """
+
+    def _setup(self, machine: Machine, n_obs: int, n_actions: int, params: Any,
+               rng: np.random.Generator, potential: Any, configs: Any) -> None:
+        self.machine, self.params, self.rng = machine, params, rng
+        self.n_obs, self.n_actions = n_obs, n_actions
+        self.labels = LabelReader(machine)
+        self.configs = configs
+        self.potential = potential
+        self.shaping_gamma = params.gamma if params.shaping_gamma is None else params.shaping_gamma
+        self._ids: dict[tuple[int, tuple[int, ...]], int] = {}
+        self.flux = 0.0  # reward that entered updates (Figure 4.10)
+        self.updates = 0
+        self.step_count = 0
+
+    def _grow(self) -> None:
+        """Make the tables cover every configuration (or option) the set now holds."""
+        raise NotImplementedError
+
+    def _id(self, u: int, c: tuple[int, ...]) -> int:
+        key = (u, c)
+        cid = self._ids.get(key)
+        if cid is None:
+            cid = int(self.configs.observe(u, c)[0])
+            self._ids[key] = cid
+            self._grow()
+        return cid
