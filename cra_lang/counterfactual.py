@@ -62,7 +62,24 @@ def _as_batch(machine: Machine, state, counters) -> tuple[np.ndarray, np.ndarray
     return states, counters
 
 
-class _CachedLive:
+class IndexedConfigurations:
+    """A configuration set backed by a `ConfigurationIndex` (`self.index`): rows and size."""
+
+    index: ConfigurationIndex
+
+    @property
+    def states(self) -> np.ndarray:
+        return self.index.states
+
+    @property
+    def counters(self) -> np.ndarray:
+        return self.index.counters
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+
+class _CachedLive(IndexedConfigurations):
     """Caches derived from the set: a set only grows, so its length tells when to refresh.
 
     Holds the non-terminal ids, the ids of configurations observed one at a time (a dict hit
@@ -142,17 +159,6 @@ class ReachableConfigurations(_CachedLive):
     def index(self) -> ConfigurationIndex:
         return self.reach.index
 
-    @property
-    def states(self) -> np.ndarray:
-        return self.reach.index.states
-
-    @property
-    def counters(self) -> np.ndarray:
-        return self.reach.index.counters
-
-    def __len__(self) -> int:
-        return len(self.reach)
-
     def observe(self, state, counters) -> np.ndarray:
         """No-op for a fixed set: only looks the configurations up."""
         fast = self._observe_scalar(state, counters, self.index.lookup)
@@ -182,17 +188,6 @@ class SeenConfigurations(_CachedLive):
     @property
     def index(self) -> ConfigurationIndex:
         return self._index
-
-    @property
-    def states(self) -> np.ndarray:
-        return self._index.states
-
-    @property
-    def counters(self) -> np.ndarray:
-        return self._index.counters
-
-    def __len__(self) -> int:
-        return len(self._index)
 
     def observe(self, state, counters) -> np.ndarray:
         fast = self._observe_scalar(state, counters, self._index.add)

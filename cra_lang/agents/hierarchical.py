@@ -26,7 +26,7 @@ from cra_lang.agents.tabular import (
     greedy,
 )
 from cra_lang.configurations import ConfigurationIndex
-from cra_lang.counterfactual import counterfactual_outcomes
+from cra_lang.counterfactual import IndexedConfigurations, counterfactual_outcomes
 from cra_lang.machine import Machine
 
 
@@ -41,7 +41,7 @@ class HParams:
     shaping_gamma: float | None = None
 
 
-class ExpandedConfigurations:
+class ExpandedConfigurations(IndexedConfigurations):
     """Configurations seen (expanded: their options exist) plus their one-step successors.
 
     Implements `cra_lang.counterfactual.ConfigurationSet` so that `counterfactual_outcomes`
@@ -56,17 +56,6 @@ class ExpandedConfigurations:
         self.options_of: list[np.ndarray] = []  # per configuration id: its option ids
         self.opt_src = np.empty(0, dtype=np.int64)
         self.opt_dst = np.empty(0, dtype=np.int64)
-
-    @property
-    def states(self) -> np.ndarray:
-        return self.index.states
-
-    @property
-    def counters(self) -> np.ndarray:
-        return self.index.counters
-
-    def __len__(self) -> int:
-        return len(self.index)
 
     def _grow(self) -> None:
         n = len(self.index)
