@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cra_lang import ir
-from cra_lang.diagnostics import CraError
+from cra_lang.lang import ir
+from cra_lang.lang.diagnostics import CraError
 
 
 def load(source: str | Path, *, file: str | None = None, strict: bool = True) -> ir.Spec:
@@ -13,8 +13,8 @@ def load(source: str | Path, *, file: str | None = None, strict: bool = True) ->
 
     A string containing a newline or ending in something other than `.cra` is treated as text.
     """
-    from cra_lang.check import check
-    from cra_lang.parser import parse, parse_file
+    from cra_lang.lang.check import check
+    from cra_lang.lang.parser import parse, parse_file
 
     if isinstance(source, Path) or (
         isinstance(source, str) and "\n" not in source and source.endswith(".cra")
@@ -32,7 +32,7 @@ def load(source: str | Path, *, file: str | None = None, strict: bool = True) ->
 
 def compile(spec: ir.Spec):
     """Lower a checked spec to an executable `Machine`."""
-    from cra_lang.lower import lower
+    from cra_lang.machine.lower import lower
 
     return lower(spec)
 

@@ -219,8 +219,8 @@ def make_pycrm_env(max_steps: int = 1000):
 # ------------------------------------------------------------------ the two agents
 def build_ours(steps: int):
     from cra_lang import load_machine
-    from cra_lang.deep.algorithms import build_dqn, get_algo
-    from cra_lang.deep.presets import get_preset
+    from cra_lang.rl.deep.dqn import build_dqn, get_algo
+    from cra_lang.rl.deep.presets import get_preset
 
     machine = load_machine(ROOT / "specs/puckworld/t1t2t3_sparse.cra")
     kw = dict(COMMON)

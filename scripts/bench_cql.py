@@ -4,7 +4,7 @@
 
 pycrm's `CounterfactualQLearningAgent` trains on its own LetterWorld cross product (re-created in
 scripts/bench_env.py from the pycrm repository: 12 counterfactual experiences per step, one
-Python-level Q update each).  Ours is `cra_lang.agents` CQL (one batched numpy update over the
+Python-level Q update each).  Ours is `cra_lang.rl.registry` CQL (one batched numpy update over the
 seen configurations per step) on LetterWorld-v0 with specs/letterworld/anbcn.cra, and QL/CQL on
 OfficeWorld.  Both sides run in this process, alternating; medians of the repeats are reported
 with the number of counterfactual updates per env step.
@@ -35,9 +35,9 @@ from bench_env import (  # noqa: E402
 )
 from pycrm.agents.tabular.cql import CounterfactualQLearningAgent  # noqa: E402
 
-from cra_lang.agents import get_algorithm  # noqa: E402
-from cra_lang.presets import get_preset  # noqa: E402
-from cra_lang.runner import load_task, make_env  # noqa: E402
+from cra_lang.rl.registry import get_algorithm  # noqa: E402
+from cra_lang.rl.presets import get_preset  # noqa: E402
+from cra_lang.experiments.run import load_task, make_env  # noqa: E402
 
 
 class Counting:

@@ -2,7 +2,7 @@
 
     .venv/bin/python scripts/bench_emulating_rm.py [--horizon 1415] [--repeat 5]
 
-Times the BFS (`cra_lang.configurations.reachable`, not ours) and the table fill
+Times the BFS (`cra_lang.machine.configurations.reachable`, not ours) and the table fill
 (`cra_lang.analysis.emulating_rm.materialise`) separately on OfficeWorld's mail_coffee spec,
 whose reachable set grows like H^2/2 (H = 1415 gives about 10^6 configurations), and reports
 RM states per second and the process's peak resident memory (`resource.getrusage`).
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import cra_lang
 from cra_lang.analysis.emulating_rm import materialise, structural
-from cra_lang.configurations import reachable
+from cra_lang.machine.configurations import reachable
 
 SPEC = Path(__file__).resolve().parents[1] / "specs" / "officeworld" / "mail_coffee.cra"
 

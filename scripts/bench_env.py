@@ -41,8 +41,8 @@ from pycrm.label import LabellingFunction  # noqa: E402
 
 import cra_lang  # noqa: E402
 import cra_lang.envs  # noqa: E402
-from cra_lang.counterfactual import SeenConfigurations  # noqa: E402
-from cra_lang.product import CRAEnv  # noqa: E402
+from cra_lang.machine.counterfactual import SeenConfigurations  # noqa: E402
+from cra_lang.rl.product import CRAEnv  # noqa: E402
 
 
 class PycrmLetterWorld(gym.Env):

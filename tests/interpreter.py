@@ -7,7 +7,7 @@ the IR itself.
 
 from __future__ import annotations
 
-from cra_lang import ir
+from cra_lang.lang import ir
 
 
 def holds(g: ir.Guard, props: frozenset[str], counters: dict[str, int]) -> bool:

@@ -12,7 +12,7 @@ pytest.importorskip("pycrm.automaton")
 
 from cra_lang.bench import machine as bench
 from cra_lang.bench.timing import interleaved
-from cra_lang.cli import main
+from cra_lang.cli.main import main
 
 TINY = {"repeats": 2, "min_time": 1e-4, "steps": 300, "configs": 40, "verify_traces": 10}
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from cra_lang.cli import main
+from cra_lang.cli.main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 ANBCN = str(ROOT / "specs/letterworld/anbcn.cra")

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cra_lang
-from cra_lang.configurations import ConfigurationIndex, gamma_bound, reachable
+from cra_lang.machine.configurations import ConfigurationIndex, gamma_bound, reachable
 
 ANBCN = "specs/letterworld/anbcn.cra"
 MAIL = "specs/officeworld/mail_coffee.cra"
@@ -67,7 +67,7 @@ def test_reachable_matches_python_bfs():
 
 
 def test_sparse_fallback_agrees(monkeypatch):
-    import cra_lang.configurations as conf
+    import cra_lang.machine.configurations as conf
 
     m = cra_lang.load_machine(MAIL)
     dense = reachable(m, 15)

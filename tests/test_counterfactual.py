@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import cra_lang
-from cra_lang.counterfactual import (
+from cra_lang.machine.counterfactual import (
     ConfigurationSet,
     ReachableConfigurations,
     SeenConfigurations,

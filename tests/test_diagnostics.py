@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from cra_lang.cli import main
+from cra_lang.cli.main import main
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = Path("tests/golden/diagnostics")

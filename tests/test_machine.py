@@ -7,10 +7,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cra_lang
-from cra_lang import ir
-from cra_lang.check import check
-from cra_lang.emit.spec import format_spec
-from cra_lang.parser import parse
+from cra_lang.lang import ir
+from cra_lang.lang.check import check
+from cra_lang.lang.printer import format_spec
+from cra_lang.lang.parser import parse
 from tests.interpreter import Interpreter
 
 L = ir.Location("<gen>", 1, 1)

@@ -23,7 +23,7 @@ def test_wheel_contains_the_grammar(tmp_path):
 
 
 def test_grammar_loads_as_package_data():
-    from cra_lang.parser import grammar_text
+    from cra_lang.lang.parser import grammar_text
 
     assert "transition:" in grammar_text()
     assert (ROOT / "grammars" / "cra.lark").read_text() == grammar_text()
@@ -32,7 +32,7 @@ def test_grammar_loads_as_package_data():
 def test_check_and_compile_do_not_import_the_heavy_stack():
     code = (
         "import sys\n"
-        "from cra_lang.cli import main\n"
+        "from cra_lang.cli.main import main\n"
         "main(['check', 'specs/letterworld/anbcn.cra'])\n"
         "main(['compile', 'specs/letterworld/anbcn.cra', '--emit', 'json'])\n"
         "heavy = [m for m in ('torch', 'gymnasium', 'stable_baselines3', 'matplotlib', 'ray')\n"

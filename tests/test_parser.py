@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from cra_lang import ir
-from cra_lang.diagnostics import CraError
-from cra_lang.emit.spec import format_guard, format_term
-from cra_lang.parser import parse
+from cra_lang.lang import ir
+from cra_lang.lang.diagnostics import CraError
+from cra_lang.lang.printer import format_guard, format_term
+from cra_lang.lang.parser import parse
 
 HEAD = "machine m\npropositions a, b\ncounters n = 2, k\nstates s\nstart s\naccept d\n"
 

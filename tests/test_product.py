@@ -17,7 +17,7 @@ from cra_lang.envs import LetterWorld, OfficeWorld, OfficeWorldMail, PuckWorld
 from cra_lang.envs.base import DOWN, GRID_MOVES, LEFT, RIGHT, UP
 from cra_lang.envs.officeworld import OBJECTS
 from cra_lang.envs.officeworld import move as office_move
-from cra_lang.product import CRAEnv, ProductError
+from cra_lang.rl.product import CRAEnv, ProductError
 
 ROOT = Path(__file__).resolve().parents[1]
 PAIRS = [

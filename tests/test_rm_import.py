@@ -19,8 +19,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from lark import Lark, Token, Tree
 
-from cra_lang.diagnostics import CraError
-from cra_lang.rm_import import (
+from cra_lang.lang.diagnostics import CraError
+from cra_lang.lang.rm_front import (
     CRA_KEYWORDS,
     FALL_OFF_STATE,
     add_import_rm_arguments,
@@ -243,8 +243,8 @@ def test_published_fall_off_reward_t1() -> None:
 
 
 def test_office_specs_pass_check() -> None:
-    from cra_lang.check import check
-    from cra_lang.parser import parse
+    from cra_lang.lang.check import check
+    from cra_lang.lang.parser import parse
 
     for spec in OFFICE_SPECS:
         path = OFFICE / f"{spec}.cra"

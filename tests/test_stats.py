@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cra_lang.stats import bootstrap_band, bootstrap_ci
+from cra_lang.experiments.stats import bootstrap_band, bootstrap_ci
 
 
 def test_constant_data_has_a_zero_width_interval():

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from cra_lang.analysis.emulating_rm import EmulatingRM, cra_transitions
-from cra_lang.machine import Machine
+from cra_lang.machine.machine import Machine
 
 MAX_CODE_RULES = 200_000  # above this, emitting and measuring the RM's code is skipped
 

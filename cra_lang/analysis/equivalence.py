@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cra_lang.analysis.emulating_rm import table_step
-from cra_lang.configurations import ConfigurationIndex
-from cra_lang.machine import Machine
+from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.machine.machine import Machine
 
 
 class AlphabetMismatch(ValueError):

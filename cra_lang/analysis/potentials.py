@@ -34,8 +34,8 @@ import numpy as np
 from cra_lang.analysis.config_graph import EdgeArrays, edge_arrays
 from cra_lang.analysis.emulating_rm import DEFAULT_MAX_STATES, EmulatingRM, emulate
 from cra_lang.analysis.trap_state import DEFAULT_PENALTY, trap_state_machine
-from cra_lang.configurations import ConfigurationIndex
-from cra_lang.machine import Machine
+from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.machine.machine import Machine
 
 
 class NoGoal(ValueError):

@@ -14,7 +14,7 @@ from typing import Any
 
 from cra_lang.analysis.emulating_rm import DEFAULT_MAX_STATES
 from cra_lang.analysis.summary import analyze
-from cra_lang.machine import Machine
+from cra_lang.machine.machine import Machine
 
 
 def parse_horizons(text: str) -> list[int]:

@@ -21,8 +21,8 @@ from cra_lang.analysis.emulating_rm import (
     states_formula,
     transitions_formula,
 )
-from cra_lang.configurations import gamma_bound
-from cra_lang.machine import Machine
+from cra_lang.machine.configurations import gamma_bound
+from cra_lang.machine.machine import Machine
 
 
 class AnalysisError(ValueError):

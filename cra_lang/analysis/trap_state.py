@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from cra_lang.analysis.emulating_rm import const_reward
-from cra_lang.machine import KIND_NORMAL, Machine, Rule
+from cra_lang.machine.machine import KIND_NORMAL, Machine, Rule
 
 DEFAULT_PENALTY = -1.0  # Figure 6.4 uses p = -1
 

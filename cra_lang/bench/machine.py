@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from cra_lang.bench.timing import Timing, interleaved
-from cra_lang.machine import Machine
+from cra_lang.machine.machine import Machine
 
 SPEC = Path(__file__).resolve().parents[2] / "specs" / "letterworld" / "anbcn.cra"
 SCALAR_TARGET = 5.0
@@ -73,7 +73,7 @@ class Pair:
 def make_pair(spec: Path = SPEC) -> Pair:
     """Load both machines; BenchError if the spec no longer has the shape the port assumes."""
     from cra_lang.api import load_machine
-    from cra_lang.diagnostics import CraError
+    from cra_lang.lang.diagnostics import CraError
 
     mod = load_pycrm()
     if not spec.is_file():

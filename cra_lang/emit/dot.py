@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from cra_lang.machine import KIND_ACCEPT, KIND_REJECT, Machine
+from cra_lang.machine.machine import KIND_ACCEPT, KIND_REJECT, Machine
 
 
 def _q(s: str) -> str:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from cra_lang.machine import KIND_ACCEPT, KIND_REJECT, Machine
+from cra_lang.machine.machine import KIND_ACCEPT, KIND_REJECT, Machine
 
 
 def machine_to_dict(m: Machine) -> dict[str, Any]:

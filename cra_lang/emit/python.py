@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import re
 
-from cra_lang.machine import Machine
+from cra_lang.machine.machine import Machine
 
 _TOKEN = re.compile(r"\s*(?:(==|!=|\*\*|[()\[\],+\-*/^])|(\d+(?:\.\d+)?(?:[eE][+-]?\d+)?)"
                     r"|([A-Za-z_]\w*))")

@@ -15,7 +15,7 @@ import string
 
 import numpy as np
 
-from cra_lang.machine import Machine
+from cra_lang.machine.machine import Machine
 
 _LETTERS = string.ascii_lowercase + string.ascii_uppercase + string.digits
 

@@ -10,7 +10,7 @@ import argparse
 import json
 from collections import deque
 
-from cra_lang.agents.tabular import LabelReader
+from cra_lang.rl.tabular.common import LabelReader
 from cra_lang.api import load_machine
 from cra_lang.envs.officeworld import MAIL_CELL, OBJECTS, START, move
 

@@ -40,8 +40,8 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError:
             ap.error(f"--set {item!r}: expected FIELD=INT")
 
-    from cra_lang.deep.algorithms import train_deep
-    from cra_lang.deep.presets import get_preset
+    from cra_lang.rl.deep.dqn import train_deep
+    from cra_lang.rl.deep.presets import get_preset
 
     spec, preset_name = SPECS[args.spec]
     try:

@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from cra_lang.stats import bootstrap_band, bootstrap_ci
+    from cra_lang.experiments.stats import bootstrap_band, bootstrap_ci
 
     summary: dict[str, dict] = {}
     lines = ["| spec | algo | seeds | steps | final return (95% CI) | final success | "

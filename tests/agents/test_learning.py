@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cra_lang.agents import ALGORITHMS, get_algorithm
-from cra_lang.agents.shaping import MissingAnalysis
-from cra_lang.presets import Hyper
-from cra_lang.runner import ExperimentConfig, train_run
+from cra_lang.rl.registry import ALGORITHMS, get_algorithm
+from cra_lang.rl.shaping import MissingAnalysis
+from cra_lang.rl.presets import Hyper
+from cra_lang.experiments.run import ExperimentConfig, train_run
 from tests.agents.corridor import ENV_ID, SPEC
 
 HYPER = Hyper(gamma=0.9, lr=0.5, eps_start=0.3, eps_end=0.3, eps_decay_fraction=0.0)
@@ -41,7 +41,7 @@ def test_counterfactual_updates_every_seen_configuration():
 
 
 def test_deep_and_reserved_names_say_what_they_are():
-    assert get_algorithm("dqn").family == "deep"  # trained by cra_lang.deep, not a factory
+    assert get_algorithm("dqn").family == "deep"  # trained by cra_lang.rl.deep, not a factory
     with pytest.raises(KeyError, match="not implemented"):
         get_algorithm("ddpg")
     with pytest.raises(KeyError, match="unknown algorithm"):
@@ -49,8 +49,8 @@ def test_deep_and_reserved_names_say_what_they_are():
 
 
 def test_greedy_evaluation_does_not_change_the_learner():
-    from cra_lang.evaluation import evaluate
-    from cra_lang.runner import load_task, make_env
+    from cra_lang.rl.evaluation import evaluate
+    from cra_lang.experiments.run import load_task, make_env
 
     task = load_task(SPEC, "corridor.cra")
     env = make_env(ENV_ID, {})

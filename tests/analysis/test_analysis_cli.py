@@ -8,7 +8,7 @@ import pytest
 
 import cra_lang
 from cra_lang.analysis.equivalence import compare
-from cra_lang.cli import main
+from cra_lang.cli.main import main
 
 from .helpers import ANBCN, MAIL, NO_GOAL, SPARSE, machine
 

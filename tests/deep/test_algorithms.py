@@ -8,8 +8,8 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from cra_lang import load_machine
-from cra_lang.deep.algorithms import ALGORITHMS, get_algo, train_deep
-from cra_lang.deep.presets import get_preset
+from cra_lang.rl.deep.dqn import ALGORITHMS, get_algo, train_deep
+from cra_lang.rl.deep.presets import get_preset
 from tests.deep import toy
 
 STEPS = 1600

@@ -12,7 +12,7 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3 import DQN, SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from cra_lang.deep.buffer import CounterfactualReplayBuffer
+from cra_lang.rl.deep.buffer import CounterfactualReplayBuffer
 
 
 class Clock(gym.Env):
@@ -141,8 +141,8 @@ def test_sac_uses_the_same_buffer():
 def test_product_generator_rows_per_env_with_machine_terminal_flags():
     """The real generator (CRAEnv over reachable configurations) through the training vec env."""
     from cra_lang import load_machine
-    from cra_lang.deep.algorithms import Decoder, build_dqn, get_algo
-    from cra_lang.deep.presets import get_preset
+    from cra_lang.rl.deep.dqn import Decoder, build_dqn, get_algo
+    from cra_lang.rl.deep.presets import get_preset
     from tests.deep import toy
 
     machine = load_machine(toy.SPEC)
@@ -179,8 +179,8 @@ def test_continuous_agents_with_a_spec(algo_name):
     import stable_baselines3
 
     from cra_lang import load_machine
-    from cra_lang.deep.algorithms import configuration_set
-    from cra_lang.product import CRAEnv
+    from cra_lang.rl.deep.dqn import configuration_set
+    from cra_lang.rl.product import CRAEnv
     from tests.deep import toy
 
     machine = load_machine(toy.SPEC)

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from cra_lang.cli import main
+from cra_lang.cli.main import main
 from tests.deep import toy
 
 

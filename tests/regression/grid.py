@@ -30,19 +30,19 @@ CASES = (
 
 
 def _config(case: tuple) -> Any:
-    from cra_lang.runner import ExperimentConfig
+    from cra_lang.experiments.run import ExperimentConfig
 
     _name, spec, env, preset, algos, steps, seeds, every, episodes = case
     if spec is None:
         from tests.deep import toy
 
         text, path = toy.SPEC, "press3.cra"
-        from cra_lang.deep.presets import get_preset
+        from cra_lang.rl.deep.presets import get_preset
 
         hypers = {a: asdict(get_preset(preset)) for a in algos}
     else:
         text, path = (ROOT / spec).read_text(encoding="utf-8"), spec
-        from cra_lang.presets import get_preset
+        from cra_lang.rl.presets import get_preset
 
         p = get_preset(preset)
         hypers = {a: p.hyper(a).to_dict() for a in algos}
@@ -58,7 +58,7 @@ def strip(curve: dict[str, Any]) -> dict[str, Any]:
 
 def generate() -> dict[str, Any]:
     import cra_lang.envs  # noqa: F401  (registers the environments)
-    from cra_lang.runner import train_run
+    from cra_lang.experiments.run import train_run
     from tests.deep import toy  # noqa: F401  (registers the toy)
 
     out: dict[str, Any] = {}

@@ -1,0 +1,7 @@
+"""`python -m cra_lang.cli` = `cra`."""
+
+import sys
+
+from cra_lang.cli.main import main
+
+sys.exit(main())

@@ -1,0 +1,245 @@
+"""HCRA (Algorithm 5) and HRM: options between configurations, learnt counterfactually.
+
+One option per configuration change τ = (<u,c>, <u',c'>) that one label can cause from a
+configuration the agent has seen (self-loops are not options: they never terminate).  Every
+ground step updates *all* options at once from one batched machine step (lines 18-29), with the
+option reward r_τ = r_base + r+ (changed to the target) / r− (changed elsewhere) / 0.  A
+Q-learning policy over options (Sutton et al. 1999, lines 31-36) picks which option to run.
+HRM is this class given the emulating reward machine (Theorem 9: the same options).
++RS variants shape the high-level reward with a configuration potential.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cra_lang.rl.tabular.qlearning import Potential
+from cra_lang.rl.tabular.common import (
+    ConfigurationLearner,
+    EpsilonSchedule,
+    GrowingTable,
+    epsilon_greedy,
+    greedy,
+)
+from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.machine.counterfactual import IndexedConfigurations, counterfactual_outcomes
+from cra_lang.machine.machine import Machine
+
+
+@dataclass(frozen=True)
+class HParams:
+    gamma: float
+    lr: float
+    epsilon: EpsilonSchedule
+    q_init: float = 0.0
+    r_plus: float = 1.0
+    r_minus: float = -1.0
+    shaping_gamma: float | None = None
+
+
+class ExpandedConfigurations(IndexedConfigurations):
+    """Configurations seen (expanded: their options exist) plus their one-step successors.
+
+    Implements `cra_lang.machine.counterfactual.ConfigurationSet` so that `counterfactual_outcomes`
+    ranges over the expanded, non-terminal configurations only: those that own options.
+    """
+
+    def __init__(self, machine: Machine):
+        self.machine = machine
+        self.index = ConfigurationIndex(machine)
+        self._expanded = np.zeros(0, dtype=bool)
+        self._live = np.empty(0, dtype=np.int64)
+        self.options_of: list[np.ndarray] = []  # per configuration id: its option ids
+        self.opt_src = np.empty(0, dtype=np.int64)
+        self.opt_dst = np.empty(0, dtype=np.int64)
+
+    def _grow(self) -> None:
+        n = len(self.index)
+        if n > self._expanded.shape[0]:
+            self._expanded = np.concatenate([self._expanded,
+                                             np.zeros(n - self._expanded.shape[0], bool)])
+            self.options_of.extend(np.empty(0, dtype=np.int64)
+                                   for _ in range(n - len(self.options_of)))
+
+    def ids_of(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
+        ids = self.index.add(states, counters)
+        self._grow()
+        return ids
+
+    def live_ids(self) -> np.ndarray:
+        return self._live
+
+    def observe(self, state, counters) -> np.ndarray:
+        """Add a really visited configuration and create its options (all labels at once)."""
+        m = self.machine
+        st = np.atleast_1d(np.asarray(state, dtype=np.int64))
+        cs = np.asarray(counters, dtype=np.int64).reshape(st.shape[0], m.num_counters)
+        ids = self.ids_of(st, cs)
+        for cid in ids.tolist():
+            if self._expanded[cid]:
+                continue
+            self._expanded[cid] = True
+            if m.terminal[self.states[cid]]:
+                continue
+            labels = np.arange(m.num_labels)
+            ns, nc, _, _ = m.step_batch(np.full(labels.shape, self.states[cid]),
+                                        np.repeat(self.counters[cid:cid + 1], labels.size, 0),
+                                        labels)
+            succ = np.unique(self.ids_of(ns, nc))
+            succ = succ[succ != cid]
+            start = self.opt_src.shape[0]
+            self.opt_src = np.concatenate([self.opt_src, np.full(succ.shape, cid)])
+            self.opt_dst = np.concatenate([self.opt_dst, succ])
+            self.options_of[cid] = np.arange(start, start + succ.size, dtype=np.int64)
+            self._live = np.concatenate([self._live, [cid]])
+        return ids
+
+    @property
+    def num_options(self) -> int:
+        return int(self.opt_src.shape[0])
+
+
+class HierarchicalQ(ConfigurationLearner):
+    """HCRA / HRM (+RS); see the module docstring."""
+
+    def __init__(self, machine: Machine, n_obs: int, n_actions: int, params: HParams,
+                 rng: np.random.Generator, potential: Potential | None = None):
+        self._setup(machine, n_obs, n_actions, params, rng, potential,
+                    ExpandedConfigurations(machine))
+        self.q_opt = GrowingTable((n_obs, n_actions), params.q_init, 16)  # [option, s, a]
+        self.q_high = GrowingTable((n_obs,), params.q_init, 16)  # [option, s]
+        self.begin(0)
+
+    def _grow(self) -> None:
+        n = self.configs.num_options
+        self.q_opt.ensure(n)
+        self.q_high.ensure(n)
+
+    def _shaped(self, u, c, nu, nc, r: float) -> float:
+        if self.potential is None:
+            return r
+        phi = self.potential.phi
+        term = bool(self.machine.terminal[nu])
+        nxt = 0.0 if term else float(phi(np.array([nu]), np.array([nc]))[0])
+        return r + self.shaping_gamma * nxt - float(phi(np.array([u]), np.array([c]))[0])
+
+    def begin(self, obs: int) -> None:
+        self.u, self.c = self.machine.initial()
+        self.cid = self._id(self.u, self.c)
+        self.option = -1
+
+    def _choose(self, obs: int, eps: float, rng: np.random.Generator) -> int:
+        opts = self.configs.options_of[self.cid]
+        if opts.size == 0:
+            return -1
+        k = epsilon_greedy(self.q_high.data[opts, obs], eps, rng)
+        return int(opts[k])
+
+    def act(self, obs: int) -> int:
+        eps = self.params.epsilon(self.step_count)
+        if self.option < 0:
+            self.option = self._choose(obs, eps, self.rng)
+            self.opt_obs, self.opt_return, self.opt_t = obs, 0.0, 0
+        if self.option < 0:
+            return int(self.rng.integers(self.n_actions))
+        return epsilon_greedy(self.q_opt.data[self.option, obs], eps, self.rng)
+
+    def learn(self, obs: int, action: int, next_obs: int, labels: frozenset[str],
+              features: Mapping[str, np.ndarray] | None, terminated: bool,
+              truncated: bool = False) -> bool:
+        self.step_count += 1
+        p, m = self.params, self.machine
+        label = self.labels(labels)
+        nu, nc, r = m.step(self.u, self.c, label, features)
+        nid = self._id(nu, nc)
+        cfg = self.configs
+        # counterfactual option updates over every option of every expanded configuration
+        o = counterfactual_outcomes(m, cfg, label, features)
+        n_opt = cfg.num_options
+        if n_opt:
+            pos = np.full(len(cfg), -1, dtype=np.int64)
+            pos[o.config_ids] = np.arange(len(o))
+            src, dst = cfg.opt_src, cfg.opt_dst
+            at = pos[src]
+            nxt, r_base = o.next_config_ids[at], o.rewards[at]
+            changed = nxt != src
+            r_opt = r_base + np.where(changed, np.where(nxt == dst, p.r_plus, p.r_minus), 0.0)
+            cont = ~changed & (not terminated)
+            qo = self.q_opt.data
+            opts = np.arange(n_opt)
+            boot = np.where(cont, qo[opts, next_obs].max(axis=-1), 0.0)
+            cur = qo[opts, obs, action]
+            qo[opts, obs, action] = cur + p.lr * (r_opt + p.gamma * boot - cur)
+            self.updates += n_opt
+            self.flux += float(r_opt.sum())
+        # the policy over options (SMDP Q-learning) when the running option ends
+        r_high = self._shaped(self.u, self.c, nu, nc, r)
+        done = bool(m.terminal[nu])
+        if self.option >= 0:
+            ret = self.opt_return + p.gamma ** self.opt_t * r_high
+            if nid != self.cid or done or terminated or truncated:
+                qh = self.q_high.data
+                if done or terminated:
+                    boot = 0.0
+                elif nid == self.cid:
+                    # truncated while the option still runs: it would have continued (options
+                    # are not interrupted), so bootstrap from *its own* value, not the best
+                    # option's; max here leaks value into options that never terminate
+                    boot = float(qh[self.option, next_obs])
+                else:
+                    opts_next = cfg.options_of[nid]
+                    boot = float(qh[opts_next, next_obs].max()) if opts_next.size else 0.0
+                target = ret + p.gamma ** (self.opt_t + 1) * boot
+                qh[self.option, self.opt_obs] += p.lr * (target - qh[self.option, self.opt_obs])
+                self.option = -1
+            else:
+                self.opt_return, self.opt_t = ret, self.opt_t + 1
+        self.u, self.c, self.cid = nu, nc, nid
+        return done
+
+    def policy(self, rng: np.random.Generator) -> GreedyOptionPolicy:
+        return GreedyOptionPolicy(self, rng)
+
+    def stats(self) -> dict[str, Any]:
+        n_opt = self.configs.num_options
+        return {"configurations": len(self.configs), "options": n_opt,
+                "q_bytes": self.q_opt.nbytes(n_opt) + self.q_high.nbytes(n_opt),
+                "updates": self.updates}
+
+
+class GreedyOptionPolicy:
+    """Greedy over options, then greedy within the running option; never changes the learner."""
+
+    def __init__(self, agent: HierarchicalQ, rng: np.random.Generator):
+        self.agent, self.rng = agent, rng
+
+    def _lookup(self, u: int, c: tuple[int, ...]) -> int:
+        cid = self.agent._ids.get((u, c))
+        return -1 if cid is None else cid
+
+    def reset(self, obs: int) -> None:
+        self.u, self.c = self.agent.machine.initial()
+        self.cid = self._lookup(self.u, self.c)
+        self.option = -1
+
+    def act(self, obs: int) -> int:
+        a = self.agent
+        if self.option < 0 and self.cid >= 0:
+            opts = a.configs.options_of[self.cid]
+            if opts.size:
+                self.option = int(opts[greedy(a.q_high.data[opts, obs], self.rng)])
+        if self.option < 0:
+            return int(self.rng.integers(a.n_actions))
+        return greedy(a.q_opt.data[self.option, obs], self.rng)
+
+    def advance(self, labels: frozenset[str], features: Mapping[str, np.ndarray] | None) -> None:
+        a = self.agent
+        u, c, _ = a.machine.step(self.u, self.c, a.labels(labels), features)
+        if (u, c) != (self.u, self.c):
+            self.option = -1
+        self.u, self.c = u, c
+        self.cid = self._lookup(u, c)
