@@ -35,9 +35,9 @@ from bench_env import (  # noqa: E402
 )
 from pycrm.agents.tabular.cql import CounterfactualQLearningAgent  # noqa: E402
 
-from cra_lang.rl.registry import get_algorithm  # noqa: E402
-from cra_lang.rl.presets import get_preset  # noqa: E402
 from cra_lang.experiments.run import load_task, make_env  # noqa: E402
+from cra_lang.rl.presets import get_preset  # noqa: E402
+from cra_lang.rl.registry import get_algorithm  # noqa: E402
 
 
 class Counting:

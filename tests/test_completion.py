@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 import cra_lang
-from cra_lang.rl.completion import completion_probability, wilson_interval
 from cra_lang.envs import LetterWorld
+from cra_lang.rl.completion import completion_probability, wilson_interval
 from cra_lang.rl.product import CRAEnv
 
 ROOT = Path(__file__).resolve().parents[1]

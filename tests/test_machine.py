@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 import cra_lang
 from cra_lang.lang import ir
 from cra_lang.lang.check import check
-from cra_lang.lang.printer import format_spec
 from cra_lang.lang.parser import parse
+from cra_lang.lang.printer import format_spec
 from tests.interpreter import Interpreter
 
 L = ir.Location("<gen>", 1, 1)

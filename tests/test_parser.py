@@ -6,8 +6,8 @@ import pytest
 
 from cra_lang.lang import ir
 from cra_lang.lang.diagnostics import CraError
-from cra_lang.lang.printer import format_guard, format_term
 from cra_lang.lang.parser import parse
+from cra_lang.lang.printer import format_guard, format_term
 
 HEAD = "machine m\npropositions a, b\ncounters n = 2, k\nstates s\nstart s\naccept d\n"
 

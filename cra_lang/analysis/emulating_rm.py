@@ -1,7 +1,8 @@
 """The emulating reward machine of a CRA within a horizon (Bester 2024, Theorem 5).
 
 The RM's states are the CRA configurations <u, c> reachable within H steps (the exact set from
-`cra_lang.machine.configurations.reachable`, not the full product (U ∪ F) × {0..Γ}^k of the proof), and
+`cra_lang.machine.configurations.reachable`,
+not the full product (U ∪ F) × {0..Γ}^k of the proof), and
 its transition on σ from <u, c> is the CRA's step.  Tables are filled with one vectorised table
 lookup per chunk of (configuration × label) rows, and successors are mapped to RM state ids with
 `ConfigurationIndex.lookup`.
@@ -23,9 +24,9 @@ from functools import cached_property
 
 import numpy as np
 
+from cra_lang.lang.rewards import ZERO, Const, Reward
 from cra_lang.machine.configurations import ConfigurationIndex, Reachable, gamma_bound, reachable
 from cra_lang.machine.machine import KIND_ACCEPT, KIND_NORMAL, KIND_REJECT, Machine, Rule
-from cra_lang.machine.rewards import ZERO, Const, Reward
 
 DEFAULT_MAX_STATES = 2_000_000
 CHUNK_ROWS = 1 << 21  # (configuration, label) rows per vectorised block: bounds peak memory

@@ -100,9 +100,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _export_rm(rm, path: str) -> None:
-    from cra_lang.emit.spec import machine_to_spec
     from cra_lang.emit.dot import machine_to_dot
     from cra_lang.emit.rm_text import machine_to_rm_text
+    from cra_lang.emit.spec import machine_to_spec
 
     header = (f"Emulating reward machine of '{rm.cra.name}' within horizon {rm.horizon} "
               f"(Bester 2024, Theorem 5),\nmade by `cra analyze --emulate-rm`.  State "
@@ -121,9 +121,9 @@ def _export_rm(rm, path: str) -> None:
 
 
 def _export_trap(m, path: str, penalty: float | None) -> None:
-    from cra_lang.emit.spec import machine_to_spec
     from cra_lang.analysis.trap_state import DEFAULT_PENALTY, trap_state_machine
     from cra_lang.emit.dot import machine_to_dot
+    from cra_lang.emit.spec import machine_to_spec
 
     p = DEFAULT_PENALTY if penalty is None else penalty
     t = trap_state_machine(m, p)

@@ -61,8 +61,8 @@ _DEEP_PRESETS = ("a3-sparse", "a4-dense", "smoke")
 def run(args: argparse.Namespace) -> int:
     from datetime import datetime, timezone
 
-    from cra_lang.rl.presets import get_preset
     from cra_lang.experiments.run import ExperimentConfig, ExperimentError, run_experiment, versions
+    from cra_lang.rl.presets import get_preset
 
     algos: list[str] = []
     for a in args.algo:
@@ -111,8 +111,8 @@ def run(args: argparse.Namespace) -> int:
             return _error(f"unknown deep preset {args.preset!r}; known: "
                           f"{', '.join(_DEEP_PRESETS)}")
         if name is None:  # Appendix A.4 for reward terms over features, else A.3
-            from cra_lang.lang.diagnostics import CraError
             from cra_lang.experiments.run import load_task
+            from cra_lang.lang.diagnostics import CraError
 
             try:
                 constant = load_task(spec.read_text(encoding="utf-8"), str(spec)).is_constant

@@ -211,9 +211,9 @@ def train_run(config: ExperimentConfig, algo: str, seed: int,
 
     if get_algorithm(algo).family == "deep":
         return _train_deep_run(config, algo, seed)
-    from cra_lang.rl.tabular.common import LabelReader
     from cra_lang.rl.evaluation import area_under_curve, evaluate, steps_to_solve
     from cra_lang.rl.presets import Hyper
+    from cra_lang.rl.tabular.common import LabelReader
 
     hyper = Hyper(**config.hypers[algo])
     env = make_env(config.env_id, config.env_kwargs)

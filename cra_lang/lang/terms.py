@@ -1,4 +1,5 @@
-"""Reward terms: type and bound checking, and compilation from IR to numpy (`cra_lang.machine.rewards`).
+"""Reward terms: type and bound checking, and compilation from IR to numpy trees
+(`cra_lang.lang.rewards`).
 
 Bounds use interval arithmetic over the declared feature ranges.  They are sound (every value
 the term can take lies inside) but not always tight; Definition 5 only needs a lower bound that
@@ -10,8 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from cra_lang.lang import ir
-from cra_lang.machine import rewards
+from cra_lang.lang import ir, rewards
 from cra_lang.lang.diagnostics import Diagnostic, did_you_mean
 from cra_lang.lang.printer import format_term
 

@@ -20,9 +20,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from cra_lang.lang.rewards import Features
 from cra_lang.machine.configurations import ConfigurationIndex, reachable
 from cra_lang.machine.machine import Machine
-from cra_lang.machine.rewards import Features
 
 
 @runtime_checkable

@@ -8,11 +8,11 @@ from cra_lang.lang import ir
 from cra_lang.lang.alphabet import Alphabet
 from cra_lang.lang.check import check
 from cra_lang.lang.diagnostics import CraError
-from cra_lang.lang.printer import format_guard
 from cra_lang.lang.guards import GuardSpace
-from cra_lang.machine.machine import Machine, Rule
-from cra_lang.machine.rewards import ZERO, Reward
+from cra_lang.lang.printer import format_guard
+from cra_lang.lang.rewards import ZERO, Reward
 from cra_lang.lang.terms import compile_reward
+from cra_lang.machine.machine import Machine, Rule
 
 
 def lower(spec: ir.Spec) -> Machine:

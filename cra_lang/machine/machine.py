@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cra_lang.lang.alphabet import Alphabet
-from cra_lang.machine.rewards import Reward
+from cra_lang.lang.rewards import Reward
 
 KIND_NORMAL, KIND_ACCEPT, KIND_REJECT = "normal", "accept", "reject"
 

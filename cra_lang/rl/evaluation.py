@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cra_lang.rl.tabular.common import LabelReader
 from cra_lang.machine.machine import Machine
+from cra_lang.rl.tabular.common import LabelReader
 
 
 @dataclass(frozen=True)

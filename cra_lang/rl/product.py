@@ -5,7 +5,8 @@ reads `info["labels"]` (and `info["features"]` for reward terms), steps the mach
 the machine's reward.  Observations follow Appendix C: the ground observation (one-hot for a
 Discrete space, raw for a Box), then a one-hot of the machine state, then the counter values.
 
-`encode` and `counterfactual_experience` turn the batched outcomes of `cra_lang.machine.counterfactual`
+`encode` and `counterfactual_experience` turn the batched outcomes of
+`cra_lang.machine.counterfactual`
 into product observations, so a replay buffer can take every counterfactual transition of one
 ground step in one call (Algorithm 2 and CRM-style replay).
 """

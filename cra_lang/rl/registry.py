@@ -84,10 +84,10 @@ def _tabular(name: str, description: str, *, hierarchical: bool, counterfactual:
              emulating: bool, shaping: str | None) -> AlgorithmSpec:
     def factory(task: Machine, env: Any, hyper: Hyper, rng: np.random.Generator,
                 total_steps: int) -> Any:
-        from cra_lang.rl.tabular.hierarchical import HierarchicalQ, HParams
-        from cra_lang.rl.tabular.qlearning import QLearning, QParams
         from cra_lang.rl.shaping import emulating_machine, potential
         from cra_lang.rl.tabular.common import EpsilonSchedule
+        from cra_lang.rl.tabular.hierarchical import HierarchicalQ, HParams
+        from cra_lang.rl.tabular.qlearning import QLearning, QParams
 
         machine = emulating_machine(task, hyper.rm_horizon or task.horizon) if emulating else task
         pot = None

@@ -10,9 +10,9 @@ import argparse
 import json
 from collections import deque
 
-from cra_lang.rl.tabular.common import LabelReader
 from cra_lang.api import load_machine
 from cra_lang.envs.officeworld import MAIL_CELL, OBJECTS, START, move
+from cra_lang.rl.tabular.common import LabelReader
 
 
 def optimal_length(spec: str, mail: int | None = None) -> int | None:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cra_lang.experiments.run import ExperimentConfig, train_run
+from cra_lang.rl.presets import Hyper
 from cra_lang.rl.registry import ALGORITHMS, get_algorithm
 from cra_lang.rl.shaping import MissingAnalysis
-from cra_lang.rl.presets import Hyper
-from cra_lang.experiments.run import ExperimentConfig, train_run
 from tests.agents.corridor import ENV_ID, SPEC
 
 HYPER = Hyper(gamma=0.9, lr=0.5, eps_start=0.3, eps_end=0.3, eps_decay_fraction=0.0)
@@ -49,8 +49,8 @@ def test_deep_and_reserved_names_say_what_they_are():
 
 
 def test_greedy_evaluation_does_not_change_the_learner():
-    from cra_lang.rl.evaluation import evaluate
     from cra_lang.experiments.run import load_task, make_env
+    from cra_lang.rl.evaluation import evaluate
 
     task = load_task(SPEC, "corridor.cra")
     env = make_env(ENV_ID, {})

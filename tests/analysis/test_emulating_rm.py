@@ -18,10 +18,10 @@ from cra_lang.analysis.emulating_rm import (
     transitions_formula,
 )
 from cra_lang.analysis.equivalence import compare
-from cra_lang.emit.spec import machine_to_spec
-from cra_lang.machine.configurations import gamma_bound
 from cra_lang.emit.rm_text import machine_to_rm_text
+from cra_lang.emit.spec import machine_to_spec
 from cra_lang.lang.rm_front import import_rm
+from cra_lang.machine.configurations import gamma_bound
 
 from .helpers import ANBCN, DENSE, MAIL, SPARSE, SPECS, machine, small_horizon
 

@@ -20,9 +20,9 @@ import gymnasium as gym
 import numpy as np
 
 from cra_lang.machine.counterfactual import counterfactual_outcomes
+from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.buffer import CounterfactualReplayBuffer, Experience, Generator
 from cra_lang.rl.deep.presets import Preset, get_preset
-from cra_lang.machine.machine import Machine
 from cra_lang.rl.product import CRAEnv, as_machine
 
 
@@ -85,8 +85,8 @@ def configuration_set(machine: Machine):
     """
     from dataclasses import replace
 
+    from cra_lang.lang.rewards import ZERO
     from cra_lang.machine.counterfactual import ReachableConfigurations, SeenConfigurations
-    from cra_lang.machine.rewards import ZERO
 
     if machine.horizon is None:
         return SeenConfigurations(machine)

@@ -26,6 +26,8 @@ import numpy as np
 from gymnasium import spaces
 
 from cra_lang.machine.counterfactual import counterfactual_outcomes
+from cra_lang.machine.machine import Machine
+from cra_lang.rl.deep.buffer import CounterfactualReplayBuffer, Experience
 from cra_lang.rl.deep.dqn import (
     Decoder,
     DeepAlgo,
@@ -36,9 +38,7 @@ from cra_lang.rl.deep.dqn import (
     make_product,
     vec_env,
 )
-from cra_lang.rl.deep.buffer import CounterfactualReplayBuffer, Experience
 from cra_lang.rl.deep.presets import Preset
-from cra_lang.machine.machine import Machine
 from cra_lang.rl.product import CRAEnv
 
 

@@ -17,7 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from cra_lang.rl.tabular.qlearning import Potential
+from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.machine.counterfactual import IndexedConfigurations, counterfactual_outcomes
+from cra_lang.machine.machine import Machine
 from cra_lang.rl.tabular.common import (
     ConfigurationLearner,
     EpsilonSchedule,
@@ -25,9 +27,7 @@ from cra_lang.rl.tabular.common import (
     epsilon_greedy,
     greedy,
 )
-from cra_lang.machine.configurations import ConfigurationIndex
-from cra_lang.machine.counterfactual import IndexedConfigurations, counterfactual_outcomes
-from cra_lang.machine.machine import Machine
+from cra_lang.rl.tabular.qlearning import Potential
 
 
 @dataclass(frozen=True)

@@ -19,13 +19,6 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from cra_lang.rl.tabular.common import (
-    ConfigurationLearner,
-    EpsilonSchedule,
-    GrowingTable,
-    epsilon_greedy,
-    greedy,
-)
 from cra_lang.machine.counterfactual import (
     ConfigurationSet,
     ReachableConfigurations,
@@ -33,6 +26,13 @@ from cra_lang.machine.counterfactual import (
     counterfactual_outcomes,
 )
 from cra_lang.machine.machine import Machine
+from cra_lang.rl.tabular.common import (
+    ConfigurationLearner,
+    EpsilonSchedule,
+    GrowingTable,
+    epsilon_greedy,
+    greedy,
+)
 
 
 class Potential(Protocol):

@@ -1,0 +1,96 @@
+"""The folders are the pipeline: imports flow lang -> machine -> analysis/emit -> rl ->
+experiments -> bench -> cli, with no cycles between modules and no private names across them.
+
+Every import counts, including those inside functions (a function-level import is how a cycle
+hides).  `cra_lang/__init__.py` and `api.py` are the façade over lang and machine: they may
+import only those two layers and rank with machine for everyone else.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import networkx as nx
+import pytest
+
+PKG = Path(__file__).resolve().parent.parent / "cra_lang"
+RANK = {"lang": 0, "envs": 0, "grammars": 0, "machine": 1, "analysis": 2, "emit": 2, "rl": 3,
+        "experiments": 4, "bench": 5, "cli": 6}
+FACADE = {"cra_lang", "cra_lang.api"}
+FACADE_MAY_IMPORT = {"lang", "machine"}
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(PKG.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(p): p for p in PKG.rglob("*.py")}
+
+
+def _imports(path: Path, modules: dict[str, Path]) -> list[tuple[str, list[str], int]]:
+    """(imported module, names taken from it, line) for every cra_lang import in the file."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            out += [(a.name, [], node.lineno) for a in node.names if a.name.startswith("cra_lang")]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0 \
+                and node.module.startswith("cra_lang"):
+            names = [a.name for a in node.names]
+            subs = [f"{node.module}.{n}" for n in names if f"{node.module}.{n}" in modules]
+            if subs:  # `from cra_lang.lang import ir` imports the module cra_lang.lang.ir
+                out += [(s, [], node.lineno) for s in subs]
+            else:
+                out.append((node.module, names, node.lineno))
+    return out
+
+
+def _layer(module: str) -> str | None:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 and parts[1] in RANK else None
+
+
+def test_every_module_is_in_a_layer():
+    stray = [m for m in _modules() if m not in FACADE and _layer(m) is None]
+    assert not stray, f"modules outside the pipeline folders: {stray}"
+
+
+def test_imports_flow_one_way():
+    modules = _modules()
+    bad = []
+    for name, path in modules.items():
+        for target, _names, line in _imports(path, modules):
+            src, dst = _layer(name), _layer(target)
+            if name in FACADE:
+                ok = dst in FACADE_MAY_IMPORT or target in FACADE
+            elif target in FACADE:
+                ok = RANK[src] >= RANK["machine"]
+            else:
+                ok = dst is not None and RANK[dst] <= RANK[src]
+            if not ok:
+                bad.append(f"{path.relative_to(PKG.parent)}:{line}: {name} imports {target}")
+    assert not bad, "upward imports:\n" + "\n".join(bad)
+
+
+@pytest.mark.xfail(strict=True, reason="rl/deep: dqn <-> hierarchical, being split")
+def test_no_import_cycles():
+    modules = _modules()
+    graph = nx.DiGraph()
+    for name, path in modules.items():
+        for target, _names, _line in _imports(path, modules):
+            if target in modules and target != name and not name.startswith(target + "."):
+                graph.add_edge(name, target)
+    cycles = list(nx.simple_cycles(graph))
+    assert not cycles, f"import cycles: {cycles[:5]}"
+
+
+@pytest.mark.xfail(strict=True, reason="rl/deep: dqn <-> hierarchical, being split")
+def test_no_private_names_across_modules():
+    modules = _modules()
+    bad = [f"{path.relative_to(PKG.parent)}:{line}: {n} from {target}"
+           for name, path in modules.items()
+           for target, names, line in _imports(path, modules)
+           for n in names if n.startswith("_") and target != name]
+    assert not bad, "private names imported across modules:\n" + "\n".join(bad)
