@@ -220,11 +220,11 @@ def make_pycrm_env(max_steps: int = 1000):
 def build_ours(steps: int):
     from cra_lang import load_machine
     from cra_lang.rl.deep.dqn import build_dqn, get_algo
-    from cra_lang.rl.deep.presets import get_preset
+    from cra_lang.rl.presets import deep_hyper
 
     machine = load_machine(ROOT / "specs/puckworld/t1t2t3_sparse.cra")
     kw = dict(COMMON)
-    preset = get_preset("a3-sparse", beta=4, **{k: kw[k] for k in (
+    preset = deep_hyper("a3-sparse", beta=4, **{k: kw[k] for k in (
         "learning_rate", "learning_starts", "train_freq", "target_update_interval", "tau",
         "exploration_fraction", "exploration_final_eps")}, batch_size=32, gradient_steps=1)
     model, gen_env = build_dqn(get_algo("cdqn"), machine, "PuckWorld-v0", preset, 0, steps)

@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     if deep:
         from dataclasses import asdict
 
-        from cra_lang.rl.deep.presets import get_preset as get_deep_preset
+        from cra_lang.rl.presets import deep_hyper
 
         name = args.preset if args.preset in _DEEP_PRESETS else None
         if name is None and args.preset is not None and not tabular:
@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
                 print(err.render(), file=sys.stderr)
                 return 1
             name = "a3-sparse" if constant else "a4-dense"
-        deep_preset = get_deep_preset(name)
+        deep_preset = deep_hyper(name)
         for a in deep:
             hypers[a] = asdict(deep_preset)
     for item in args.overrides:

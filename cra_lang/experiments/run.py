@@ -154,19 +154,19 @@ def validate(config: ExperimentConfig) -> None:
                               f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
                               f"use a deep algorithm (dqn, cdqn, ...)")
     if deep:
-        from cra_lang.rl.deep.presets import Preset as DeepPreset
+        from cra_lang.rl.presets import DeepHyper
 
         for algo in deep:
             try:
-                DeepPreset(**config.hypers[algo])
+                DeepHyper(**config.hypers[algo])
             except TypeError as err:
                 raise ExperimentError(f"{algo}: bad deep hyperparameters: {err}") from None
-    from cra_lang.rl.presets import Hyper
+    from cra_lang.rl.presets import TabularHyper
 
     for algo in tabular:  # build each agent once: emulating RMs, potentials, memory
         try:
-            Hyper(**config.hypers[algo])
-            get_algorithm(algo).factory(task, env, Hyper(**config.hypers[algo]),
+            TabularHyper(**config.hypers[algo])
+            get_algorithm(algo).factory(task, env, TabularHyper(**config.hypers[algo]),
                                         np.random.default_rng(0), config.steps)
         except (RuntimeError, ValueError, TypeError, MemoryError) as err:
             raise ExperimentError(f"{algo}: {err}") from None
@@ -212,10 +212,10 @@ def train_run(config: ExperimentConfig, algo: str, seed: int,
     if get_algorithm(algo).family == "deep":
         return _train_deep_run(config, algo, seed)
     from cra_lang.rl.evaluation import area_under_curve, evaluate, steps_to_solve
-    from cra_lang.rl.presets import Hyper
+    from cra_lang.rl.presets import TabularHyper
     from cra_lang.rl.tabular.common import LabelReader
 
-    hyper = Hyper(**config.hypers[algo])
+    hyper = TabularHyper(**config.hypers[algo])
     env = make_env(config.env_id, config.env_kwargs)
     eval_env = make_env(config.env_id, config.env_kwargs)
     task = load_task(config.spec_text, config.spec_path)
@@ -296,10 +296,10 @@ def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str,
     from dataclasses import replace
 
     from cra_lang.rl.deep.dqn import train_deep
-    from cra_lang.rl.deep.presets import Preset as DeepPreset
     from cra_lang.rl.evaluation import area_under_curve, steps_to_solve
+    from cra_lang.rl.presets import DeepHyper
 
-    preset = replace(DeepPreset(**config.hypers[algo]), eval_every=config.eval_every,
+    preset = replace(DeepHyper(**config.hypers[algo]), eval_every=config.eval_every,
                      eval_episodes=config.eval_episodes)
     task = load_task(config.spec_text, config.spec_path)
     c = train_deep(algo, task, config.env_id, config.steps, seed, out_dir=None, preset=preset,

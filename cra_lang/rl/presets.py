@@ -1,22 +1,29 @@
-"""Named hyperparameter sets: the thesis's (Appendix A.1, A.2) and reward_machines' defaults.
+"""Named hyperparameter sets, one table for both families.
 
 A preset maps each algorithm to its hyperparameters, so that one `cra train` call compares
-algorithms each with its published setting.  The thesis gives γ, α, ε_start, ε_end, ω, r+, r−
-but not the length of the linear ε decay nor the evaluation cadence; we decay over the first
-half of training and say so in config.json (`eps_decay_fraction`).
+algorithms each with its published setting:
+
+* tabular (`TabularHyper`): the thesis's Tables A.1 and A.2 and the reward_machines defaults.
+  The thesis gives γ, α, ε_start, ε_end, ω, r+, r− but not the length of the linear ε decay nor
+  the evaluation cadence; we decay over the first half of training and say so in config.json
+  (`eps_decay_fraction`).
+* deep (`DeepHyper`, Stable-Baselines3 names): Tables A.3 (sparse) and A.4 (dense PuckWorld)
+  list the same values; both are kept so a run says which table it follows.  Values the tables
+  leave out are SB3 defaults (γ = 0.99, an MLP with two hidden layers of 64, ε from 1.0).
+  `smoke` is for tests only: tiny budgets, faster learning.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
-
-TABULAR_ALGOS = ("ql", "cql", "crm", "hcra", "hrm", "ql+rs", "cql+rs", "crm+rs", "hcra+rs",
-                 "hrm+rs")
 
 
 @dataclass(frozen=True)
-class Hyper:
+class TabularHyper:
+    """What a tabular learner (QL/CQL/CRM/HCRA/HRM and +RS) is configured by."""
+
     gamma: float = 0.99
     lr: float = 0.1
     eps_start: float = 1.0
@@ -35,23 +42,81 @@ class Hyper:
 
 
 @dataclass(frozen=True)
+class DeepHyper:
+    """SB3 DQN arguments plus the thesis's modifiers (β, option rewards r±, shaping ω)."""
+
+    name: str
+    learning_starts: int = 1000
+    learning_rate: float = 1e-4
+    exploration_final_eps: float = 0.01
+    exploration_fraction: float = 0.1
+    batch_size: int = 32
+    buffer_size: int = 1_000_000
+    gradient_steps: int = 1
+    target_update_interval: int = 10_000
+    train_freq: int = 4
+    tau: float = 1.0
+    gamma: float = 0.99
+    beta: int = 4  # "Gradient Steps Multiplier" for CDQN, HCRA-DQN and their +RS variants
+    r_plus: float = 1.0  # option reward on reaching the option's target configuration
+    r_minus: float = -1.0  # option reward on reaching any other configuration
+    omega: float = 1.0  # RS-CRA reward modifier (potential scale)
+    net_arch: tuple[int, ...] = (64, 64)
+    eval_every: int = 5000  # env steps between greedy evaluations
+    eval_episodes: int = 5
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def sb3_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for `stable_baselines3.DQN` (β and batch scaling applied later)."""
+        return {
+            "learning_starts": self.learning_starts,
+            "learning_rate": self.learning_rate,
+            "exploration_final_eps": self.exploration_final_eps,
+            "exploration_fraction": self.exploration_fraction,
+            "batch_size": self.batch_size,
+            "buffer_size": self.buffer_size,
+            "gradient_steps": self.gradient_steps,
+            "target_update_interval": self.target_update_interval,
+            "train_freq": self.train_freq,
+            "tau": self.tau,
+            "gamma": self.gamma,
+            "policy_kwargs": {"net_arch": list(self.net_arch)},
+            **self.extra,
+        }
+
+
+Hyper = TabularHyper | DeepHyper
+
+
+@dataclass(frozen=True)
 class Preset:
+    """A named setting: budget, evaluation cadence and each algorithm's hyperparameters.
+
+    `algos` names per-algorithm values; `default` applies to every other algorithm of the
+    preset's family (so a preset need not repeat the registry's list of names).
+    """
+
     name: str
     description: str
+    family: str  # "tabular" or "deep"
     steps: int
     eval_every: int
     eval_episodes: int
-    algos: dict[str, Hyper]
+    algos: Mapping[str, Hyper] = field(default_factory=dict)
+    default: Hyper | None = None
 
     def hyper(self, algo: str) -> Hyper:
-        try:
-            return self.algos[algo]
-        except KeyError:
-            raise KeyError(f"preset {self.name!r} has no hyperparameters for {algo!r}") from None
+        h = self.algos.get(algo, self.default)
+        if h is None:
+            raise KeyError(f"preset {self.name!r} has no hyperparameters for {algo!r}")
+        return h
 
 
-def _thesis(lr_flat: float, lr_h: float) -> dict[str, Hyper]:
-    base = Hyper(gamma=0.99, lr=lr_flat, eps_start=1.0, eps_end=0.01)
+def _thesis(lr_flat: float, lr_h: float) -> dict[str, TabularHyper]:
+    base = TabularHyper(gamma=0.99, lr=lr_flat, eps_start=1.0, eps_end=0.01)
     hier = replace(base, lr=lr_h)
     return {
         "ql": base, "crm": base, "crm+rs": base, "cql": base, "ql+rs": base,
@@ -61,20 +126,31 @@ def _thesis(lr_flat: float, lr_h: float) -> dict[str, Hyper]:
     }
 
 
-_RM = Hyper(gamma=0.9, lr=0.5, eps_start=0.1, eps_end=0.1, eps_decay_fraction=0.0, q_init=2.0,
-            shaping_gamma=0.9)
+_RM = TabularHyper(gamma=0.9, lr=0.5, eps_start=0.1, eps_end=0.1, eps_decay_fraction=0.0,
+                   q_init=2.0, shaping_gamma=0.9)
+A3_SPARSE = DeepHyper("a3-sparse")
+A4_DENSE = DeepHyper("a4-dense")
+SMOKE = DeepHyper("smoke", learning_starts=200, learning_rate=1e-3, exploration_fraction=0.3,
+                  exploration_final_eps=0.05, buffer_size=50_000, target_update_interval=250,
+                  train_freq=2, beta=2, eval_every=400, eval_episodes=10)
 
-PRESETS: dict[str, Preset] = {
-    "thesis-letterworld": Preset(
-        "thesis-letterworld", "Bester 2024, Table A.1 (LetterWorld)", 100_000, 1_000, 10,
-        _thesis(0.001, 0.01)),
-    "thesis-officeworld": Preset(
-        "thesis-officeworld", "Bester 2024, Table A.2 (OfficeWorld), linear ε 1.0 -> 0.01",
-        1_000_000, 10_000, 5, _thesis(0.0001, 0.0001)),
-    "reward-machines": Preset(
-        "reward-machines", "reward_machines tabular defaults: lr 0.5, ε 0.1, Q0 2.0, γ 0.9",
-        100_000, 1_000, 5, dict.fromkeys(TABULAR_ALGOS, _RM)),
-}
+
+def _deep(hyper: DeepHyper, description: str, steps: int = 100_000) -> Preset:
+    return Preset(hyper.name, description, "deep", steps, hyper.eval_every, hyper.eval_episodes,
+                  default=hyper)
+
+
+PRESETS: dict[str, Preset] = {p.name: p for p in (
+    Preset("thesis-letterworld", "Bester 2024, Table A.1 (LetterWorld)", "tabular", 100_000,
+           1_000, 10, _thesis(0.001, 0.01)),
+    Preset("thesis-officeworld", "Bester 2024, Table A.2 (OfficeWorld), linear ε 1.0 -> 0.01",
+           "tabular", 1_000_000, 10_000, 5, _thesis(0.0001, 0.0001)),
+    Preset("reward-machines", "reward_machines tabular defaults: lr 0.5, ε 0.1, Q0 2.0, γ 0.9",
+           "tabular", 100_000, 1_000, 5, default=_RM),
+    _deep(A3_SPARSE, "Bester 2024, Table A.3 (sparse PuckWorld)"),
+    _deep(A4_DENSE, "Bester 2024, Table A.4 (dense PuckWorld)"),
+    _deep(SMOKE, "tests only: tiny budgets, faster learning"),
+)}
 
 
 def get_preset(name: str) -> Preset:
@@ -82,3 +158,16 @@ def get_preset(name: str) -> Preset:
         return PRESETS[name]
     except KeyError:
         raise KeyError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}") from None
+
+
+def deep_hyper(name: str, **overrides: Any) -> DeepHyper:
+    """The deep hyperparameters of preset `name`, with field overrides."""
+    preset = get_preset(name)
+    hyper = preset.default
+    if preset.family != "deep" or not isinstance(hyper, DeepHyper):
+        raise ValueError(f"preset {name!r} is not a deep preset")
+    return replace(hyper, **overrides) if overrides else hyper
+
+
+__all__ = ["PRESETS", "DeepHyper", "Hyper", "Preset", "TabularHyper", "deep_hyper",
+           "get_preset"]

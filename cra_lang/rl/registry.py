@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from cra_lang.machine.machine import Machine
-from cra_lang.rl.presets import Hyper
+from cra_lang.rl.presets import TabularHyper
 
-Factory = Callable[[Machine, Any, Hyper, np.random.Generator, int], Any]
+Factory = Callable[[Machine, Any, TabularHyper, np.random.Generator, int], Any]
 
 
 @dataclass(frozen=True)
@@ -82,7 +82,7 @@ def get_algorithm(name: str) -> AlgorithmSpec:
 
 def _tabular(name: str, description: str, *, hierarchical: bool, counterfactual: bool,
              emulating: bool, shaping: str | None) -> AlgorithmSpec:
-    def factory(task: Machine, env: Any, hyper: Hyper, rng: np.random.Generator,
+    def factory(task: Machine, env: Any, hyper: TabularHyper, rng: np.random.Generator,
                 total_steps: int) -> Any:
         from cra_lang.rl.shaping import emulating_machine, potential
         from cra_lang.rl.tabular.common import EpsilonSchedule

@@ -41,11 +41,11 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--set {item!r}: expected FIELD=INT")
 
     from cra_lang.rl.deep.dqn import train_deep
-    from cra_lang.rl.deep.presets import get_preset
+    from cra_lang.rl.presets import deep_hyper
 
     spec, preset_name = SPECS[args.spec]
     try:
-        preset = get_preset(preset_name, eval_every=args.eval_every,
+        preset = deep_hyper(preset_name, eval_every=args.eval_every,
                             eval_episodes=args.eval_episodes, **overrides)
     except TypeError as e:
         ap.error(f"--set: {e}")

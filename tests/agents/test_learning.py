@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from cra_lang.experiments.run import ExperimentConfig, train_run
-from cra_lang.rl.presets import Hyper
+from cra_lang.rl.presets import TabularHyper
 from cra_lang.rl.registry import ALGORITHMS, get_algorithm
 from cra_lang.rl.shaping import MissingAnalysis
 from tests.agents.corridor import ENV_ID, SPEC
 
-HYPER = Hyper(gamma=0.9, lr=0.5, eps_start=0.3, eps_end=0.3, eps_decay_fraction=0.0)
+HYPER = TabularHyper(gamma=0.9, lr=0.5, eps_start=0.3, eps_end=0.3, eps_decay_fraction=0.0)
 
 
 def config(algo: str, steps: int = 3000, **kw) -> ExperimentConfig:

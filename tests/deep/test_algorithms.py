@@ -9,7 +9,7 @@ pytest.importorskip("stable_baselines3")
 
 from cra_lang import load_machine
 from cra_lang.rl.deep.dqn import ALGORITHMS, get_algo, train_deep
-from cra_lang.rl.deep.presets import get_preset
+from cra_lang.rl.presets import deep_hyper
 from tests.deep import toy
 
 STEPS = 1600
@@ -22,7 +22,7 @@ def machine():
 
 @pytest.mark.parametrize("algo", sorted(ALGORITHMS))
 def test_learns_the_counting_task(algo, machine, tmp_path):
-    curve = train_deep(algo, machine, toy.ENV_ID, STEPS, 0, tmp_path, get_preset("smoke"))
+    curve = train_deep(algo, machine, toy.ENV_ID, STEPS, 0, tmp_path, deep_hyper("smoke"))
     assert curve.steps[0] == 0 and curve.steps[-1] >= STEPS
     # success needs the counter: the greedy policy must press A exactly three times
     assert curve.success[-1] >= 0.9, curve

@@ -142,12 +142,12 @@ def test_product_generator_rows_per_env_with_machine_terminal_flags():
     """The real generator (CRAEnv over reachable configurations) through the training vec env."""
     from cra_lang import load_machine
     from cra_lang.rl.deep.dqn import Decoder, build_dqn, get_algo
-    from cra_lang.rl.deep.presets import get_preset
+    from cra_lang.rl.presets import deep_hyper
     from tests.deep import toy
 
     machine = load_machine(toy.SPEC)
     model, gen_env = build_dqn(get_algo("cdqn"), machine, toy.ENV_ID,
-                               get_preset("smoke", learning_starts=10_000), 0, 64, n_envs=2)
+                               deep_hyper("smoke", learning_starts=10_000), 0, 64, n_envs=2)
     buf = model.replay_buffer
     calls = []
 

@@ -37,9 +37,9 @@ def _config(case: tuple) -> Any:
         from tests.deep import toy
 
         text, path = toy.SPEC, "press3.cra"
-        from cra_lang.rl.deep.presets import get_preset
+        from cra_lang.rl.presets import deep_hyper
 
-        hypers = {a: asdict(get_preset(preset)) for a in algos}
+        hypers = {a: asdict(deep_hyper(preset)) for a in algos}
     else:
         text, path = (ROOT / spec).read_text(encoding="utf-8"), spec
         from cra_lang.rl.presets import get_preset

@@ -22,7 +22,7 @@ import numpy as np
 from cra_lang.machine.counterfactual import counterfactual_outcomes
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.buffer import CounterfactualReplayBuffer, Experience, Generator
-from cra_lang.rl.deep.presets import Preset, get_preset
+from cra_lang.rl.presets import DeepHyper, deep_hyper
 from cra_lang.rl.product import CRAEnv, as_machine
 
 
@@ -205,7 +205,7 @@ def potential(machine: Machine, omega: float) -> Callable[[np.ndarray, np.ndarra
     return rs_cra_potential(machine, machine.horizon, omega=omega).phi
 
 
-def make_generator(algo: DeepAlgo, env: CRAEnv, preset: Preset) -> Generator | None:
+def make_generator(algo: DeepAlgo, env: CRAEnv, preset: DeepHyper) -> Generator | None:
     if algo.counterfactuals == "none":
         gen = None
     elif algo.counterfactuals == "states":
@@ -230,7 +230,7 @@ def num_live_states(machine: Machine) -> int:
     return max(1, int((~machine.terminal).sum()))
 
 
-def dqn_kwargs(algo: DeepAlgo, preset: Preset, machine: Machine, total_steps: int,
+def dqn_kwargs(algo: DeepAlgo, preset: DeepHyper, machine: Machine, total_steps: int,
                rows: int) -> dict[str, Any]:
     """SB3 DQN arguments for `algo`: |U| scaling, β, and a buffer no larger than can fill."""
     kw = preset.sb3_kwargs()
@@ -354,7 +354,7 @@ def vec_env(factories: list[Callable[[], gym.Env]]):
     return SharedInfoVecEnv(factories)
 
 
-def build_dqn(algo: DeepAlgo, machine: Machine, env_id: str, preset: Preset, seed: int,
+def build_dqn(algo: DeepAlgo, machine: Machine, env_id: str, preset: DeepHyper, seed: int,
               total_steps: int, n_envs: int = 1, env_kwargs: dict[str, Any] | None = None):
     """(SB3 DQN, generator env) for a non-hierarchical algorithm."""
     from stable_baselines3 import DQN
@@ -373,7 +373,7 @@ def build_dqn(algo: DeepAlgo, machine: Machine, env_id: str, preset: Preset, see
 
 
 def train_deep(algo: str, spec: str | Path | Machine, env_id: str, steps: int, seed: int,
-               out_dir: str | Path | None = None, preset: str | Preset = "a3-sparse",
+               out_dir: str | Path | None = None, preset: str | DeepHyper = "a3-sparse",
                n_envs: int = 1, env_kwargs: dict[str, Any] | None = None,
                threads: int = 1) -> Curve:
     """Train one deep algorithm for `steps` env steps; greedy evaluation every `eval_every`.
@@ -384,7 +384,7 @@ def train_deep(algo: str, spec: str | Path | Machine, env_id: str, steps: int, s
 
     torch.set_num_threads(threads)
     a = get_algo(algo)
-    p = get_preset(preset) if isinstance(preset, str) else preset
+    p = deep_hyper(preset) if isinstance(preset, str) else preset
     machine = as_machine(spec)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:

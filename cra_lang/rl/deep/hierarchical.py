@@ -38,7 +38,7 @@ from cra_lang.rl.deep.dqn import (
     make_product,
     vec_env,
 )
-from cra_lang.rl.deep.presets import Preset
+from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.product import CRAEnv
 
 
@@ -267,7 +267,7 @@ class _SpaceEnv(gym.Env):
         raise NotImplementedError
 
 
-def build_hierarchical(algo: DeepAlgo, machine: Machine, env_id: str, preset: Preset,
+def build_hierarchical(algo: DeepAlgo, machine: Machine, env_id: str, preset: DeepHyper,
                        seed: int, total_steps: int, env_kwargs: dict[str, Any] | None = None):
     """(option-level SB3 DQN, greedy evaluator, callbacks that drive the high level)."""
     from stable_baselines3 import DQN
