@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 import cra_lang
@@ -89,13 +90,26 @@ def test_spec_without_horizon_or_goal(tmp_path, capsys):
 
 
 def test_no_accepting_terminal_reachable_is_refused(tmp_path, capsys):
-    # an accept state the rules never lead to
+    # an accept state the rules never lead to: `cra check` refuses the spec first ...
+    text = ANBCN.read_text().replace("u1 -> done on n == 0                    reward 1",
+                                     "u1 -> fail on n == 0")
     spec = tmp_path / "unreach.cra"
-    spec.write_text(ANBCN.read_text().replace("u1 -> done on n == 0                    reward 1",
-                                              "u1 -> fail on n == 0"))
+    spec.write_text(text)
     code = main(["analyze", str(spec)])
     err = capsys.readouterr().err
     assert code == 1 and ("accept" in err) and "Traceback" not in err
+    # ... and the analysis refuses such a machine itself (machines need not come from a spec)
+    import dataclasses
+
+    from cra_lang.analysis.summary import AnalysisError, validate
+
+    m = machine(ANBCN)
+    done, fail = m.state_index("done"), m.state_index("fail")
+    rerouted = dataclasses.replace(m, next_state=np.where(m.next_state == done, fail,
+                                                          m.next_state))
+    validate(m, 100)  # the original is fine
+    with pytest.raises(AnalysisError, match="no reachable accepting terminal"):
+        validate(rerouted, 100)
 
 
 def test_export_refused_when_the_goal_is_beyond_the_horizon(tmp_path, capsys):
