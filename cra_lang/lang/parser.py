@@ -13,9 +13,9 @@ from importlib import resources
 from pathlib import Path
 
 from lark import Lark, Token, Transformer, Tree, v_args
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.exceptions import UnexpectedInput
 
-from cra_lang.lang import ir
+from cra_lang.lang import ir, lark_errors
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
 
 _HUMAN = {
@@ -68,57 +68,9 @@ def lark_parser(name: str = "cra.lark") -> Lark:
     )
 
 
-def _describe_terminal(parser: Lark, name: str) -> str:
-    if name in _HUMAN:
-        return _HUMAN[name]
-    for term in parser.terminals:
-        if term.name == name:
-            pat = term.pattern
-            if pat.type == "str":
-                return f"'{pat.value}'"
-            return name.lower()
-    return name.lower()
-
-
-def describe_expected(parser: Lark, names: set[str] | frozenset[str]) -> str:
-    words = sorted({_describe_terminal(parser, n) for n in names})
-    if not words:
-        return "nothing"
-    if len(words) == 1:
-        return words[0]
-    if len(words) > 8:
-        return ", ".join(words[:8]) + ", ..."
-    return ", ".join(words[:-1]) + " or " + words[-1]
-
-
 def syntax_diagnostic(err: UnexpectedInput, file: str, parser: Lark) -> Diagnostic:
-    """Turn a Lark exception into one human diagnostic."""
-    if isinstance(err, UnexpectedToken):
-        tok = err.token
-        if tok.type == "$END":
-            found = "end of file"
-            line = getattr(err, "line", None) or 1
-            col = getattr(err, "column", None) or 1
-        else:
-            found = f"'{tok.value}'"
-            line, col = tok.line or 1, tok.column or 1
-        expected = describe_expected(parser, err.expected)
-        end_col = (col + len(str(tok.value))) if tok.type != "$END" else col + 1
-        loc = Location(file, line, col, line, end_col)
-        return Diagnostic("error", f"syntax error: unexpected {found}; expected {expected}", loc,
-                          code="syntax")
-    if isinstance(err, UnexpectedCharacters):
-        loc = Location(file, err.line, err.column, err.line, err.column + 1)
-        ch = err.char
-        return Diagnostic("error", f"syntax error: unexpected character {ch!r}", loc,
-                          code="syntax")
-    if isinstance(err, UnexpectedEOF):
-        expected = describe_expected(parser, set(err.expected))
-        loc = Location(file, getattr(err, "line", 1) or 1, getattr(err, "column", 1) or 1)
-        return Diagnostic("error", f"syntax error: unexpected end of file; expected {expected}",
-                          loc, code="syntax")
-    loc = Location(file, getattr(err, "line", 1) or 1, getattr(err, "column", 1) or 1)
-    return Diagnostic("error", f"syntax error: {err}", loc, code="syntax")
+    """Turn a Lark exception into one human diagnostic (the shared wording of `lark_errors`)."""
+    return lark_errors.syntax_diagnostic(err, file, parser, _HUMAN)
 
 
 def _tok_loc(file: str, tok: Token) -> Location:

@@ -71,8 +71,9 @@ from importlib import resources
 from pathlib import Path
 
 from lark import Lark, Token, Tree
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.exceptions import UnexpectedInput
 
+from cra_lang.lang import lark_errors
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location, did_you_mean
 
 FALL_OFF_STATE = "fail"
@@ -164,51 +165,10 @@ def rm_parser() -> Lark:
                 maybe_placeholders=False, start=["start", "dnf"])
 
 
-def _describe(names: set[str] | frozenset[str]) -> str:
-    parser = rm_parser()
-    words = set()
-    for name in names:
-        if name in _HUMAN:
-            words.add(_HUMAN[name])
-            continue
-        term = next((t for t in parser.terminals if t.name == name), None)
-        if term is not None and term.pattern.type == "str":
-            words.add(f"'{term.pattern.value}'")
-        else:
-            words.add(name.lower())
-    ordered = sorted(words)
-    if not ordered:
-        return "nothing"
-    return ordered[0] if len(ordered) == 1 else ", ".join(ordered[:-1]) + " or " + ordered[-1]
-
-
-def _syntax_error(err: UnexpectedInput, file: str, line_off: int = 0,
-                  col_off: int = 0) -> Diagnostic:
-    """A Lark error as a diagnostic; the offsets map a formula's own positions into the file."""
-    def loc(line: int, col: int, width: int = 1) -> Location:
-        line, col = line + line_off, col + (col_off if line == 1 else 0)
-        return Location(file, line, col, line, col + width)
-
-    if isinstance(err, UnexpectedToken):
-        tok = err.token
-        if tok.type == "$END":
-            where = loc(err.line if err.line not in (None, -1) else 1,
-                        err.column if err.column not in (None, -1) else 1)
-            found = "end of formula" if line_off or col_off else "end of file"
-        else:
-            where = loc(tok.line or 1, tok.column or 1, max(len(str(tok.value)), 1))
-            value = str(tok.value)
-            found = ("a new line" if tok.type == "_NL"
-                     else f'"{value}"' if "'" in value else f"'{value}'")
-        msg = f"syntax error: unexpected {found}; expected {_describe(err.expected)}"
-        return Diagnostic("error", msg, where, code="rm-syntax")
-    if isinstance(err, UnexpectedCharacters):
-        return Diagnostic("error", f"syntax error: unexpected character {err.char!r}",
-                          loc(err.line, err.column), code="rm-syntax")
-    if isinstance(err, UnexpectedEOF):
-        msg = f"syntax error: unexpected end of file; expected {_describe(set(err.expected))}"
-        return Diagnostic("error", msg, loc(1, 1), code="rm-syntax")
-    return Diagnostic("error", f"syntax error: {err}", loc(1, 1), code="rm-syntax")
+def _syntax_error(err: UnexpectedInput, file: str,
+                  embedding: lark_errors.Embedding = lark_errors.IN_FILE) -> Diagnostic:
+    """A Lark error in an RM file (or in a formula embedded in it) as a diagnostic."""
+    return lark_errors.syntax_diagnostic(err, file, rm_parser(), _HUMAN, "rm-syntax", embedding)
 
 
 def _tok_loc(file: str, tok: Token) -> Location:
@@ -235,7 +195,8 @@ def _parse_formula(tok: Token, file: str, diags: list[Diagnostic]) -> Dnf | None
     try:
         tree = rm_parser().parse(body, start="dnf")
     except UnexpectedInput as err:
-        diags.append(_syntax_error(err, file, (tok.line or 1) - 1, base - 1))
+        inside = lark_errors.Embedding((tok.line or 1) - 1, base - 1, "end of formula")
+        diags.append(_syntax_error(err, file, inside))
         return None
 
     def lit(node: Tree) -> Literal:
