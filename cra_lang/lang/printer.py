@@ -1,19 +1,63 @@
-"""IR -> `.cra` text.  Used by `cra import-rm`, the analysis exports and round-trip tests.
+"""IR -> `.cra` text: the one printer of `.cra` text in the package.
 
-The printer inserts parentheses by precedence, so `parse(print(spec))` gives the same IR (up to
-locations).
+Every `.cra` text the tools write comes from here: `cra import-rm` (`rm_front` builds IR nodes),
+the exports of derived machines (`emit/spec` builds IR nodes from a `Machine`), the rule texts
+that `lower` keeps for the emitters, and the round-trip tests.  The printer inserts parentheses
+by precedence, so `parse(print(spec))` gives the same IR (up to locations).
+
+A `Layout` says how a whole spec is arranged: `COMPACT` (declarations, then the transitions) or
+`SECTIONS` (blank lines between the parts, a column of trailing comments), and a spec may carry
+comment lines (`Line`, `remarks`) that the IR itself does not keep.
 """
 
 from __future__ import annotations
 
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
 from cra_lang.lang import ir
+from cra_lang.lang.diagnostics import UNKNOWN, Location
+
+
+@dataclass(frozen=True)
+class Verbatim:
+    """A guard or reward term that is already `.cra` text, printed as it is.
+
+    The rules of a derived `Machine` (emulating RM, trap state) keep only the text of their
+    guards and rewards (`Rule.guard`, `Reward.text`, both printed by this module or built from
+    proposition names), so `emit/spec` passes that text through in place of a tree.
+    """
+
+    text: str
+    loc: Location = UNKNOWN
+
+
+_ATOM = re.compile(r"[A-Za-z0-9_.]+(\[[0-9]+\])?")
+
+
+def _verbatim(v: Verbatim, parent: int) -> str:
+    atomic = _ATOM.fullmatch(v.text) is not None
+    return v.text if parent == 0 or atomic else f"({v.text})"
+
+
+# ---------------------------------------------------------------------------- guards and terms
 
 _G_PREC = {ir.GOr: 1, ir.GAnd: 2, ir.GNot: 3}
 
 
-def format_guard(g: ir.Guard | None, parent: int = 0) -> str:
+def format_guard(g: ir.Guard | Verbatim | None, parent: int = 0, *,
+                 grouped: bool = False) -> str:
+    """A guard with the fewest parentheses precedence allows.
+
+    `grouped` also parenthesises a conjunction of several literals inside a disjunction
+    (`(a and b) or c`), which `cra import-rm` uses for readability.
+    """
     if g is None:
         return "otherwise"
+    if isinstance(g, Verbatim):
+        return _verbatim(g, parent)
     if isinstance(g, ir.GConst):
         return "true" if g.value else "false"
     if isinstance(g, ir.GProp):
@@ -22,24 +66,30 @@ def format_guard(g: ir.Guard | None, parent: int = 0) -> str:
         return f"{g.counter} {'==' if g.is_zero else '!='} 0"
     prec = _G_PREC[type(g)]
     if isinstance(g, ir.GNot):
-        s = "not " + format_guard(g.arg, prec)
+        s = "not " + format_guard(g.arg, prec, grouped=grouped)
     elif isinstance(g, ir.GAnd):
-        s = " and ".join(format_guard(a, prec) for a in g.args)
+        s = " and ".join(format_guard(a, prec, grouped=grouped) for a in g.args)
     else:
-        s = " or ".join(format_guard(a, prec) for a in g.args)
+        # `and` binds tighter than `or`: its operands need parentheses here only when grouped
+        inner = _G_PREC[ir.GNot] if grouped else prec
+        s = " or ".join(format_guard(a, inner, grouped=grouped) for a in g.args)
     return f"({s})" if prec < parent else s
 
 
 _T_PREC = {"+": 1, "-": 1, "*": 2, "/": 2, "neg": 3, "^": 4}
 
 
-def _num(v: float) -> str:
+def format_number(v: float) -> str:
+    """`3` for integral values below 10^15, else Python's shortest round-tripping `repr`."""
     return str(int(v)) if float(v).is_integer() and abs(v) < 1e15 else repr(float(v))
 
 
-def format_term(t: ir.Term, parent: int = 0, right: bool = False) -> str:
+def format_term(t: ir.Term | Verbatim, parent: int = 0, right: bool = False) -> str:
+    """A reward term with the fewest parentheses precedence and associativity allow."""
+    if isinstance(t, Verbatim):
+        return _verbatim(t, parent)
     if isinstance(t, ir.TNum):
-        return _num(t.value)
+        return format_number(t.value)
     if isinstance(t, ir.TFeature):
         return t.name if t.index is None else f"{t.name}[{t.index}]"
     if isinstance(t, ir.TCall):
@@ -56,28 +106,82 @@ def format_term(t: ir.Term, parent: int = 0, right: bool = False) -> str:
     return f"({s})" if prec < parent else s
 
 
-def format_transition(t: ir.Transition, width: int = 0) -> str:
-    head = f"{t.source} -> {t.target}".ljust(width)
-    trig = "otherwise" if t.guard is None else "on " + format_guard(t.guard)
-    parts = [head, trig]
+# ---------------------------------------------------------------------------- transitions
+
+
+def format_updates(updates: Sequence[ir.Update]) -> str:
+    """`n += 1, m -= 2`."""
+    return ", ".join(f"{u.counter} {'+=' if u.amount >= 0 else '-='} {abs(u.amount)}"
+                     for u in updates)
+
+
+def transition_head(t: ir.Transition) -> str:
+    """`u -> v`."""
+    return f"{t.source} -> {t.target}"
+
+
+def transition_body(t: ir.Transition, grouped: bool = False) -> str:
+    """`on GUARD do UPDATES reward TERM` (or `otherwise ...`), the parts after the head."""
+    parts = ["otherwise" if t.guard is None else "on " + format_guard(t.guard, grouped=grouped)]
     if t.updates:
-        ups = ", ".join(f"{u.counter} {'+=' if u.amount >= 0 else '-='} {abs(u.amount)}"
-                        for u in t.updates)
-        parts.append("do " + ups)
+        parts.append("do " + format_updates(t.updates))
     if t.reward is not None:
         parts.append("reward " + format_term(t.reward))
     return " ".join(parts)
 
 
-def format_spec(spec: ir.Spec, header: str | None = None) -> str:
-    """A clean spec: declarations in canonical order, then transitions grouped by source."""
-    out: list[str] = []
-    if header:
-        out.extend(f"# {line}".rstrip() for line in header.splitlines())
-    if spec.name:
-        out.append(f"machine {spec.name}")
+def format_transition(t: ir.Transition, width: int = 0) -> str:
+    """One transition line, its head padded to `width` so that the triggers line up."""
+    return f"{transition_head(t).ljust(width)} {transition_body(t)}"
+
+
+# ---------------------------------------------------------------------------- whole specs
+
+
+@dataclass(frozen=True)
+class Line:
+    """One line of the transition part: a transition with a trailing comment, or a comment.
+
+    `transition=None` makes a comment line; `comment` is the text after `# ` (may be empty).
+    """
+
+    transition: ir.Transition | None
+    comment: str = ""
+
+
+@dataclass(frozen=True)
+class Layout:
+    """How `format_spec` arranges a spec.
+
+    `sections`: blank lines between the header, the name, the alphabet, the states and the
+    transitions; `start_first`: `start` right after `states` rather than after `reject`;
+    `align`: "none" (one space after the head), "head" (heads padded to one width) or
+    "columns" (heads and bodies padded, so trailing comments form a column); `grouped`: see
+    `format_guard`.
+    """
+
+    sections: bool = False
+    start_first: bool = False
+    align: Literal["none", "head", "columns"] = "head"
+    grouped: bool = False
+
+
+COMPACT = Layout()
+"""Declarations, then one transition per line with the heads lined up."""
+
+SECTIONS = Layout(sections=True, start_first=True, align="columns", grouped=True)
+"""The layout of `cra import-rm`: parts separated by blank lines, comments in a column."""
+
+
+def _name_lines(spec: ir.Spec) -> list[str]:
+    out = [f"machine {spec.name}"] if spec.name else []
     if spec.horizon is not None:
         out.append(f"horizon {spec.horizon}")
+    return out
+
+
+def _alphabet_lines(spec: ir.Spec) -> list[str]:
+    out = []
     if spec.propositions:
         props = ", ".join(p.name for p in spec.propositions)
         out.append(f"propositions {props}{' exclusive' if spec.exclusive else ''}")
@@ -86,19 +190,52 @@ def format_spec(spec: ir.Spec, header: str | None = None) -> str:
                        for c in spec.counters)
         out.append(f"counters {cs}")
     if spec.features:
-        fs = []
-        for f in spec.features:
-            dim = f"[{f.dim}]" if f.dim is not None else ""
-            fs.append(f"{f.name}{dim} in [{_num(f.low)}, {_num(f.high)}]")
+        fs = [f"{f.name}{'' if f.dim is None else f'[{f.dim}]'} in "
+              f"[{format_number(f.low)}, {format_number(f.high)}]" for f in spec.features]
         out.append("features " + ", ".join(fs))
+    return out
+
+
+def _state_lines(spec: ir.Spec, start_first: bool) -> list[str]:
+    groups = {}
     for kind, kw in (("normal", "states"), ("accept", "accept"), ("reject", "reject")):
         names = [s.name for s in spec.states if s.kind == kind]
-        if names:
-            out.append(f"{kw} {', '.join(names)}")
-    if spec.start:
-        out.append(f"start {spec.start}")
-    out.append("")
-    width = max((len(f"{t.source} -> {t.target}") for t in spec.transitions), default=0)
-    for t in spec.transitions:
-        out.append(format_transition(t, width))
-    return "\n".join(out) + "\n"
+        groups[kw] = f"{kw} {', '.join(names)}" if names else None
+    groups["start"] = f"start {spec.start}" if spec.start else None
+    order = (("states", "start", "accept", "reject") if start_first
+             else ("states", "accept", "reject", "start"))
+    return [groups[k] for k in order if groups[k] is not None]
+
+
+def _transition_lines(lines: Sequence[Line], layout: Layout) -> list[str]:
+    rows = [(transition_head(ln.transition), transition_body(ln.transition, layout.grouped))
+            if ln.transition is not None else None for ln in lines]
+    width_h = max((len(r[0]) for r in rows if r), default=0) if layout.align != "none" else 0
+    width_b = max((len(r[1]) for r in rows if r), default=0) if layout.align == "columns" else 0
+    out = []
+    for ln, row in zip(lines, rows, strict=True):
+        if row is None:
+            out.append(f"# {ln.comment}".rstrip())
+            continue
+        text = f"{row[0].ljust(width_h)} {row[1].ljust(width_b)}"
+        out.append(f"{text}  # {ln.comment}".rstrip() if ln.comment else text.rstrip())
+    return out
+
+
+def format_spec(spec: ir.Spec, header: str | None = None, *, layout: Layout = COMPACT,
+                lines: Sequence[Line] | None = None, remarks: Sequence[str] = ()) -> str:
+    """The spec as `.cra` text, declarations in canonical order.
+
+    `header` becomes leading `#` lines, `remarks` `#` lines after the state declarations, and
+    `lines` (default: the spec's transitions, without comments) the transition part.
+    """
+    head = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
+    states = _state_lines(spec, layout.start_first) + [f"# {r}".rstrip() for r in remarks]
+    if lines is None:
+        lines = [Line(t) for t in spec.transitions]
+    body = _transition_lines(lines, layout)
+    if layout.sections:
+        parts = [head, _name_lines(spec), _alphabet_lines(spec), states, body]
+        return "\n\n".join("\n".join(p) for p in parts if p) + "\n"
+    decls = head + _name_lines(spec) + _alphabet_lines(spec) + states
+    return "\n".join([*decls, "", *body]) + "\n"
