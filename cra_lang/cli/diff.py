@@ -21,6 +21,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true")
 
 
+def _reimport_hints(path_a: str, a, path_b: str, b) -> list[str]:
+    """How to re-import a spec that lacks some of the other's propositions.
+
+    `cra import-rm` declares only the propositions its file uses, so a spec it made often reads
+    fewer than a hand-written one; `--propositions` (and `--exclusive`) gives it the full set.
+    """
+    hints = []
+    for path, mine, other in ((path_a, a, b), (path_b, b, a)):
+        missing = [p for p in other.propositions if p not in mine.propositions]
+        if not missing:
+            continue
+        union = [*other.propositions, *(p for p in mine.propositions
+                                        if p not in other.propositions)]
+        flags = " --exclusive" if other.alphabet.exclusive else ""
+        hints.append(f"{path} lacks {', '.join(missing)}; if it was made by `cra import-rm`, "
+                     f"import it again with `cra import-rm --propositions {','.join(union)}"
+                     f"{flags} ...`")
+    return hints
+
+
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -42,6 +62,8 @@ def run(args: argparse.Namespace) -> int:
         result = compare(a, b, horizon)
     except AlphabetMismatch as err:
         print(f"error: {err}", file=sys.stderr)
+        for hint in _reimport_hints(args.a, a, args.b, b):
+            print(f"hint: {hint}", file=sys.stderr)
         return 2
     d = result.difference
     if args.json:

@@ -60,11 +60,10 @@ documented meaning, which is our default.)
 
 from __future__ import annotations
 
-import argparse
 import functools
 import itertools
+import math
 import re
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
@@ -73,7 +72,7 @@ from pathlib import Path
 from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedInput
 
-from cra_lang.lang import lark_errors
+from cra_lang.lang import ir, lark_errors, printer
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location, did_you_mean
 
 FALL_OFF_STATE = "fail"
@@ -145,6 +144,7 @@ class RewardMachineFile:
     initial: int
     initial_loc: Location
     terminals: tuple[int, ...]
+    terminals_loc: Location  # line 2, the list of terminal states
     transitions: tuple[RmTransition, ...]  # out of non-terminal states, in file order
     ignored: tuple[RmTransition, ...]  # out of terminal states (reward_machines skips them)
 
@@ -217,6 +217,7 @@ def _parse_formula(tok: Token, file: str, diags: list[Diagnostic]) -> Dnf | None
 
 
 def _reward(tree: Tree, file: str, diags: list[Diagnostic]) -> float | None:
+    """The value of `ConstantRewardFunction(r)`; any other class or a non-finite r is an error."""
     cls = tree.children[0]
     args = tree.children[1:]
     if str(cls) != "ConstantRewardFunction":
@@ -230,10 +231,70 @@ def _reward(tree: Tree, file: str, diags: list[Diagnostic]) -> float | None:
         diags.append(Diagnostic("error", "ConstantRewardFunction takes exactly one number",
                                 where, code="rm-reward"))
         return None
-    text = str(args[0].children[0])
-    if re.fullmatch(r"[+-]?[0-9]+", text):
-        return int(text)
-    return float(text)
+    value = float(str(args[0].children[0]))  # float() of a digit string never overflows
+    if not math.isfinite(value):
+        diags.append(Diagnostic(
+            "error", f"reward {args[0].children[0]} is too large: it is not a finite "
+            "floating-point number, and a .cra reward must be finite",
+            _meta_loc(file, args[0]), code="rm-reward"))
+        return None
+    return value
+
+
+def _transition(node: Tree, file: str, diags: list[Diagnostic]) -> RmTransition | None:
+    """One `(u1, u2, 'FORMULA', REWARD)` line, or None (errors appended to `diags`)."""
+    src_tok, dst_tok, formula_tok, reward_node = node.children
+    formula = _parse_formula(formula_tok, file, diags)
+    reward = _reward(reward_node, file, diags)
+    if formula is None or reward is None:
+        return None
+    return RmTransition(int(src_tok), int(dst_tok), formula, str(formula_tok)[1:-1], reward,
+                        node.meta.line, _meta_loc(file, node))
+
+
+def _duplicate(t: RmTransition, by_pair: dict[tuple[int, int], RmTransition],
+               by_formula: dict[tuple[int, str], RmTransition]) -> Diagnostic | None:
+    """An error if `t` repeats a (u1, u2) pair or a (u1, FORMULA) of an earlier line."""
+    prev = by_pair.get((t.source, t.target))
+    if prev is not None:
+        return Diagnostic(
+            "error", f"duplicate transition ({t.source}, {t.target}): line {t.line} would "
+            f"silently overwrite line {prev.line} in reward_machines; merge the two "
+            "formulas with '|' instead", t.loc,
+            ((f"the first line for ({t.source}, {t.target})", prev.loc),), code="rm-duplicate")
+    prev = by_formula.get((t.source, t.formula_text))
+    if prev is not None:
+        return Diagnostic(
+            "error", f"duplicate formula '{t.formula_text}' out of state {t.source}: line "
+            f"{t.line} would silently overwrite line {prev.line} in the formula-keyed "
+            "reward_machines loader; remove one of them", t.loc,
+            ((f"the first line with this formula out of {t.source}", prev.loc),),
+            code="rm-duplicate")
+    return None
+
+
+def _transitions(tree: Tree, file: str, terminals: Sequence[int], diags: list[Diagnostic]
+                 ) -> tuple[list[RmTransition], list[RmTransition]]:
+    """(used, ignored): the transition lines out of non-terminal and out of terminal states."""
+    used: list[RmTransition] = []
+    ignored: list[RmTransition] = []
+    by_pair: dict[tuple[int, int], RmTransition] = {}
+    by_formula: dict[tuple[int, str], RmTransition] = {}
+    for node in tree.children:
+        t = _transition(node, file, diags) if node.data == "transition" else None
+        if t is None:
+            continue
+        if t.source in terminals:
+            ignored.append(t)
+            continue
+        dup = _duplicate(t, by_pair, by_formula)
+        if dup is not None:
+            diags.append(dup)
+            continue
+        by_pair[(t.source, t.target)] = t
+        by_formula[(t.source, t.formula_text)] = t
+        used.append(t)
+    return used, ignored
 
 
 def parse_rm(text: str, filename: str) -> RewardMachineFile:
@@ -244,58 +305,34 @@ def parse_rm(text: str, filename: str) -> RewardMachineFile:
     except UnexpectedInput as err:
         raise CraError([_syntax_error(err, filename)], sources) from None
     diags: list[Diagnostic] = []
-    initial_node = next(c for c in tree.children if c.data == "initial")
-    initial_tok = initial_node.children[0]
+    initial_tok = next(c for c in tree.children if c.data == "initial").children[0]
     terminals_node = next(c for c in tree.children if c.data == "terminals")
     terminals = tuple(dict.fromkeys(int(t) for t in terminals_node.children))
-    initial = int(initial_tok)
-    initial_loc = _tok_loc(filename, initial_tok)
+    initial, initial_loc = int(initial_tok), _tok_loc(filename, initial_tok)
+    terminals_loc = _meta_loc(filename, terminals_node)
     if initial in terminals:
         diags.append(Diagnostic("error", f"the initial state {initial} is terminal", initial_loc,
-                                ((f"terminal states: {list(terminals)}",
-                                  _meta_loc(filename, terminals_node)),), code="rm-initial"))
-    used: list[RmTransition] = []
-    ignored: list[RmTransition] = []
-    first_line: dict[tuple[int, int], RmTransition] = {}
-    first_formula: dict[tuple[int, str], RmTransition] = {}
-    for node in tree.children:
-        if node.data != "transition":
-            continue
-        src_tok, dst_tok, formula_tok, reward_node = node.children
-        formula = _parse_formula(formula_tok, filename, diags)
-        reward = _reward(reward_node, filename, diags)
-        if formula is None or reward is None:
-            continue
-        t = RmTransition(int(src_tok), int(dst_tok), formula, str(formula_tok)[1:-1], reward,
-                         node.meta.line, _meta_loc(filename, node))
-        if t.source in terminals:
-            ignored.append(t)
-            continue
-        prev = first_line.get((t.source, t.target))
-        if prev is not None:
-            diags.append(Diagnostic(
-                "error", f"duplicate transition ({t.source}, {t.target}): line {t.line} would "
-                f"silently overwrite line {prev.line} in reward_machines; merge the two "
-                "formulas with '|' instead", t.loc,
-                ((f"the first line for ({t.source}, {t.target})", prev.loc),),
-                code="rm-duplicate"))
-            continue
-        prev = first_formula.get((t.source, t.formula_text))
-        if prev is not None:
-            diags.append(Diagnostic(
-                "error", f"duplicate formula '{t.formula_text}' out of state {t.source}: line "
-                f"{t.line} would silently overwrite line {prev.line} in the formula-keyed "
-                "reward_machines loader; remove one of them", t.loc,
-                ((f"the first line with this formula out of {t.source}", prev.loc),),
-                code="rm-duplicate"))
-            continue
-        first_line[(t.source, t.target)] = t
-        first_formula[(t.source, t.formula_text)] = t
-        used.append(t)
+                                ((f"terminal states: {list(terminals)}", terminals_loc),),
+                                code="rm-initial"))
+    used, ignored = _transitions(tree, filename, terminals, diags)
     if diags:
         raise CraError(diags, sources)
-    return RewardMachineFile(filename, initial, initial_loc, terminals, tuple(used),
-                             tuple(ignored))
+    return RewardMachineFile(filename, initial, initial_loc, terminals, terminals_loc,
+                             tuple(used), tuple(ignored))
+
+
+def read_rm_file(path: str | Path) -> str:
+    """The text of an RM file; not UTF-8 is a located `CraError`, OSError passes through."""
+    data = Path(path).read_bytes()
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        col = err.start - (data.rfind(b"\n", 0, err.start) + 1) + 1
+        raise CraError([Diagnostic(
+            "error", f"not UTF-8 text: byte 0x{data[err.start]:02x} cannot be decoded "
+            "(save the file as UTF-8)", Location(str(path), line, col, line, col + 1),
+            code="rm-encoding")]) from None
 
 
 # ---------------------------------------------------------------------------- guard algebra
@@ -343,48 +380,230 @@ def _simplify(dnf: Dnf) -> Dnf:
     return tuple(out)
 
 
-def _render_lit(lit: Literal) -> str:
-    return lit.prop if lit.positive else f"not {lit.prop}"  # type: ignore[return-value]
+# ---------------------------------------------------------------------------- guards as IR
+
+_NOWHERE = Location("<import-rm>", 1, 1)  # generated nodes: printed, never reported
 
 
-def _render_dnf(dnf: Dnf) -> str:
-    """DNF as a .cra guard; `and` binds tighter than `or`, parentheses added for readability."""
+def _literal_ir(prop: str, positive: bool) -> ir.Guard:
+    atom = ir.GProp(prop, _NOWHERE)
+    return atom if positive else ir.GNot(atom, _NOWHERE)
+
+
+def _conj_ir(conj: Conj) -> ir.Guard:
+    lits = [_literal_ir(lit.prop, lit.positive) for lit in conj]  # type: ignore[arg-type]
+    return lits[0] if len(lits) == 1 else ir.GAnd(tuple(lits), _NOWHERE)
+
+
+def _dnf_ir(dnf: Dnf) -> ir.Guard:
+    """A DNF as a guard: `false`, `true`, one conjunction, or a disjunction of them."""
     dnf = _simplify(dnf)
-    if not dnf:
-        return "false"
-    if any(not c for c in dnf):
-        return "true"
+    if not dnf or any(not c for c in dnf):
+        return ir.GConst(bool(dnf), _NOWHERE)
     if len(dnf) == 1:
-        return " and ".join(_render_lit(lit) for lit in dnf[0])
-    return " or ".join(
-        " and ".join(_render_lit(lit) for lit in c) if len(c) == 1
-        else "(" + " and ".join(_render_lit(lit) for lit in c) + ")" for c in dnf)
+        return _conj_ir(dnf[0])
+    return ir.GOr(tuple(_conj_ir(c) for c in dnf), _NOWHERE)
 
 
-def _render_guard(own: Dnf, excluded: Sequence[Conj]) -> str:
+def _guard_ir(own: Dnf, excluded: Sequence[Conj]) -> ir.Guard:
     """`own and not (e1 or e2 ...)` as flat as precedence allows (`not a and not b` if simple)."""
-    base = _render_dnf(own)
+    base = _dnf_ir(own)
     excluded = [c for c in dict.fromkeys(_simplify(tuple(excluded))) if c]
     if not excluded:
         return base
     if all(len(c) == 1 for c in excluded):
-        neg = " and ".join(_render_lit(Literal(c[0].prop, not c[0].positive)) for c in excluded)
+        neg = [_literal_ir(c[0].prop, not c[0].positive) for c in excluded]  # type: ignore[arg-type]
     else:
-        neg = f"not ({_render_dnf(tuple(excluded))})"
-    if base == "true":
-        return neg
-    if len(_simplify(own)) > 1:
-        base = f"({base})"
-    return f"{base} and {neg}"
+        neg = [ir.GNot(_dnf_ir(tuple(excluded)), _NOWHERE)]
+    if base == ir.GConst(True, _NOWHERE):
+        parts: list[ir.Guard] = []
+    else:
+        parts = list(base.args) if isinstance(base, ir.GAnd) else [base]
+    parts += neg
+    return parts[0] if len(parts) == 1 else ir.GAnd(tuple(parts), _NOWHERE)
 
 
-def _format_number(x: float) -> str:
-    if isinstance(x, int) or float(x).is_integer():
-        return str(int(x))
-    return repr(float(x))
+# ---------------------------------------------------------------------------- import plan
 
 
-# ---------------------------------------------------------------------------- import
+@dataclass(frozen=True)
+class _Rules:
+    """The planned transition part: printed lines, the transitions that can fire, fall-offs."""
+
+    lines: list[printer.Line]
+    fired: list[RmTransition]
+    needs_fail: bool
+
+
+def _state(u: int) -> str:
+    return f"u{u}"
+
+
+def _rule(source: int, target: str, guard: ir.Guard | None, reward: float) -> ir.Transition:
+    return ir.Transition(_state(source), target, guard, (),
+                         None if reward == 0 else ir.TNum(reward, _NOWHERE),
+                         _NOWHERE, _NOWHERE, _NOWHERE)
+
+
+def _never_fires(t: RmTransition, why: str) -> printer.Line:
+    return printer.Line(None, f"line {t.line}: ({t.source}, {t.target}, '{t.formula_text}') "
+                              f"never fires: {why}")
+
+
+def _first_match(ts: Sequence[RmTransition], exclusive: bool
+                 ) -> tuple[list[tuple[RmTransition, list[Conj]] | printer.Line], bool]:
+    """The transitions of one state with the earlier formulas each must exclude.
+
+    Returns one item per transition, in file order: (transition, excluded conjunctions) for one
+    that can fire, a comment line for one that never fires; and whether some label matches none
+    (the state can fall off).  Overlap is decided on the labels when they are few enough to
+    enumerate, else syntactically (exact for DNFs, but the fall-off is then always kept).
+    """
+    mentioned = sorted({lit.prop for t in ts for c in t.formula for lit in c
+                        if lit.prop is not None})
+    labels = _labels(mentioned, exclusive)
+    covered: set[frozenset[str]] = set()
+    live: list[RmTransition] = []
+    out: list[tuple[RmTransition, list[Conj]] | printer.Line] = []
+    for t in ts:
+        earlier = [c for e in live for c in e.formula]
+        if labels is not None:
+            holds = {lab for lab in labels if eval_dnf(t.formula, lab)}
+            if not holds - covered:
+                out.append(_never_fires(t, "its formula is unsatisfiable" if not holds else
+                                        "earlier formulas of this state already match all "
+                                        "its inputs"))
+                continue
+            excluded = [c for c in earlier if any(eval_dnf((c,), lab) for lab in holds)]
+            covered |= holds
+        else:
+            excluded = [c for c in earlier if _overlap((c,), t.formula, exclusive)]
+            if not _overlap(t.formula, ((),), exclusive):
+                out.append(_never_fires(t, "its formula is unsatisfiable"))
+                continue
+            if any(not c for c in _simplify(tuple(excluded))):
+                out.append(_never_fires(t, "an earlier formula of this state always holds"))
+                continue
+        live.append(t)
+        out.append((t, excluded))
+    return out, labels is None or bool(set(labels) - covered)
+
+
+def _fall_off_rewards(rm: RewardMachineFile) -> dict[int, RmTransition]:
+    """--published-fall-off-reward: per state, the transition whose reward a fall-off pays."""
+    errors, out = [], {}
+    for u in dict.fromkeys(t.source for t in rm.transitions):
+        into = [t for t in rm.transitions if t.source == u and t.target in rm.terminals]
+        if len(into) > 1:
+            errors.append(Diagnostic(
+                "error", f"--published-fall-off-reward: state {u} has transitions into "
+                f"terminals {into[0].target} and {into[1].target}, which the published code "
+                f"merges into one (line {into[1].line} overwrites line {into[0].line}); "
+                "this cannot be reproduced faithfully", into[1].loc,
+                (("the other transition", into[0].loc),), code="rm-published"))
+        elif into:
+            out[u] = into[0]
+    if errors:
+        raise CraError(errors)
+    return out
+
+
+def _fall_off_line(u: int, via: RmTransition | None) -> printer.Line:
+    note = "no formula holds: falls off the RM"
+    if via is not None and via.reward != 0:
+        note += f" (published-code reward of line {via.line})"
+    return printer.Line(_rule(u, FALL_OFF_STATE, None, 0 if via is None else via.reward), note)
+
+
+def _plan_rules(rm: RewardMachineFile, states: Sequence[int], exclusive: bool,
+                fall_off: dict[int, RmTransition]) -> _Rules:
+    """First-match order turned into exclusive guards, state by state, plus the fall-offs."""
+    lines: list[printer.Line] = []
+    fired: list[RmTransition] = []
+    needs_fail = False
+    for u in states:
+        items, falls = _first_match([t for t in rm.transitions if t.source == u], exclusive)
+        for item in items:
+            if isinstance(item, printer.Line):
+                lines.append(item)
+                continue
+            t, excluded = item
+            fired.append(t)
+            lines.append(printer.Line(_rule(u, _state(t.target), _guard_ir(t.formula, excluded),
+                                            t.reward), f"line {t.line}"))
+        if falls:
+            needs_fail = True
+            lines.append(_fall_off_line(u, fall_off.get(u)))
+    return _Rules(lines, fired, needs_fail)
+
+
+# ---------------------------------------------------------------------------- the spec
+
+
+def _header(filename: str, published_fall_off_reward: bool) -> str:
+    fall_off = ("0" if not published_fall_off_reward
+                else "0, or with the published code's reward (--published-fall-off-reward)")
+    return "\n".join([
+        f"Imported from {filename}",
+        "(reward_machines RM format, Toro Icarte et al., JAIR 2022) by `cra import-rm`;",
+        "edit the source and re-import rather than editing this file.",
+        "RM state N is uN.  The RM's first-match order is made explicit: later guards",
+        "exclude the earlier ones that overlap them.  When no formula holds, the episode",
+        f"ends in '{FALL_OFF_STATE}' with reward {fall_off}.",
+        "Accepting: terminals entered with a positive reward; all other terminals reject.",
+    ])
+
+
+def _remarks(rm: RewardMachineFile, entered: set[int]) -> list[str]:
+    """Comments for the parts of the file the spec leaves out."""
+    out = []
+    unused = [u for u in rm.terminals if u not in entered]
+    if unused:
+        out.append(f"terminal state(s) {', '.join(map(str, unused))} of line 2: never entered, "
+                   "left out")
+    out += [f"line {t.line}: ({t.source}, {t.target}, '{t.formula_text}') leaves a terminal "
+            "state: ignored" for t in rm.ignored]
+    return out
+
+
+def _state_decls(normal: Sequence[int], rules: _Rules, terminals: set[int]
+                 ) -> tuple[ir.StateDecl, ...]:
+    """Normal states, then accepting (entered with a positive reward), then rejecting ones."""
+    entered = {t.target for t in rules.fired if t.target in terminals}
+    accept = sorted(u for u in entered if any(t.reward > 0 for t in rules.fired
+                                              if t.target == u))
+    reject = [_state(u) for u in sorted(entered - set(accept))]
+    reject += [FALL_OFF_STATE] if rules.needs_fail else []
+    return (*(ir.StateDecl(_state(u), "normal", _NOWHERE) for u in normal),
+            *(ir.StateDecl(_state(u), "accept", _NOWHERE) for u in accept),
+            *(ir.StateDecl(name, "reject", _NOWHERE) for name in reject))
+
+
+def _spec_ir(rm: RewardMachineFile, props: Sequence[str], exclusive: bool, name: str,
+             horizon: int | None, normal: Sequence[int], rules: _Rules) -> ir.Spec:
+    return ir.Spec(
+        file="<import-rm>", name=name, horizon=horizon, start=_state(rm.initial),
+        exclusive=exclusive, propositions=tuple(ir.PropositionDecl(p, _NOWHERE) for p in props),
+        counters=(), features=(), states=_state_decls(normal, rules, set(rm.terminals)),
+        transitions=tuple(ln.transition for ln in rules.lines if ln.transition is not None),
+        settings=(), loc=_NOWHERE)
+
+
+# ---------------------------------------------------------------------------- checks
+
+
+def name_problem(name: str) -> str | None:
+    """Why `name` cannot be a machine name, or None if it can."""
+    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        return "a name is a letter or '_' followed by letters, digits or '_'"
+    if name in CRA_KEYWORDS:
+        return f"'{name}' is a reserved word of the .cra language"
+    return None
+
+
+def horizon_problem(horizon: int) -> str | None:
+    """Why `horizon` cannot be declared, or None if it can."""
+    return None if horizon > 0 else "the horizon must be a positive number of steps"
 
 
 def _default_name(filename: str) -> str:
@@ -394,11 +613,11 @@ def _default_name(filename: str) -> str:
     return stem + "_" if stem in CRA_KEYWORDS else stem
 
 
-def _check_propositions(rm: RewardMachineFile, declared: Sequence[str], sources: dict[str, str],
-                        text: str) -> None:
+def _check_propositions(rm: RewardMachineFile, declared: Sequence[str],
+                        sources: dict[str, str]) -> None:
     errors = []
     for name in declared:
-        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name) or name in CRA_KEYWORDS:
+        if name_problem(name) is not None:
             errors.append(Diagnostic("error", f"'{name}' (from --propositions) is not a valid "
                                      ".cra proposition name", Location(rm.file, 1, 1),
                                      code="rm-proposition"))
@@ -414,206 +633,82 @@ def _check_propositions(rm: RewardMachineFile, declared: Sequence[str], sources:
         raise CraError(errors, sources)
 
 
+CONTINUING = ("continuing tasks ({why}) are not supported yet; see issue 12: {detail}")
+
+
+def _refusal(rm: RewardMachineFile, diag: Diagnostic) -> Diagnostic:
+    """The error for a generated spec that `cra check` rejects, in terms of the RM file."""
+    if diag.code == "no-accept":
+        return Diagnostic("error", CONTINUING.format(
+            why="no rewarding terminal", detail="no transition that can fire enters a terminal "
+            "state with a positive reward, so the spec would have no accepting state"),
+            rm.terminals_loc, code="rm-continuing")
+    if diag.code == "no-accept-reachable":
+        return Diagnostic("error", CONTINUING.format(
+            why="no rewarding terminal reachable", detail="the terminal states entered with a "
+            f"positive reward cannot be reached from the initial state {rm.initial}"),
+            rm.terminals_loc, ((f"the initial state {rm.initial}", rm.initial_loc),),
+            code="rm-continuing")
+    return Diagnostic("error", "`cra check` rejects the imported spec, so it is not written: "
+                      f"{diag.message}", Location(rm.file, 1, 1), code="rm-rejected")
+
+
+def verify_spec(spec_text: str, rm: RewardMachineFile, sources: dict[str, str]) -> None:
+    """Raise `CraError` unless `cra check` accepts the generated spec (warnings are fine)."""
+    from cra_lang.lang.check import check
+    from cra_lang.lang.parser import parse
+
+    try:
+        errors = [d for d in check(parse(spec_text, "<import-rm>")) if d.severity == "error"]
+    except CraError as err:
+        errors = list(err.diagnostics)
+    if errors:
+        raise CraError([_refusal(rm, errors[0])], sources)
+
+
+# ---------------------------------------------------------------------------- import
+
+
 def import_rm(text: str, filename: str, *, published_fall_off_reward: bool = False,
               propositions: Sequence[str] | None = None, exclusive: bool = False,
-              name: str | None = None, horizon: int | None = None) -> str:
+              name: str | None = None, horizon: int | None = None,
+              verify: bool = True) -> str:
     """Translate reward_machines RM text into `.cra` spec text; raise `CraError` on errors.
 
     `propositions` (e.g. "abcdefgn" or ["a", "b"]) fixes the alphabet and its order; by default
     it is the sorted set of propositions the formulas mention.  `exclusive` declares that at most
     one proposition holds per step (OfficeWorld).  `published_fall_off_reward` reproduces the
-    fall-off reward of the published code (see the module docstring).
+    fall-off reward of the published code (see the module docstring).  With `verify` (the
+    default) the result is returned only if `cra check` accepts it; an RM of a continuing task
+    (no rewarding terminal reachable) is refused.  An invalid `name` or `horizon` is a
+    `ValueError`: they are the caller's arguments, not the file's.
     """
+    for problem in (name_problem(name) if name is not None else None,
+                    horizon_problem(horizon) if horizon is not None else None):
+        if problem:
+            raise ValueError(problem)
     sources = {filename: text}
     rm = parse_rm(text, filename)
     props = list(dict.fromkeys(propositions)) if propositions is not None else rm.propositions()
-    _check_propositions(rm, props, sources, text)
-
+    _check_propositions(rm, props, sources)
+    try:
+        fall_off = _fall_off_rewards(rm) if published_fall_off_reward else {}
+    except CraError as err:
+        raise CraError(err.diagnostics, sources) from None
     terminals = set(rm.terminals)
-    by_state: dict[int, list[RmTransition]] = {}
-    for t in rm.transitions:
-        by_state.setdefault(t.source, []).append(t)
-    normal = sorted({rm.initial} | set(by_state) | {t.target for t in rm.transitions
-                                                    if t.target not in terminals})
-
-    fall_off: dict[int, tuple[float, RmTransition | None]] = {}
-    if published_fall_off_reward:
-        errors = []
-        for u, ts in by_state.items():
-            into = [t for t in ts if t.target in terminals]
-            if len(into) > 1:
-                errors.append(Diagnostic(
-                    "error", f"--published-fall-off-reward: state {u} has transitions into "
-                    f"terminals {into[0].target} and {into[1].target}, which the published code "
-                    f"merges into one (line {into[1].line} overwrites line {into[0].line}); "
-                    "this cannot be reproduced faithfully", into[1].loc,
-                    (("the other transition", into[0].loc),), code="rm-published"))
-            elif into:
-                fall_off[u] = (into[0].reward, into[0])
-        if errors:
-            raise CraError(errors, sources)
-
-    def sname(u: int) -> str:
-        return f"u{u}"
-
-    # -- transitions, state by state, with first-match turned into exclusive guards
-    rule_lines: list[tuple[str, str, str]] = []  # (lhs, rhs, trailing comment); lhs "" = comment
-    needs_fail = False
-    fired: list[RmTransition] = []  # the transitions that can fire
-    for u in normal:
-        ts = by_state.get(u, [])
-        mentioned = sorted({lit.prop for t in ts for c in t.formula for lit in c
-                            if lit.prop is not None})
-        labels = _labels(mentioned, exclusive)
-        covered: set[frozenset[str]] = set()
-        live: list[tuple[RmTransition, set[frozenset[str]] | None]] = []
-        for t in ts:
-            if labels is not None:
-                holds = {lab for lab in labels if eval_dnf(t.formula, lab)}
-                if not holds - covered:
-                    why = ("its formula is unsatisfiable" if not holds else
-                           "earlier formulas of this state already match all its inputs")
-                    rule_lines.append(("", "", f"line {t.line}: ({t.source}, {t.target}, "
-                                       f"'{t.formula_text}') never fires: {why}"))
-                    continue
-                excluded = [c for e, _ in live for c in e.formula
-                            if any(eval_dnf((c,), lab) for lab in holds)]
-                covered |= holds
-            else:
-                holds = None
-                excluded = [c for e, _ in live for c in e.formula
-                            if _overlap((c,), t.formula, exclusive)]
-            live.append((t, holds))
-            fired.append(t)
-            lhs = f"{sname(u)} -> {sname(t.target)}"
-            rhs = "on " + _render_guard(t.formula, excluded)
-            if t.reward != 0:
-                rhs += f" reward {_format_number(t.reward)}"
-            rule_lines.append((lhs, rhs, f"line {t.line}"))
-        if labels is None or set(labels) - covered:
-            needs_fail = True
-            reward, via = fall_off.get(u, (0, None))
-            rhs = "otherwise"
-            note = "no formula holds: falls off the RM"
-            if reward != 0:
-                rhs += f" reward {_format_number(reward)}"
-                note += f" (published-code reward of line {via.line})"  # type: ignore[union-attr]
-            rule_lines.append((f"{sname(u)} -> {FALL_OFF_STATE}", rhs, note))
-
-    entered = {t.target for t in fired if t.target in terminals}
-    accept = sorted(u for u in entered if any(t.reward > 0 for t in fired if t.target == u))
-    reject = sorted(entered - set(accept))
-
-    # -- text
-    fall_off_text = ("0" if not published_fall_off_reward
-                     else "0, or with the published code's reward (--published-fall-off-reward)")
-    out: list[str] = [
-        f"# Imported from {filename}",
-        "# (reward_machines RM format, Toro Icarte et al., JAIR 2022) by `cra import-rm`;",
-        "# edit the source and re-import rather than editing this file.",
-        "# RM state N is uN.  The RM's first-match order is made explicit: later guards",
-        "# exclude the earlier ones that overlap them.  When no formula holds, the episode",
-        f"# ends in '{FALL_OFF_STATE}' with reward {fall_off_text}.",
-        "# Accepting: terminals entered with a positive reward; all other terminals reject.",
-    ]
-    out += ["", f"machine {name or _default_name(filename)}"]
-    if horizon is not None:
-        out.append(f"horizon {horizon}")
-    out += ["", f"propositions {', '.join(props)}" + (" exclusive" if exclusive else ""), ""]
-    out.append(f"states {', '.join(sname(u) for u in normal)}")
-    out.append(f"start {sname(rm.initial)}")
-    if accept:
-        out.append(f"accept {', '.join(sname(u) for u in accept)}")
-    rejects = [sname(u) for u in reject] + ([FALL_OFF_STATE] if needs_fail else [])
-    if rejects:
-        out.append(f"reject {', '.join(rejects)}")
-    unused = [u for u in rm.terminals if u not in entered]
-    if unused:
-        out.append(f"# terminal state(s) {', '.join(map(str, unused))} of line 2: never entered, "
-                   "left out")
-    for t in rm.ignored:
-        out.append(f"# line {t.line}: ({t.source}, {t.target}, '{t.formula_text}') leaves a "
-                   "terminal state: ignored")
-    out.append("")
-    width_l = max((len(lhs) for lhs, _, _ in rule_lines if lhs), default=0)
-    width_r = max((len(rhs) for lhs, rhs, _ in rule_lines if lhs), default=0)
-    for lhs, rhs, note in rule_lines:
-        if not lhs:
-            out.append(f"# {note}")
-        else:
-            out.append(f"{lhs.ljust(width_l)} {rhs.ljust(width_r)}  # {note}".rstrip())
-    return "\n".join(out) + "\n"
+    normal = sorted({rm.initial} | {t.source for t in rm.transitions}
+                    | {t.target for t in rm.transitions if t.target not in terminals})
+    rules = _plan_rules(rm, normal, exclusive, fall_off)
+    spec = _spec_ir(rm, props, exclusive, name or _default_name(filename), horizon, normal, rules)
+    entered = {t.target for t in rules.fired}
+    out = printer.format_spec(spec, _header(filename, published_fall_off_reward),
+                              layout=printer.SECTIONS, lines=rules.lines,
+                              remarks=_remarks(rm, entered))
+    if verify:
+        verify_spec(out, rm, sources)
+    return out
 
 
 def import_rm_file(path: str | Path, **kwargs: object) -> str:
     """`import_rm` on a file; the diagnostics name the path as given."""
-    p = Path(path)
-    return import_rm(p.read_text(encoding="utf-8"), str(path), **kwargs)  # type: ignore[arg-type]
-
-
-# ---------------------------------------------------------------------------- CLI entry
-
-HELP = "import a reward_machines RM text file (t1.txt ...) as a .cra spec"
-
-
-def _split_props(value: str) -> list[str]:
-    """'abcdefgn' (one-character propositions) or 'a,b,c' (names)."""
-    if "," in value or " " in value:
-        return [p for p in re.split(r"[,\s]+", value) if p]
-    return list(value)
-
-
-def add_import_rm_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of `cra import-rm`, for `cra_lang.cli.main` to attach to its subparser."""
-    parser.add_argument("file", help="reward_machines RM text file (e.g. t1.txt)")
-    parser.add_argument("-o", "--output", help="output .cra file (default: standard output)")
-    parser.add_argument("--published-fall-off-reward", action="store_true",
-                        help="reproduce the published reward_machines code: a fall-off pays the "
-                        "reward of the state's transition into a terminal (default: 0)")
-    parser.add_argument("--propositions", type=_split_props, default=None,
-                        help="the alphabet, e.g. abcdefgn or a,b,c (default: those used)")
-    parser.add_argument("--exclusive", action="store_true",
-                        help="at most one proposition holds per step (OfficeWorld)")
-    parser.add_argument("--name", default=None, help="machine name (default: from the file)")
-    parser.add_argument("--horizon", type=int, default=None, help="episode length to declare")
-
-
-def main_import_rm(args: argparse.Namespace) -> int:
-    """Run `cra import-rm` with parsed arguments; 0 on success, 1 on diagnostics, 2 on I/O."""
-    try:
-        text = Path(args.file).read_text(encoding="utf-8")
-    except OSError as err:
-        print(f"{args.file}: error: {err.strerror or err}", file=sys.stderr)
-        return 2
-    try:
-        spec = import_rm(text, args.file,
-                         published_fall_off_reward=getattr(args, "published_fall_off_reward",
-                                                           False),
-                         propositions=getattr(args, "propositions", None),
-                         exclusive=getattr(args, "exclusive", False),
-                         name=getattr(args, "name", None),
-                         horizon=getattr(args, "horizon", None))
-    except CraError as err:
-        print(err.render(), file=sys.stderr)
-        return 1
-    output = getattr(args, "output", None)
-    if output:
-        Path(output).write_text(spec, encoding="utf-8")
-    else:
-        sys.stdout.write(spec)
-    return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """`python -m cra_lang.lang.rm_front FILE ...`, usable before the `cra` CLI wires it in."""
-    parser = argparse.ArgumentParser(prog="cra import-rm", description=__doc__.splitlines()[0])
-    add_import_rm_arguments(parser)
-    return main_import_rm(parser.parse_args(argv))
-
-
-# The `cra_lang.cli.<name>` plugin protocol of `cra_lang.cli.main` (HELP, add_arguments, run).
-add_arguments = add_import_rm_arguments
-run = main_import_rm
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    return import_rm(read_rm_file(path), str(path), **kwargs)  # type: ignore[arg-type]

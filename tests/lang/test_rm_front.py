@@ -1,4 +1,4 @@
-"""`cra import-rm`: golden imports, diagnostics, and agreement with the RM format's semantics.
+"""`lang/rm_front`: golden imports, diagnostics, and agreement with the RM format's semantics.
 
 The agreement tests run an independent, direct simulator of the reward_machines text format
 (written here with `ast`, never `eval`) next to the imported spec, on random label traces.
@@ -6,7 +6,6 @@ The agreement tests run an independent, direct simulator of the reward_machines 
 
 from __future__ import annotations
 
-import argparse
 import ast
 import functools
 import itertools
@@ -23,13 +22,11 @@ from cra_lang.lang.diagnostics import CraError
 from cra_lang.lang.rm_front import (
     CRA_KEYWORDS,
     FALL_OFF_STATE,
-    add_import_rm_arguments,
     import_rm,
     import_rm_file,
-    main_import_rm,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "data" / "rm"
 OFFICE = ROOT / "specs" / "officeworld"
 OFFICE_PROPS = "abcdefgn"
@@ -329,20 +326,6 @@ def test_published_mode_rejects_merged_terminals() -> None:
         import_rm(text, "x.txt", published_fall_off_reward=True)
 
 
-def test_cli_entry(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    parser = argparse.ArgumentParser()
-    add_import_rm_arguments(parser)
-    out = tmp_path / "t1.cra"
-    args = parser.parse_args(["specs/officeworld/rm/t1.txt", "-o", str(out), "--propositions",
-                              OFFICE_PROPS, "--exclusive", "--horizon", "1000", "--name",
-                              "rm_t1_coffee"])
-    assert main_import_rm(args) == 0
-    assert out.read_text() == (OFFICE / "rm_t1_coffee.cra").read_text()
-    assert main_import_rm(parser.parse_args(["tests/data/rm/duplicate.txt"])) == 1
-    assert "error: duplicate transition" in capsys.readouterr().err
-    assert main_import_rm(parser.parse_args([str(tmp_path / "missing.txt")])) == 2
-
-
 # ---------------------------------------------------------------------------- semantics
 
 
@@ -381,9 +364,9 @@ def _traces(props: str, exclusive: bool) -> st.SearchStrategy[list[frozenset[str
 @given(text=random_rm(), exclusive=st.booleans(), published=st.booleans(), data=st.data())
 def test_random_rm_agrees_with_reference(text: str, exclusive: bool, published: bool,
                                          data: st.DataObject) -> None:
-    try:
+    try:  # verify=False: the translation of every RM, continuing tasks included
         cra = import_rm(text, "r.txt", propositions=_FORMULA_PROPS, exclusive=exclusive,
-                        published_fall_off_reward=published)
+                        published_fall_off_reward=published, verify=False)
     except CraError as err:  # a repeated formula, or the documented published-mode limitation
         assert "duplicate formula" in str(err) or (published and "merges into one" in str(err))
         return
@@ -414,3 +397,54 @@ def test_compiled_machine_agrees_with_reference(spec: str) -> None:
         labels = _labels(OFFICE_PROPS, True)
         for trace in itertools.product(labels, repeat=3):
             assert run(list(trace)) == ref.run(list(trace)), (spec, published, trace)
+
+
+@settings(max_examples=100, deadline=None)
+@given(text=random_rm(), exclusive=st.booleans())
+def test_verified_import_checks_or_names_the_missing_feature(text: str, exclusive: bool) -> None:
+    """With verify (the default) the result always passes `cra check`, or it is refused."""
+    from cra_lang.lang.check import check
+    from cra_lang.lang.parser import parse
+
+    try:
+        cra = import_rm(text, "r.txt", propositions=_FORMULA_PROPS, exclusive=exclusive)
+    except CraError as err:
+        codes = {d.code for d in err.diagnostics}
+        assert codes <= {"rm-duplicate", "rm-continuing"}, err.render()
+        if "rm-continuing" in codes:
+            assert "are not supported yet; see issue 12" in err.render()
+        return
+    assert [d.message for d in check(parse(cra, "r.cra")) if d.severity == "error"] == []
+
+
+def test_many_propositions_decide_dead_lines_syntactically() -> None:
+    """Past 16 propositions overlap is decided on the formulas; dead lines still become comments
+    (an earlier `True` covers everything; `a&!a` never holds), so the guards stay exclusive."""
+    props = "abcdefghijklmnopq"
+    text = (f"0\n[1]\n(0,1,'{'|'.join(props)}',ConstantRewardFunction(1))\n"
+            "(0,0,'True',ConstantRewardFunction(0))\n"
+            "(0,2,'b',ConstantRewardFunction(1))\n(0,3,'c&!c',ConstantRewardFunction(1))\n")
+    cra = import_rm(text, "x.txt", propositions=props, verify=False)
+    sim = SpecTreeSim(cra)  # asserts that at most one guard holds
+    for label in ("", "a", "b", "c", "ab", "bc", "abc", "q"):
+        assert sim.run([frozenset(label)]) == RmReference(text).run([frozenset(label)])
+    assert f"u0 -> u0   on {' and '.join('not ' + p for p in props)}  # line 4" in cra
+    assert "# line 5: (0, 2, 'b') never fires: an earlier formula of this state always holds" \
+        in cra
+    assert "# line 6: (0, 3, 'c&!c') never fires: its formula is unsatisfiable" in cra
+    with pytest.raises(CraError, match="`cra check` rejects the imported spec, so it is not "
+                       "written: 17 propositions give 2\\^17 labels"):
+        import_rm(text, "x.txt", propositions=props)  # the checker's limit, until issue 10
+
+
+def test_bad_name_or_horizon_argument_is_a_value_error() -> None:
+    text = "0\n[1]\n(0,1,'a',ConstantRewardFunction(1))\n"
+    for kwargs in ({"name": "my machine"}, {"name": "accept"}, {"horizon": 0}):
+        with pytest.raises(ValueError):
+            import_rm(text, "x.txt", **kwargs)  # type: ignore[arg-type]
+
+
+def test_non_finite_and_huge_rewards() -> None:
+    for value in ("1e400", "-1e999", "1" + "0" * 400):
+        with pytest.raises(CraError, match="is too large"):
+            import_rm(f"0\n[1]\n(0,1,'a',ConstantRewardFunction({value}))\n", "x.txt")
