@@ -1,4 +1,4 @@
-"""`cra import-rm`: reward machines of the reward_machines project as `.cra` specs, without eval.
+"""reward_machines RM text -> `.cra` spec, without eval: the library behind `cra import-rm`.
 
 The reward_machines project (Toro Icarte et al., JAIR 2022) stores a reward machine (RM) as a
 text file that its loader reads with Python's `eval`, line by line.  We parse the same text with a
@@ -43,6 +43,12 @@ task's success (OfficeWorld: delivering coffee pays 1).  Every other RM terminal
 entered with reward <= 0 (a penalty or neutral sink), is *rejecting*, and so is the fall-off
 terminal `fail`.  Terminals listed on line 2 but never entered (no transition that can fire
 leads there) are left out of the spec with a comment, as `cra check` would call them unreachable.
+
+The spec is built as IR (`lang.ir`) and printed by `lang.printer` in its `SECTIONS` layout,
+with the comments above.  It is returned only if `cra check` accepts it (`verify`): an RM of a
+*continuing task* (no terminal entered with a positive reward, or none reachable from the
+initial state) has no accepting state, which the language cannot express yet (issue 12), so it
+is refused with an error that says so rather than written as a spec `cra check` rejects.
 
 The published-code quirk (`published_fall_off_reward=True`, `--published-fall-off-reward`): the
 (u1, u2)-keyed version of reward_machines' `reward_machine.py` maps every terminal to the single
