@@ -118,3 +118,15 @@ def test_good_name_and_horizon_are_written(tmp_path: Path) -> None:
     assert rc == 0
     assert "machine coffee_2\nhorizon 7\n" in out.read_text()
     assert main(["check", str(out)]) == 0
+
+
+def test_a_3000_disjunct_formula_is_written_checked_or_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 10: an imported RM with a 3,000-disjunct formula.  Never an internal error."""
+    formula = "|".join("a&!b" if i % 2 else "b&!c" for i in range(3000))
+    rc, out = _import(tmp_path, f"0\n[1]\n(0,1,'{formula}',ConstantRewardFunction(1))\n")
+    if rc == 0:
+        assert main(["check", str(out)]) == 0
+    else:
+        assert rc == 1 and not out.exists()
+        assert "`cra check` cannot check the imported spec yet" in capsys.readouterr().err
