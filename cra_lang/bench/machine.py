@@ -17,12 +17,8 @@ pycrm is the optional extra `bench`; it is imported only when the benchmark runs
 from __future__ import annotations
 
 import cProfile
-import importlib.metadata
 import io
-import os
-import platform
 import pstats
-import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,30 +26,24 @@ from typing import Any
 
 import numpy as np
 
-from cra_lang.bench.timing import Timing, interleaved
+from cra_lang.bench.common import (
+    ROOT,
+    BenchError,
+    Say,
+    environment,
+    load_pycrm,
+    quiet,
+    ratio,
+)
+from cra_lang.bench.timing import Progress, interleaved
 from cra_lang.machine.machine import Machine
 
-SPEC = Path(__file__).resolve().parents[2] / "specs" / "letterworld" / "anbcn.cra"
+__all__ = ["BenchError", "load_pycrm"]  # re-exported: callers catch the benchmarks' one error
+
+SPEC = ROOT / "specs" / "letterworld" / "anbcn.cra"
 SCALAR_TARGET = 5.0
 BATCHED_TARGET = 100.0
 EXAMPLE_COUNTER_VALUES = 6  # the pycrm example samples counters 0..5
-
-
-class BenchError(Exception):
-    """The benchmark cannot run (missing extra, changed spec) or the two machines disagree."""
-
-
-def load_pycrm() -> Any:
-    """The pycrm port module, or a BenchError that says how to install the extra."""
-    try:
-        from cra_lang.bench import pycrm_anbcn
-    except ModuleNotFoundError as err:
-        if err.name and err.name.split(".")[0] == "pycrm":
-            raise BenchError("pyrewardmachines is not installed; install the optional extra "
-                             "with `pip install 'cra-lang[bench]'` (pyrewardmachines==1.1.1)"
-                             ) from None
-        raise
-    return pycrm_anbcn
 
 
 @dataclass(frozen=True)
@@ -222,28 +212,14 @@ def _cf_workloads(pair: Pair, tag: str, counter_values: int, label: int
             f"ours_cf_{tag}": lambda: step_batch(states, counters, label)}
 
 
-def _ratio(slow: Timing, fast: Timing) -> dict[str, float]:
-    per_round = [a / b for a, b in zip(slow.samples, fast.samples, strict=True)]
-    return {"ratio": slow.median / fast.median, "ratio_min": min(per_round),
-            "ratio_max": max(per_round)}
-
-
-def _environment() -> dict[str, object]:
-    try:
-        pycrm_version = importlib.metadata.version("pyrewardmachines")
-    except importlib.metadata.PackageNotFoundError:
-        pycrm_version = "unknown"
-    return {"python": platform.python_version(), "numpy": np.__version__,
-            "pyrewardmachines": pycrm_version, "platform": platform.platform(),
-            "cpus": os.cpu_count(), "executable": sys.executable}
-
-
 def run_benchmark(repeats: int = 7, min_time: float = 0.2, steps: int = 10_000,
                   configs: int = 10_000, label: str = "C", seed: int = 0,
-                  verify_traces: int = 200) -> dict[str, object]:
+                  verify_traces: int = 200, say: Say = quiet,
+                  on_round: Progress | None = None) -> dict[str, object]:
     """Verify, then time scalar and counterfactual stepping; a JSON-ready dict of figures."""
     if repeats < 1 or steps < 1 or configs < 2 or min_time <= 0:
         raise BenchError("repeats and steps must be >= 1, configs >= 2, min-time > 0")
+    say("machine: verifying both machines agree")
     pair = make_pair()
     m = pair.ours
     try:
@@ -259,20 +235,21 @@ def run_benchmark(repeats: int = 7, min_time: float = 0.2, steps: int = 10_000,
     workloads = _scalar_workloads(pair, work)
     workloads |= _cf_workloads(pair, "example", EXAMPLE_COUNTER_VALUES, label_id)
     workloads |= _cf_workloads(pair, "large", large_values, label_id)
-    t = interleaved(workloads, repeats, min_time)
+    say("machine: calibrating")
+    t = interleaved(workloads, repeats, min_time, on_round)
 
     n_example = EXAMPLE_COUNTER_VALUES * len(pair.theirs.U)
     n_large = large_values * len(pair.theirs.U)
     scalar = {"steps": len(work),
               "pycrm_transitions_per_s": len(work) / t["pycrm_scalar"].median,
               "ours_transitions_per_s": len(work) / t["ours_scalar"].median,
-              **_ratio(t["pycrm_scalar"], t["ours_scalar"]), "target": SCALAR_TARGET}
+              **ratio(t["pycrm_scalar"], t["ours_scalar"]), "target": SCALAR_TARGET}
     scalar["meets_target"] = scalar["ratio"] >= SCALAR_TARGET
 
     def cf(tag: str, n: int) -> dict[str, object]:
         slow, fast = t[f"pycrm_cf_{tag}"], t[f"ours_cf_{tag}"]
         return {"configurations": n, "pycrm_outcomes_per_s": n / slow.median,
-                "ours_outcomes_per_s": n / fast.median, **_ratio(slow, fast)}
+                "ours_outcomes_per_s": n / fast.median, **ratio(slow, fast)}
 
     example, large = cf("example", n_example), cf("large", n_large)
     # pycrm's rate barely depends on the set size; ours grows with it (one numpy call)
@@ -281,13 +258,13 @@ def run_benchmark(repeats: int = 7, min_time: float = 0.2, steps: int = 10_000,
                       "large_set": large, "ours_large_vs_pycrm_example": cross,
                       "target": BATCHED_TARGET,
                       "meets_target": large["ratio"] >= BATCHED_TARGET}
-    return {"benchmark": "machine", "spec": str(SPEC.relative_to(SPEC.parents[2])),
+    return {"benchmark": "machine", "spec": str(SPEC.relative_to(ROOT)),
             "repeats": repeats, "min_time_s": min_time, "seed": seed,
             "verified": checked | {"large_set_outcomes": n_large},
             "scalar": scalar, "counterfactual": counterfactual,
             "samples_s_per_call": {k: list(v.samples) for k, v in t.items()},
             "calls_per_sample": {k: v.number for k, v in t.items()},
-            "environment": _environment()}
+            "environment": environment()}
 
 
 def _check_cf(pair: Pair, counter_values: int, label: int) -> None:
