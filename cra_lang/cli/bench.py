@@ -1,26 +1,54 @@
-"""`cra bench`: performance benchmarks against other implementations.
+"""`cra bench machine|env|cql|cdqn|emulating-rm`: performance benchmarks (cra_lang.bench).
 
-`cra bench machine` times our compiled machine against pyrewardmachines 1.1.1 on LetterWorld
-A^N B C^N (see cra_lang.bench.machine).  Only argparse is imported here; the benchmark, numpy and
-pycrm load inside `run`, so building the CLI stays fast.
+Each benchmark checks that its two sides agree (or do equal work) before timing, and times in
+interleaved rounds reported by their median.  Only argparse is imported here; a benchmark, numpy
+and pycrm load inside `run`, so building the CLI stays fast.  A progress line goes to stderr
+when it is a terminal.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
+from typing import Any
 
-HELP = "benchmark machine stepping against pyrewardmachines"
+from cra_lang.cli.extras import EXIT_USAGE, require_extra
+from cra_lang.cli.progress import ProgressLine
+
+HELP = "benchmark against pyrewardmachines (machine, env, cql, cdqn) and emulating-RM build"
+
+# benchmark -> (module, help, [(modules, extra)] it needs beyond the base install)
+BENCHMARKS: dict[str, tuple[str, str, list[tuple[tuple[str, ...], str]]]] = {
+    "machine": ("machine", "scalar and counterfactual stepping vs pycrm 1.1.1",
+                [(("pycrm",), "bench")]),
+    "env": ("env", "product-MDP steps/s and counterfactual experiences/s vs pycrm",
+            [(("gymnasium",), "rl"), (("pycrm",), "bench")]),
+    "cql": ("cql", "tabular CQL training steps/s vs pycrm's CounterfactualQLearningAgent",
+            [(("gymnasium",), "rl"), (("pycrm",), "bench")]),
+    "cdqn": ("cdqn", "CDQN on PuckWorld env steps/s vs pycrm's CounterfactualDQN",
+             [(("torch", "stable_baselines3"), "deep"), (("pycrm",), "bench")]),
+    "emulating-rm": ("emulating_rm", "emulating-RM materialisation rate and peak memory", []),
+}
+DEFAULT_REPEATS = {"machine": 7, "env": 5, "cql": 3, "cdqn": 2, "emulating-rm": 5}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="bench", metavar="BENCHMARK")
     sub.required = True
-    m = sub.add_parser("machine", help="scalar and counterfactual stepping vs pycrm 1.1.1")
-    m.add_argument("--repeats", type=int, default=7,
-                   help="interleaved rounds; figures are their median (default 7)")
-    m.add_argument("--json", action="store_true", help="print the full JSON result")
+    for name, (_, text, _) in BENCHMARKS.items():
+        p = sub.add_parser(name, help=text, description=text)
+        p.add_argument("--repeats", type=int, default=DEFAULT_REPEATS[name],
+                       help="interleaved rounds; figures are their median "
+                            f"(default {DEFAULT_REPEATS[name]})")
+        p.add_argument("--json", action="store_true", help="print the full JSON result")
+        if name != "cdqn":  # both CDQN models are seeded 0, as in the recorded figures
+            p.add_argument("--seed", type=int, default=0)
+        ADD[name](p)
+
+
+def _machine_args(m: argparse.ArgumentParser) -> None:
     m.add_argument("--min-time", type=float, default=0.2, metavar="S",
                    help="least seconds per measurement (default 0.2)")
     m.add_argument("--steps", type=int, default=10_000,
@@ -29,26 +57,100 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="configurations in the large counterfactual set (default 10000)")
     m.add_argument("--label", default="C",
                    help="label of the counterfactual step: '-', A, B or C (default C)")
-    m.add_argument("--seed", type=int, default=0)
     m.add_argument("--profile", action="store_true",
                    help="instead, print a cProfile of our scalar step on the workload")
 
 
+def _env_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--steps", type=int, default=20_000, help="wrapped steps per run")
+    p.add_argument("--cf-steps", type=int, default=2_000,
+                   help="ground transitions replayed for counterfactual generation")
+    p.add_argument("--verify-steps", type=int, default=5_000,
+                   help="steps of pycrm's cross product checked against ours before timing")
+
+
+def _cql_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--steps", type=int, default=20_000, help="training steps per case and round")
+    p.add_argument("--verify-steps", type=int, default=5_000,
+                   help="steps of pycrm's cross product checked against ours before timing")
+
+
+def _cdqn_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--steps", type=int, default=4_000, help="env steps per run")
+    p.add_argument("--no-learning", action="store_true",
+                   help="learning_starts past the run: times everything but the gradient steps")
+    p.add_argument("--profile", action="store_true", help="also cProfile one run of each side")
+
+
+def _emulating_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--horizon", type=int, default=1415,
+                   help="H; mail_coffee has about H^2/2 reachable configurations")
+    p.add_argument("--verify-samples", type=int, default=100_000,
+                   help="RM states whose every transition is checked against the CRA")
+
+
+ADD = {"machine": _machine_args, "env": _env_args, "cql": _cql_args, "cdqn": _cdqn_args,
+       "emulating-rm": _emulating_args}
+
+
+def _kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """The benchmark's `run_benchmark` keyword arguments from its flags."""
+    name = args.bench
+    kw: dict[str, Any] = {"repeats": args.repeats}
+    if name != "cdqn":
+        kw["seed"] = args.seed
+    if name == "machine":
+        kw |= {"min_time": args.min_time, "steps": args.steps, "configs": args.configs,
+               "label": args.label}
+    elif name == "env":
+        kw |= {"steps": args.steps, "cf_steps": args.cf_steps, "verify_steps": args.verify_steps}
+    elif name == "cql":
+        kw |= {"steps": args.steps, "verify_steps": args.verify_steps}
+    elif name == "cdqn":
+        kw |= {"steps": args.steps, "learning": not args.no_learning,
+               "with_profile": args.profile}
+    else:
+        kw |= {"horizon": args.horizon, "verify_samples": args.verify_samples}
+    return kw
+
+
+def _usage_error(args: argparse.Namespace) -> str | None:
+    """A one-line message for a budget flag out of range, before anything is imported."""
+    budget = {k: getattr(args, k.replace("-", "_")) for k in
+              ("repeats", "steps", "cf-steps", "verify-steps", "horizon", "verify-samples")
+              if hasattr(args, k.replace("-", "_"))}
+    bad = [f"--{k}" for k, v in budget.items() if v < 1]
+    if args.bench == "machine":
+        if args.configs < 2:
+            bad.append("--configs (>= 2)")
+        if not args.min_time > 0:
+            bad.append("--min-time (> 0)")
+    if bad:
+        return f"error: {', '.join(bad)} must be positive"
+    return None
+
+
 def run(args: argparse.Namespace) -> int:
-    if args.repeats < 1 or args.steps < 1 or args.configs < 2 or not args.min_time > 0:
-        print("error: --repeats and --steps must be >= 1, --configs >= 2, --min-time > 0",
-              file=sys.stderr)
-        return 2
-    from cra_lang.bench.machine import BenchError, format_report, profile_scalar, run_benchmark
+    message = _usage_error(args)
+    if message is not None:
+        print(message, file=sys.stderr)
+        return EXIT_USAGE
+    module_name, _, needs = BENCHMARKS[args.bench]
+    for modules, extra in needs:
+        if not require_extra(modules, extra, f"cra bench {args.bench}"):
+            return EXIT_USAGE
+    mod = importlib.import_module(f"cra_lang.bench.{module_name}")
+    from cra_lang.bench.common import BenchError
 
     try:
-        if args.profile:
-            print(profile_scalar(steps=args.steps, seed=args.seed))
+        if args.bench == "machine" and args.profile:
+            print(mod.profile_scalar(steps=args.steps, seed=args.seed))
             return 0
-        res = run_benchmark(repeats=args.repeats, min_time=args.min_time, steps=args.steps,
-                            configs=args.configs, label=args.label, seed=args.seed)
+        with ProgressLine(f"cra bench {args.bench}") as line:
+            res = mod.run_benchmark(**_kwargs(args), say=line.say,
+                                    on_round=lambda d, t: line.say(f"timing round {d}/{t}"))
     except BenchError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    print(json.dumps(res, indent=2) if args.json else format_report(res))
+    print(json.dumps(res, indent=2) if args.json else mod.format_report(res))
     return 0

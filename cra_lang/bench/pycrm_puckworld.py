@@ -1,47 +1,30 @@
-"""Benchmark (not a test): env steps/s of CDQN on PuckWorld, cra-lang vs pyrewardmachines.
+"""pycrm's PuckWorld example (TristanBester/pycrm examples/discrete/core), re-created for 1.1.1.
 
-Both sides run SB3's DQN with the same MLP (64, 64), batch size, β = 4 gradient steps per
-train_freq = 4 env steps, learning_starts and the same number of counterfactual transitions per
-env step (33: cra-lang's reachable live configurations of t1t2t3_sparse.cra; pycrm: 3 machine
-states × 11 counter configurations).  Differences measured are therefore what each library
-does around SB3: labelling, machine stepping, counterfactual generation and buffer insertion.
+The wheel does not ship it.  Ground dynamics, labelling thresholds, transition expressions and
+reward functions are copied from examples/discrete/core/{ground.py, label.py, machine.py,
+crossproduct.py}; changed: the debug `print` in reset dropped, observations float32 instead of
+the example's int32 (which would truncate positions in SB3's buffers), the CRM ported to the
+1.1.1 `pycrm` import path, and `sample_counter_configurations` widened from [(0, 0, 0)] to 11
+configurations so both sides of the CDQN benchmark generate the same number of counterfactuals
+(3 states x 11 = 33).  This is a different task from specs/puckworld/t1t2t3_sparse.cra (its
+rewards are dense); cra_lang.bench.cdqn compares the work each library does around SB3, and
+checks that work is equal before timing.
 
-pycrm side: `pycrm.agents.sb3.dqn.cdqn.CounterfactualDQN` (pyrewardmachines 1.1.1) on a
-re-creation of the PuckWorld example of the pycrm repository, which the wheel does not ship:
-TristanBester/pycrm, examples/discrete/core/{ground.py, label.py, machine.py, crossproduct.py}
-(ground dynamics, labelling thresholds, transition expressions and reward functions copied;
-the debug `print` in reset dropped, observations float32 instead of the example's int32
-(which would truncate positions in SB3's buffers), the CRM ported to the 1.1.1 `pycrm` import
-path, and `sample_counter_configurations` widened from [(0, 0, 0)] to 11 configurations so both
-sides generate the same number of counterfactuals).
-
-    .venv/bin/python scripts/bench_cdqn.py --steps 5000 --repeats 3 [--profile] [--no-learning]
+This module imports pycrm and gymnasium at its top; load it with
+`cra_lang.bench.common.load_pycrm("cra_lang.bench.pycrm_puckworld")`.
 """
 
 from __future__ import annotations
 
-import argparse
-import cProfile
-import io
-import json
-import pstats
-import sys
-import time
 from enum import Enum, auto
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-
-ROOT = Path(__file__).resolve().parents[1]
-COUNTERFACTUALS = 33
-COMMON = {"learning_rate": 1e-4, "learning_starts": 1000, "batch_size": 96, "train_freq": 4,
-          "gradient_steps": 4, "target_update_interval": 10_000, "tau": 1.0,
-          "exploration_fraction": 0.1, "exploration_final_eps": 0.01,
-          "policy_kwargs": {"net_arch": [64, 64]}, "device": "cpu"}
+from pycrm.automaton import CountingRewardMachine
+from pycrm.crossproduct import CrossProduct
+from pycrm.label import LabellingFunction
 
 
-# ------------------------------------------------------------------ pycrm example, re-created
 class PycrmPuckWorld(gym.Env):
     """examples/discrete/core/ground.py of TristanBester/pycrm (rendering and print removed)."""
 
@@ -128,10 +111,6 @@ class Symbol(Enum):
 
 def make_pycrm_env(max_steps: int = 1000):
     """The example's labelling function, CRM and cross product on pycrm 1.1.1."""
-    from pycrm.automaton import CountingRewardMachine
-    from pycrm.crossproduct import CrossProduct
-    from pycrm.label import LabellingFunction
-
     class PuckWorldLabellingFunction(LabellingFunction[np.ndarray, np.ndarray]):
         TARGET_THRESHOLD = 0.125
         ADVERSARY_THRESHOLD = 0.1
@@ -214,86 +193,3 @@ def make_pycrm_env(max_steps: int = 1000):
 
     return PuckWorldCrossProduct(PycrmPuckWorld(), PuckWorldCountingRewardMachine(),
                                  PuckWorldLabellingFunction(), max_steps)
-
-
-# ------------------------------------------------------------------ the two agents
-def build_ours(steps: int):
-    from cra_lang import load_machine
-    from cra_lang.rl.deep.dqn import build_dqn, get_algo
-    from cra_lang.rl.presets import deep_hyper
-
-    machine = load_machine(ROOT / "specs/puckworld/t1t2t3_sparse.cra")
-    kw = dict(COMMON)
-    preset = deep_hyper("a3-sparse", beta=4, **{k: kw[k] for k in (
-        "learning_rate", "learning_starts", "train_freq", "target_update_interval", "tau",
-        "exploration_fraction", "exploration_final_eps")}, batch_size=32, gradient_steps=1)
-    model, gen_env = build_dqn(get_algo("cdqn"), machine, "PuckWorld-v0", preset, 0, steps)
-    assert model.batch_size == COMMON["batch_size"] and model.gradient_steps == 4
-    assert len(gen_env.configs.live_ids()) == COUNTERFACTUALS
-    return model
-
-
-def build_pycrm(steps: int):
-    from pycrm.agents.sb3.dqn.cdqn import CounterfactualDQN
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
-    env = DummyVecEnv([make_pycrm_env])
-    return CounterfactualDQN("MlpPolicy", env, buffer_size=steps * COUNTERFACTUALS + 1,
-                             seed=0, **COMMON)
-
-
-def time_learn(model, steps: int) -> float:
-    t0 = time.perf_counter()
-    model.learn(steps)
-    return steps / (time.perf_counter() - t0)
-
-
-def profile(build, steps: int, top: int = 14) -> str:
-    model = build(steps)
-    prof = cProfile.Profile()
-    prof.enable()
-    model.learn(steps)
-    prof.disable()
-    s = io.StringIO()
-    pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(top)
-    return s.getvalue()
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description="CDQN env steps/s: cra-lang vs pycrm 1.1.1")
-    ap.add_argument("--steps", type=int, default=4000)
-    ap.add_argument("--repeats", type=int, default=2)
-    ap.add_argument("--profile", action="store_true")
-    ap.add_argument("--json", type=Path)
-    ap.add_argument("--no-learning", action="store_true",
-                    help="learning_starts past the run: times everything but the gradient steps")
-    args = ap.parse_args(argv)
-    if args.no_learning:
-        COMMON["learning_starts"] = 10**9
-    import torch
-
-    torch.set_num_threads(1)
-    ours, theirs = [], []
-    for _ in range(args.repeats):  # interleaved, so load changes hit both sides alike
-        ours.append(time_learn(build_ours(args.steps), args.steps))
-        theirs.append(time_learn(build_pycrm(args.steps), args.steps))
-    o, t = float(np.median(ours)), float(np.median(theirs))
-    print(f"cra-lang CDQN: {o:.0f} env steps/s  (runs: {', '.join(f'{x:.0f}' for x in ours)})")
-    print(f"pycrm    CDQN: {t:.0f} env steps/s  (runs: {', '.join(f'{x:.0f}' for x in theirs)})")
-    print(f"ratio: {o / t:.2f}x")
-    result = {"steps": args.steps, "repeats": args.repeats, "ours": ours, "pycrm": theirs,
-              "no_learning": args.no_learning,
-              "ratio": o / t, "counterfactuals_per_step": COUNTERFACTUALS, **{
-                  k: v for k, v in COMMON.items() if k != "policy_kwargs"}}
-    if args.profile:
-        result["profile_ours"] = profile(build_ours, args.steps)
-        result["profile_pycrm"] = profile(build_pycrm, args.steps)
-        print(result["profile_ours"])
-        print(result["profile_pycrm"])
-    if args.json:
-        args.json.write_text(json.dumps(result, indent=1))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
