@@ -9,6 +9,7 @@ scale).  matplotlib is imported only to plot.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -39,8 +40,15 @@ def parse_horizons(text: str) -> list[int]:
 
 
 def sweep(m: Machine, horizons: list[int], max_states: int = DEFAULT_MAX_STATES,
-          code: bool = True) -> list[dict[str, Any]]:
-    return [analyze(m, h, max_states, code=code)[0] for h in horizons]
+          code: bool = True, on_row: Callable[[int, int, int], None] | None = None
+          ) -> list[dict[str, Any]]:
+    """One `analyze` row per horizon; `on_row(i, n, h)` is called before the i-th of n."""
+    rows = []
+    for i, h in enumerate(horizons, 1):
+        if on_row is not None:
+            on_row(i, len(horizons), h)
+        rows.append(analyze(m, h, max_states, code=code)[0])
+    return rows
 
 
 def _md_int(n: int | None) -> str:

@@ -1,10 +1,15 @@
-"""`cra plot`: success rate against environment steps, one line per algorithm, CI bands."""
+"""`cra plot`: success rate against environment steps, one line per algorithm, 95% CI bands.
+
+Needs matplotlib (the `rl` extra); without it, one line naming the pip install and exit 2.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
+
+from cra_lang.cli.extras import EXIT_USAGE, require_extra
 
 HELP = "plot learning curves of a `cra train` output directory"
 
@@ -18,13 +23,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cra_lang.experiments.plots import PlotError, plot_experiment
-
     out = Path(args.out)
     if out.suffix.lower() not in (".png", ".svg"):
         print(f"error: --out must end in .png or .svg, not {out.suffix or '(none)'}",
               file=sys.stderr)
-        return 2
+        return EXIT_USAGE
+    if not require_extra(("matplotlib",), "rl", "cra plot"):
+        return EXIT_USAGE
+    from cra_lang.experiments.plots import PlotError, plot_experiment
+
     try:
         n = plot_experiment(Path(args.dir), out, metric=args.metric, title=args.title)
     except PlotError as err:

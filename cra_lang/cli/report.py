@@ -1,9 +1,16 @@
-"""`cra report FILE --horizons 10:200:10 --out DIR`: complexity vs horizon (Figures 4.6-4.7)."""
+"""`cra report FILE --horizons 10:200:10 --out DIR`: complexity vs horizon (Figures 4.6-4.7).
+
+Needs the `analysis` extra (matplotlib; radon unless --no-code): without it, one line naming
+the pip install and exit 2.  Shows the horizon being analysed on stderr when it is a terminal.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+
+from cra_lang.cli.extras import EXIT_USAGE, require_extra
+from cra_lang.cli.progress import ProgressLine
 
 HELP = "write a complexity report (markdown, JSON, plots) over a sweep of horizons"
 
@@ -20,6 +27,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    needs = ("matplotlib",) if args.no_code else ("matplotlib", "radon")
+    if not require_extra(needs, "analysis", "cra report"):
+        return EXIT_USAGE
+
     from cra_lang.analysis.emulating_rm import DEFAULT_MAX_STATES
     from cra_lang.analysis.report import parse_horizons, sweep, write_report
     from cra_lang.analysis.summary import AnalysisError
@@ -29,11 +40,13 @@ def run(args: argparse.Namespace) -> int:
         horizons = parse_horizons(args.horizons)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     m = load_machine(Path(args.file))
     max_states = args.max_states or DEFAULT_MAX_STATES
     try:
-        rows = sweep(m, horizons, max_states, code=not args.no_code)
+        with ProgressLine("cra report") as line:
+            rows = sweep(m, horizons, max_states, code=not args.no_code,
+                         on_row=lambda i, n, h: line.say(f"horizon {h} ({i}/{n})"))
     except AnalysisError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2 if "horizon" in str(err) else 1
