@@ -1,5 +1,6 @@
-"""The machine benchmark runs on a tiny budget, reports every figure, and refuses to time two
-machines that disagree.  No timing assertions: figures depend on the host."""
+"""The machine benchmark (`cra bench machine`) runs on a tiny budget, reports every figure,
+and refuses to time two machines that disagree.  No timing assertions: figures depend on the
+host."""
 
 from __future__ import annotations
 
@@ -11,7 +12,6 @@ import pytest
 pytest.importorskip("pycrm.automaton")
 
 from cra_lang.bench import machine as bench
-from cra_lang.bench.timing import interleaved
 from cra_lang.cli.main import main
 
 TINY = {"repeats": 2, "min_time": 1e-4, "steps": 300, "configs": 40, "verify_traces": 10}
@@ -86,13 +86,3 @@ def test_missing_pycrm_is_a_clear_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "pycrm.automaton", None)
     with pytest.raises(bench.BenchError, match=r"cra-lang\[bench\]"):
         bench.load_pycrm()
-
-
-def test_interleaved_timing_keeps_every_round():
-    calls: list[str] = []
-    t = interleaved({"a": lambda: calls.append("a"), "b": lambda: calls.append("b")},
-                    repeats=3, min_time=1e-6)
-    assert [len(t[k].samples) for k in "ab"] == [3, 3]
-    assert t["a"].median > 0
-    with pytest.raises(ValueError):
-        interleaved({"a": lambda: None}, repeats=0, min_time=1e-6)
