@@ -34,7 +34,8 @@ COMMON: dict[str, Any] = {
 NO_LEARNING_STARTS = 10**9  # --no-learning: learning never starts within the run
 
 
-def _settings(learning: bool) -> dict[str, Any]:
+def work_settings(learning: bool) -> dict[str, Any]:
+    """The SB3 settings both sides are built with (learning never starts without learning)."""
     return COMMON | ({} if learning else {"learning_starts": NO_LEARNING_STARTS})
 
 
@@ -119,7 +120,7 @@ def run_benchmark(repeats: int = 2, steps: int = 4000, learning: bool = True,
     import torch
 
     torch.set_num_threads(1)
-    settings = _settings(learning)
+    settings = work_settings(learning)
     say("cdqn: verifying both sides do the same work")
     work = verify_equal_work(build_ours(steps, settings), build_pycrm(steps, settings))
     if work["counterfactuals_per_step"] != COUNTERFACTUALS:

@@ -20,7 +20,7 @@ def test_tiny_run_without_learning():
 
 
 def test_unequal_work_is_refused():
-    settings = cdqn._settings(False)
+    settings = cdqn.work_settings(False)
     ours = cdqn.build_ours(40, settings)
     theirs = cdqn.build_pycrm(40, settings | {"batch_size": 32})
     with pytest.raises(BenchError, match="batch_size"):
