@@ -16,7 +16,9 @@ This module imports pycrm and gymnasium at its top; load it with
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from enum import Enum, auto
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -30,7 +32,7 @@ class PycrmPuckWorld(gym.Env):
 
     RIGHT, LEFT, UP, DOWN = 0, 1, 2, 3
 
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__()
         self.observation_space = gym.spaces.Box(low=-np.inf, high=np.inf, shape=(12,))
         self.action_space = gym.spaces.Discrete(4)
@@ -38,7 +40,8 @@ class PycrmPuckWorld(gym.Env):
         self.target_two_pos = np.array([0.0, 0.0])
         self.target_three_pos = np.array([0.0, 0.0])
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None
+              ) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         self.agent_pos = np.array([0.0, 0.0])
         self.agent_vel = np.array([0.0, 0.0])
@@ -48,7 +51,7 @@ class PycrmPuckWorld(gym.Env):
         self._set_target_three_pos()
         return self._get_obs(), {}
 
-    def step(self, action):
+    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
         self._update_agent_position_velocity(action)
         self._update_adversary_position()
         if np.linalg.norm(self.agent_pos - self.target_one_pos) < 0.15:
@@ -59,7 +62,7 @@ class PycrmPuckWorld(gym.Env):
             self._set_target_three_pos()
         return self._get_obs(), 0.0, False, False, {}
 
-    def _update_agent_position_velocity(self, action):
+    def _update_agent_position_velocity(self, action: int) -> None:
         if action == self.RIGHT:
             self.agent_vel[0] += 0.05
         elif action == self.LEFT:
@@ -77,28 +80,28 @@ class PycrmPuckWorld(gym.Env):
             elif self.agent_pos[k] > 1.0:
                 self.agent_pos[k] = -1.0
 
-    def _update_adversary_position(self):
+    def _update_adversary_position(self) -> None:
         d = self.agent_pos - self.adversary_pos
         self.adversary_pos += np.sign(d) * 0.005
 
-    def _get_obs(self):
+    def _get_obs(self) -> np.ndarray:
         return np.concatenate((self.agent_pos, self.agent_vel, self.target_one_pos,
                                self.target_two_pos, self.target_three_pos,
                                self.adversary_pos), dtype=np.float32)
 
-    def _resample(self, others):
+    def _resample(self, others: list[np.ndarray]) -> np.ndarray:
         while True:
             p = np.random.uniform(-1.0, 1.0, size=2)
             if all(np.linalg.norm(p - o) > 0.45 for o in others):
                 return p
 
-    def _set_target_one_pos(self):
+    def _set_target_one_pos(self) -> None:
         self.target_one_pos = self._resample([self.target_two_pos, self.target_three_pos])
 
-    def _set_target_two_pos(self):
+    def _set_target_two_pos(self) -> None:
         self.target_two_pos = self._resample([self.target_one_pos, self.target_three_pos])
 
-    def _set_target_three_pos(self):
+    def _set_target_three_pos(self) -> None:
         self.target_three_pos = self._resample([self.target_one_pos, self.target_two_pos])
 
 
@@ -109,87 +112,105 @@ class Symbol(Enum):
     A = auto()
 
 
-def make_pycrm_env(max_steps: int = 1000):
+class PuckWorldLabellingFunction(LabellingFunction[np.ndarray, np.ndarray]):
+    """examples/discrete/core/label.py: near a target (0.125) or the adversary (0.1)."""
+
+    TARGET_THRESHOLD = 0.125
+    ADVERSARY_THRESHOLD = 0.1
+
+    def _near(self, next_obs: np.ndarray, lo: int, thr: float) -> bool:
+        return np.linalg.norm(next_obs[:2] - next_obs[lo:lo + 2]) < thr
+
+    @LabellingFunction.event
+    def test_target_one(self, obs: np.ndarray, action: int, next_obs: np.ndarray) -> Any:
+        return Symbol.T_1 if self._near(next_obs, 4, self.TARGET_THRESHOLD) else None
+
+    @LabellingFunction.event
+    def test_target_two(self, obs: np.ndarray, action: int, next_obs: np.ndarray) -> Any:
+        return Symbol.T_2 if self._near(next_obs, 6, self.TARGET_THRESHOLD) else None
+
+    @LabellingFunction.event
+    def test_target_three(self, obs: np.ndarray, action: int, next_obs: np.ndarray) -> Any:
+        return Symbol.T_3 if self._near(next_obs, 8, self.TARGET_THRESHOLD) else None
+
+    @LabellingFunction.event
+    def test_adversary(self, obs: np.ndarray, action: int, next_obs: np.ndarray) -> Any:
+        return Symbol.A if self._near(next_obs, 10, self.ADVERSARY_THRESHOLD) else None
+
+
+Reward = Callable[[np.ndarray, int, np.ndarray], float]
+
+
+def nav(lo: int, offset: float) -> Reward:
+    """The example's navigation reward: minus the distance to the target at obs[lo:lo+2]."""
+
+    def reward(obs: np.ndarray, action: int, next_obs: np.ndarray) -> float:
+        return -float(np.linalg.norm(next_obs[:2] - next_obs[lo:lo + 2])) - offset
+    return reward
+
+
+ORDER = {  # each state's edges, in pycrm's first-match order
+    0: ("T_1 / (Z,-,-)", "T_1 / (NZ,-,-)", "T_2 / (-,-,-)", "T_3 / (-,-,-)", "A / (-,-,-)",
+        "/ (-,-,-)"),
+    1: ("T_1 / (-,-,-)", "T_2 / (-,Z,-)", "T_2 / (-,NZ,-)", "T_3 / (-,-,-)", "A / (-,-,-)",
+        "/ (-,-,-)"),
+    2: ("T_1 / (-,-,-)", "T_2 / (-,-,-)", "T_3 / (-,-,Z)", "T_3 / (-,-,NZ)", "A / (-,-,-)",
+        "/ (-,-,-)"),
+}
+
+
+class PuckWorldCountingRewardMachine(CountingRewardMachine):
+    """examples/discrete/core/machine.py on the 1.1.1 import path; 33 counterfactuals."""
+
+    def __init__(self) -> None:
+        super().__init__(env_prop_enum=Symbol)
+
+    @property
+    def u_0(self) -> int:
+        return 0
+
+    @property
+    def c_0(self) -> tuple[int, ...]:
+        return (0, 0, 0)
+
+    def sample_counter_configurations(self) -> list[tuple[int, ...]]:
+        # widened from [(0, 0, 0)]: 3 states x 11 = 33 counterfactuals, as on our side
+        return [(k, k, k) for k in range(11)]
+
+    def _get_state_transition_function(self) -> dict:
+        nxt = {0: {"T_1 / (Z,-,-)": 1}, 1: {"T_2 / (-,Z,-)": 2}, 2: {"T_3 / (-,-,Z)": -1}}
+        return {u: {e: nxt[u].get(e, u) for e in ORDER[u]} for u in ORDER}
+
+    def _get_counter_transition_function(self) -> dict:
+        dec = {0: {"T_1 / (NZ,-,-)": (-1, 0, 0)}, 1: {"T_2 / (-,NZ,-)": (0, -1, 0)},
+               2: {"T_3 / (-,-,NZ)": (0, 0, -1)}}
+        return {u: {e: dec[u].get(e, (0, 0, 0)) for e in ORDER[u]} for u in ORDER}
+
+    def _get_reward_transition_function(self) -> dict:
+        hit = {0: ("T_1 / (Z,-,-)", "T_1 / (NZ,-,-)"), 1: ("T_2 / (-,Z,-)", "T_2 / (-,NZ,-)"),
+               2: ("T_3 / (-,-,Z)", "T_3 / (-,-,NZ)")}
+        navs = {0: nav(4, 10), 1: nav(6, 5), 2: nav(8, 0)}
+        return {u: {e: (100 if e in hit[u] else navs[u]) for e in ORDER[u]} for u in ORDER}
+
+
+class PuckWorldCrossProduct(CrossProduct):
+    """examples/discrete/core/crossproduct.py with float32 observations (ground 12, u, c)."""
+
+    def __init__(self, ground_env: gym.Env, crm: Any, lf: Any, max_steps: int) -> None:
+        super().__init__(ground_env, crm, lf, max_steps)
+        # the example declares int32, which would truncate positions in SB3's buffers
+        self.observation_space = gym.spaces.Box(low=-np.inf, high=np.inf, shape=(16,),
+                                                dtype=np.float32)
+        self.action_space = self.ground_env.action_space
+
+    def _get_obs(self, ground_obs: np.ndarray, u: int, c: tuple[int, ...]) -> np.ndarray:
+        return np.concatenate((ground_obs, np.array([u, *c]))).astype(np.float32)
+
+    def to_ground_obs(self, obs: np.ndarray) -> np.ndarray:
+        return obs[:12]
+
+
+def make_pycrm_env(max_steps: int = 1000) -> PuckWorldCrossProduct:
     """The example's labelling function, CRM and cross product on pycrm 1.1.1."""
-    class PuckWorldLabellingFunction(LabellingFunction[np.ndarray, np.ndarray]):
-        TARGET_THRESHOLD = 0.125
-        ADVERSARY_THRESHOLD = 0.1
-
-        def _near(self, next_obs, lo, thr):
-            return np.linalg.norm(next_obs[:2] - next_obs[lo:lo + 2]) < thr
-
-        @LabellingFunction.event
-        def test_target_one(self, obs, action, next_obs):
-            return Symbol.T_1 if self._near(next_obs, 4, self.TARGET_THRESHOLD) else None
-
-        @LabellingFunction.event
-        def test_target_two(self, obs, action, next_obs):
-            return Symbol.T_2 if self._near(next_obs, 6, self.TARGET_THRESHOLD) else None
-
-        @LabellingFunction.event
-        def test_target_three(self, obs, action, next_obs):
-            return Symbol.T_3 if self._near(next_obs, 8, self.TARGET_THRESHOLD) else None
-
-        @LabellingFunction.event
-        def test_adversary(self, obs, action, next_obs):
-            return Symbol.A if self._near(next_obs, 10, self.ADVERSARY_THRESHOLD) else None
-
-    def nav(lo, offset):
-        def reward(obs, action, next_obs):
-            return -float(np.linalg.norm(next_obs[:2] - next_obs[lo:lo + 2])) - offset
-        return reward
-
-    order = {0: ("T_1 / (Z,-,-)", "T_1 / (NZ,-,-)", "T_2 / (-,-,-)", "T_3 / (-,-,-)",
-                 "A / (-,-,-)", "/ (-,-,-)"),
-             1: ("T_1 / (-,-,-)", "T_2 / (-,Z,-)", "T_2 / (-,NZ,-)", "T_3 / (-,-,-)",
-                 "A / (-,-,-)", "/ (-,-,-)"),
-             2: ("T_1 / (-,-,-)", "T_2 / (-,-,-)", "T_3 / (-,-,Z)", "T_3 / (-,-,NZ)",
-                 "A / (-,-,-)", "/ (-,-,-)")}
-
-    class PuckWorldCountingRewardMachine(CountingRewardMachine):
-        def __init__(self):
-            super().__init__(env_prop_enum=Symbol)
-
-        @property
-        def u_0(self):
-            return 0
-
-        @property
-        def c_0(self):
-            return (0, 0, 0)
-
-        def sample_counter_configurations(self):
-            # widened from [(0, 0, 0)]: 3 states x 11 = 33 counterfactuals, as on our side
-            return [(k, k, k) for k in range(11)]
-
-        def _get_state_transition_function(self):
-            nxt = {0: {"T_1 / (Z,-,-)": 1}, 1: {"T_2 / (-,Z,-)": 2}, 2: {"T_3 / (-,-,Z)": -1}}
-            return {u: {e: nxt[u].get(e, u) for e in order[u]} for u in order}
-
-        def _get_counter_transition_function(self):
-            dec = {0: {"T_1 / (NZ,-,-)": (-1, 0, 0)}, 1: {"T_2 / (-,NZ,-)": (0, -1, 0)},
-                   2: {"T_3 / (-,-,NZ)": (0, 0, -1)}}
-            return {u: {e: dec[u].get(e, (0, 0, 0)) for e in order[u]} for u in order}
-
-        def _get_reward_transition_function(self):
-            hit = {0: ("T_1 / (Z,-,-)", "T_1 / (NZ,-,-)"), 1: ("T_2 / (-,Z,-)", "T_2 / (-,NZ,-)"),
-                   2: ("T_3 / (-,-,Z)", "T_3 / (-,-,NZ)")}
-            navs = {0: nav(4, 10), 1: nav(6, 5), 2: nav(8, 0)}
-            return {u: {e: (100 if e in hit[u] else navs[u]) for e in order[u]} for u in order}
-
-    class PuckWorldCrossProduct(CrossProduct):
-        def __init__(self, ground_env, crm, lf, max_steps):
-            super().__init__(ground_env, crm, lf, max_steps)
-            # the example declares int32, which would truncate positions in SB3's buffers
-            self.observation_space = gym.spaces.Box(low=-np.inf, high=np.inf, shape=(16,),
-                                                    dtype=np.float32)
-            self.action_space = self.ground_env.action_space
-
-        def _get_obs(self, ground_obs, u, c):
-            return np.concatenate((ground_obs, np.array([u, *c]))).astype(np.float32)
-
-        def to_ground_obs(self, obs):
-            return obs[:12]
-
     return PuckWorldCrossProduct(PycrmPuckWorld(), PuckWorldCountingRewardMachine(),
                                  PuckWorldLabellingFunction(), max_steps)
