@@ -14,7 +14,7 @@ import json
 import sys
 from typing import Any
 
-from cra_lang.cli.extras import EXIT_USAGE, require_extra
+from cra_lang.cli.extras import EXIT_USAGE, missing_extra
 from cra_lang.cli.progress import ProgressLine
 
 HELP = "benchmark against pyrewardmachines (machine, env, cql, cdqn) and emulating-RM build"
@@ -136,9 +136,11 @@ def run(args: argparse.Namespace) -> int:
         print(message, file=sys.stderr)
         return EXIT_USAGE
     module_name, _, needs = BENCHMARKS[args.bench]
-    for modules, extra in needs:
-        if not require_extra(modules, extra, f"cra bench {args.bench}"):
-            return EXIT_USAGE
+    missing = [m for modules, extra in needs
+               if (m := missing_extra(modules, extra, f"cra bench {args.bench}")) is not None]
+    if missing:  # every missing extra at once, one line each
+        print("\n".join(missing), file=sys.stderr)
+        return EXIT_USAGE
     mod = importlib.import_module(f"cra_lang.bench.{module_name}")
     from cra_lang.bench.common import BenchError
 

@@ -70,6 +70,14 @@ def test_a_missing_extra_is_named_with_its_pip_line(name, module, extra, monkeyp
     assert "internal error" not in err
 
 
+def test_every_missing_extra_is_named_at_once(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "gymnasium", None)
+    monkeypatch.setitem(sys.modules, "pycrm", None)
+    assert main(["bench", "env"]) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 2 and "[rl]" in lines[0] and "[bench]" in lines[1]
+
+
 @pytest.mark.parametrize("argv", [
     ["env", "--repeats", "0"], ["cql", "--steps", "-1"], ["emulating-rm", "--horizon", "0"],
     ["machine", "--configs", "1"], ["cdqn", "--steps", "0"],
