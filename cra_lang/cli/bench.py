@@ -44,7 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                             f"(default {DEFAULT_REPEATS[name]})")
         p.add_argument("--json", action="store_true", help="print the full JSON result")
         if name != "cdqn":  # both CDQN models are seeded 0, as in the recorded figures
-            p.add_argument("--seed", type=int, default=0)
+            p.add_argument("--seed", type=int, default=0,
+                           help="seed of the recorded workload and the checks (default 0)")
         ADD[name](p)
 
 
@@ -62,21 +63,27 @@ def _machine_args(m: argparse.ArgumentParser) -> None:
 
 
 def _env_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--steps", type=int, default=20_000, help="wrapped steps per run")
+    p.add_argument("--steps", type=int, default=20_000,
+                   help="wrapped steps per run (default %(default)s)")
     p.add_argument("--cf-steps", type=int, default=2_000,
-                   help="ground transitions replayed for counterfactual generation")
+                   help="ground transitions replayed for counterfactual generation "
+                        "(default %(default)s)")
     p.add_argument("--verify-steps", type=int, default=5_000,
-                   help="steps of pycrm's cross product checked against ours before timing")
+                   help="steps of pycrm's cross product checked against ours before "
+                        "timing (default %(default)s)")
 
 
 def _cql_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--steps", type=int, default=20_000, help="training steps per case and round")
+    p.add_argument("--steps", type=int, default=20_000,
+                   help="training steps per case and round (default %(default)s)")
     p.add_argument("--verify-steps", type=int, default=5_000,
-                   help="steps of pycrm's cross product checked against ours before timing")
+                   help="steps of pycrm's cross product checked against ours before "
+                        "timing (default %(default)s)")
 
 
 def _cdqn_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--steps", type=int, default=4_000, help="env steps per run")
+    p.add_argument("--steps", type=int, default=4_000,
+                   help="env steps per run (default %(default)s)")
     p.add_argument("--no-learning", action="store_true",
                    help="learning_starts past the run: times everything but the gradient steps")
     p.add_argument("--profile", action="store_true", help="also cProfile one run of each side")
@@ -84,9 +91,11 @@ def _cdqn_args(p: argparse.ArgumentParser) -> None:
 
 def _emulating_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--horizon", type=int, default=1415,
-                   help="H; mail_coffee has about H^2/2 reachable configurations")
+                   help="H; mail_coffee has about H^2/2 reachable configurations "
+                        "(default %(default)s)")
     p.add_argument("--verify-samples", type=int, default=100_000,
-                   help="RM states whose every transition is checked against the CRA")
+                   help="RM states whose every transition is checked against the CRA "
+                        "(default %(default)s)")
 
 
 ADD = {"machine": _machine_args, "env": _env_args, "cql": _cql_args, "cdqn": _cdqn_args,
