@@ -12,9 +12,10 @@ fresh agent per round, seeded by the round, in interleaved rounds.
 
 from __future__ import annotations
 
-import os
+import functools
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -61,6 +62,23 @@ class Counting:
         cp.step, cp.generate_counterfactual_experience = counted_step, counted_cf
 
 
+@contextmanager
+def no_progress_bars() -> Iterator[None]:
+    """pycrm's agent wraps every `learn` in a tqdm bar: build it disabled.
+
+    TQDM_DISABLE only works when set before tqdm is first imported (SB3 may have imported it
+    already), so the bar the agent's module builds is given `disable=True` instead.
+    """
+    import pycrm.agents.tabular.cql as agent_module
+
+    original = agent_module.tqdm
+    agent_module.tqdm = functools.partial(original, disable=True)
+    try:
+        yield
+    finally:
+        agent_module.tqdm = original
+
+
 def pycrm_run(lw: ModuleType, steps: int, seed: int, stats: dict) -> float:
     """Seconds per env step of pycrm's CQL agent training for at least `steps` steps."""
     from pycrm.agents.tabular.cql import CounterfactualQLearningAgent
@@ -69,10 +87,11 @@ def pycrm_run(lw: ModuleType, steps: int, seed: int, stats: dict) -> float:
     cp = lw.make_cross_product()
     counter = Counting(cp)
     agent = CounterfactualQLearningAgent(cp, epsilon=0.1, learning_rate=0.01)
-    t0 = time.perf_counter()
-    while counter.steps < steps:
-        agent.learn(total_episodes=1)
-    secs = time.perf_counter() - t0
+    with no_progress_bars():
+        t0 = time.perf_counter()
+        while counter.steps < steps:
+            agent.learn(total_episodes=1)
+        secs = time.perf_counter() - t0
     stats[PYCRM_CASE] = counter.updates / counter.steps
     return secs / counter.steps
 
@@ -112,7 +131,6 @@ def run_benchmark(repeats: int = 3, steps: int = 20_000, verify_steps: int = 5_0
     """Verify pycrm's side learns our task, then time every case; a JSON-ready dict."""
     if repeats < 1 or steps < 1 or verify_steps < 1:
         raise BenchError("--repeats, --steps and --verify-steps must be >= 1")
-    os.environ.setdefault("TQDM_DISABLE", "1")  # pycrm's agent shows a tqdm bar per episode
     say("cql: verifying both sides agree")
     lw, pair = load_letterworld()
     checked = verify(pair, traces=200, seed=seed + 1, counter_values=64)
