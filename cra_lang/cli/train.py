@@ -1,47 +1,80 @@
-"""`cra train`: run tabular (and later deep) learners on a spec in an environment.
+"""`cra train`: run tabular and deep learners on a spec in an environment.
 
-Top level imports nothing heavy: `cra check` builds this parser and must start fast.
+Top level imports nothing heavy: `cra check` builds this parser and must start fast.  The
+algorithm and preset lists in `--help` come from `cra_lang.rl.registry` and
+`cra_lang.rl.presets`, the only tables of names.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 HELP = "train agents on a spec in an environment and write learning curves"
 
 
+class TrainError(Exception):
+    """A bad flag or input: one line on stderr and exit `code` (2 usage, 1 input)."""
+
+    def __init__(self, message: str, code: int = 2) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+# ------------------------------------------------------------------------ arguments
+def _epilog() -> str:
+    from cra_lang.rl.presets import PRESETS
+    from cra_lang.rl.registry import ALGORITHMS
+
+    width = max(len(n) for n in [*ALGORITHMS, *PRESETS]) + 2
+    lines = ["algorithms:"]
+    lines += [f"  {n:<{width}}{s.family:<20}{s.description}" for n, s in ALGORITHMS.items()]
+    lines += ["", "presets:"]
+    lines += [f"  {n:<{width}}{p.family:<20}{p.description}" for n, p in PRESETS.items()]
+    return "\n".join(lines)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from cra_lang.rl.presets import PRESETS
+    from cra_lang.rl.registry import DEEP, TABULAR, names
+
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.epilog = _epilog()
+    presets = {f: ", ".join(n for n, x in PRESETS.items() if x.family == f)
+               for f in (TABULAR, DEEP)}
     p.add_argument("spec", metavar="SPEC", help="the task, a .cra file")
     p.add_argument("--env", required=True, metavar="ENV_ID", help="e.g. LetterWorld-v0")
     p.add_argument("--algo", action="append", required=True, metavar="ALGO",
-                   help="tabular: ql, cql, crm, hcra, hrm, ql+rs, cql+rs, crm+rs, hcra+rs, "
-                        "hrm+rs; deep (needs the deep extra): dqn, crm-dqn, cdqn, cdqn+rs, "
-                        "crm-dqn+rs, hcra-dqn, hrm-dqn; repeat (or comma-separate) to compare")
+                   help=f"tabular: {', '.join(names(TABULAR))}; deep (needs the deep extra): "
+                        f"{', '.join(names(DEEP))}; repeat (or comma-separate) to compare")
     p.add_argument("--preset", default=None,
-                   help="tabular: thesis-letterworld, thesis-officeworld, reward-machines "
-                        "(default: thesis-officeworld for OfficeWorld envs, else "
-                        "thesis-letterworld); deep: a3-sparse, a4-dense (default: a4-dense "
-                        "when the spec's rewards use features, else a3-sparse), smoke")
+                   help=f"tabular: {presets[TABULAR]} (default: thesis-officeworld for Office "
+                        f"envs, else thesis-letterworld); deep: {presets[DEEP]} (default: "
+                        f"a4-dense when the spec's rewards use features, else a3-sparse)")
     p.add_argument("--steps", type=int, default=None, help="env steps per run (preset's)")
     p.add_argument("--seeds", type=int, default=5, help="independent runs per algorithm")
-    p.add_argument("--seed", type=int, default=0, help="first seed")
+    p.add_argument("--seed", type=int, default=0, help="first seed (>= 0)")
     p.add_argument("--eval-every", type=int, default=None, help="steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=None, help="greedy episodes per eval")
     p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="environment constructor argument (int, float, or string)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
-                   help="override a hyperparameter of every algorithm (e.g. lr=0.1)")
+                   help="override a hyperparameter of every algorithm that has it (e.g. "
+                        "lr=0.1; typed and range-checked, 'none' where allowed)")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
-    p.add_argument("--ray-address", default=None, help="join this Ray cluster")
+    p.add_argument("--ray-address", default=None, help="join this Ray cluster (HOST:PORT)")
     p.add_argument("--out", default=None, help="output directory (default: runs/<spec>-<env>)")
     p.add_argument("--resume", action="store_true", help="skip runs that already finished")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
-def _value(text: str):
+# ------------------------------------------------------------------------ flags
+def _value(text: str) -> Any:
     for conv in (int, float):
         try:
             return conv(text)
@@ -55,95 +88,157 @@ def _error(msg: str, code: int = 2) -> int:
     return code
 
 
-_DEEP_PRESETS = ("a3-sparse", "a4-dense", "smoke")
+def _check_flags(args: argparse.Namespace) -> None:
+    """Ranges argparse's `type=int` does not check: one line, exit 2."""
+    positive = {"--steps": args.steps, "--seeds": args.seeds, "--eval-every": args.eval_every,
+                "--eval-episodes": args.eval_episodes, "--workers": args.workers}
+    for flag, value in positive.items():
+        if value is not None and value <= 0:
+            raise TrainError(f"{flag} must be a positive integer (got {value})")
+    if args.seed < 0:
+        raise TrainError(f"--seed must be a non-negative integer (got {args.seed})")
+    if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise TrainError(f"--out {args.out} exists and is not a directory")
+    if args.ray_address is not None and args.backend != "ray":
+        raise TrainError("--ray-address needs --backend ray")
 
 
-def run(args: argparse.Namespace) -> int:
-    from datetime import datetime, timezone
-
-    from cra_lang.experiments.run import ExperimentConfig, ExperimentError, run_experiment, versions
-    from cra_lang.rl.presets import get_preset
+def _algos(flags: list[str]) -> list[str]:
+    """The --algo names, deduplicated, each known to the registry (did-you-mean otherwise)."""
+    from cra_lang.rl.registry import get_algorithm
 
     algos: list[str] = []
-    for a in args.algo:
+    for a in flags:
         algos.extend(x.strip().lower() for x in a.split(",") if x.strip())
     algos = list(dict.fromkeys(algos))
-    spec = Path(args.spec)
-    if not spec.is_file():
-        return _error(f"spec file {spec} not found", 1)
+    for a in algos:
+        try:
+            get_algorithm(a)
+        except KeyError as err:
+            raise TrainError(str(err)) from None
+    return algos
+
+
+def _env_kwargs(items: list[str]) -> dict[str, Any]:
     env_kwargs = {}
-    for item in args.env_arg:
+    for item in items:
         key, sep, val = item.partition("=")
         if not sep or not key:
-            return _error(f"--env-arg {item!r} is not KEY=VALUE")
+            raise TrainError(f"--env-arg {item!r} is not KEY=VALUE")
         env_kwargs[key] = _value(val)
-    from cra_lang.rl.registry import DEEP_ALGORITHMS
+    return env_kwargs
 
-    deep = [a for a in algos if a in DEEP_ALGORITHMS]
-    tabular = [a for a in algos if a not in DEEP_ALGORITHMS]
-    hypers: dict[str, dict] = {}
-    preset = None
-    try:
-        if tabular:
-            if args.preset in _DEEP_PRESETS:
-                return _error(f"--preset {args.preset} is a deep preset, but "
-                              f"{', '.join(tabular)} are tabular algorithms")
-            preset = get_preset(args.preset or ("thesis-officeworld" if "Office" in args.env
-                                                else "thesis-letterworld"))
-            for a in tabular:
-                try:
-                    hypers[a] = preset.hyper(a).to_dict()
-                except KeyError:
-                    from cra_lang.rl.registry import get_algorithm
 
-                    get_algorithm(a)  # unknown/reserved names get their own message
-                    raise
-    except KeyError as err:
-        return _error(str(err).strip("'\""))
-    deep_preset = None
+def _check_extras(algos: list[str], backend: str) -> None:
+    """A missing optional dependency is named with its pip line (exit 1), never a traceback."""
+    from cra_lang.rl.registry import DEEP, get_algorithm, missing_extra
+
+    deep = [a for a in algos if get_algorithm(a).family == DEEP]
+    checks = [("rl", "cra train")]
     if deep:
-        from dataclasses import asdict
+        checks.append(("deep", ", ".join(deep)))
+    if backend == "ray":
+        checks.append(("ray", "--backend ray"))
+    for extra, needed_by in checks:
+        if msg := missing_extra(extra, needed_by):
+            raise TrainError(msg, 1)
 
-        from cra_lang.rl.presets import deep_hyper
 
-        name = args.preset if args.preset in _DEEP_PRESETS else None
-        if name is None and args.preset is not None and not tabular:
-            return _error(f"unknown deep preset {args.preset!r}; known: "
-                          f"{', '.join(_DEEP_PRESETS)}")
-        if name is None:  # Appendix A.4 for reward terms over features, else A.3
-            from cra_lang.experiments.run import load_task
-            from cra_lang.lang.diagnostics import CraError
+# ------------------------------------------------------------------------ presets
+@dataclass
+class Plan:
+    """The resolved presets and each algorithm's hyperparameters (before --set)."""
 
-            try:
-                constant = load_task(spec.read_text(encoding="utf-8"), str(spec)).is_constant
-            except CraError as err:
-                print(err.render(), file=sys.stderr)
-                return 1
-            name = "a3-sparse" if constant else "a4-dense"
-        deep_preset = deep_hyper(name)
-        for a in deep:
-            hypers[a] = asdict(deep_preset)
-    for item in args.overrides:
+    presets: list[Any] = field(default_factory=list)  # tabular first, then deep
+    hypers: dict[str, dict[str, Any]] = field(default_factory=dict)
+    families: dict[str, str] = field(default_factory=dict)
+
+
+def _preset(name: str):
+    from cra_lang.rl.presets import get_preset
+
+    try:
+        return get_preset(name)
+    except KeyError as err:
+        raise TrainError(str(err)) from None
+
+
+def _plan(args: argparse.Namespace, algos: list[str], spec: Path) -> Plan:
+    from cra_lang.rl.registry import DEEP, TABULAR, default_preset, get_algorithm
+
+    families = {a: get_algorithm(a).family for a in algos}
+    plan = Plan(families=families)
+    chosen = _preset(args.preset) if args.preset is not None else None
+    for family in (TABULAR, DEEP):
+        members = [a for a in algos if families[a] == family]
+        if not members:
+            continue
+        if chosen is not None and chosen.family == family:
+            preset = chosen
+        elif chosen is not None and (family == TABULAR or len(members) == len(algos)):
+            raise TrainError(f"--preset {chosen.name} is a {chosen.family} preset, but "
+                             f"{', '.join(members)} are {family} algorithms")
+        else:
+            constant = family == DEEP and _constant_rewards(spec)
+            preset = _preset(default_preset(family, args.env, constant))
+        plan.presets.append(preset)
+        for a in members:  # JSON-shaped (tuples as lists) so resume compares like with like
+            plan.hypers[a] = json.loads(json.dumps(preset.hyper(a).to_dict()))
+    return plan
+
+
+def _constant_rewards(spec: Path) -> bool:
+    """Whether the spec's rewards are constants (CraError, rendered by main, otherwise)."""
+    from cra_lang.experiments.run import load_task
+
+    return load_task(spec.read_text(encoding="utf-8"), str(spec)).is_constant
+
+
+def _apply_overrides(plan: Plan, overrides: list[str]) -> None:
+    """--set KEY=VALUE on every algorithm that has KEY, typed and ranged by the schema."""
+    from cra_lang.lang.diagnostics import did_you_mean
+    from cra_lang.rl.presets import schema
+
+    for item in overrides:
         key, sep, val = item.partition("=")
-        targets = [h for h in hypers.values() if key in h]
+        targets = [a for a, h in plan.hypers.items()
+                   if key in h and key in schema(plan.families[a])]
         if not sep or not targets:
-            known = sorted({k for h in hypers.values() for k in h})
-            return _error(f"--set {item!r}: not KEY=VALUE with a known hyperparameter "
-                          f"({', '.join(known)})")
-        for h in targets:
-            h[key] = None if val == "none" else _value(val)
-    steps = args.steps or (preset.steps if preset else 100_000)
-    eval_every = args.eval_every or (preset.eval_every if preset else deep_preset.eval_every)
-    eval_episodes = args.eval_episodes or (preset.eval_episodes if preset
-                                           else deep_preset.eval_episodes)
-    config = ExperimentConfig(
+            known = sorted({k for a in plan.hypers for k in schema(plan.families[a])})
+            raise TrainError(f"--set {item!r}: not KEY=VALUE with a known hyperparameter"
+                             f"{did_you_mean(key, known)} ({', '.join(known)})")
+        for a in targets:
+            try:
+                value = schema(plan.families[a])[key].parse(val)
+            except ValueError as err:
+                raise TrainError(f"--set {err}") from None
+            plan.hypers[a][key] = list(value) if isinstance(value, tuple) else value
+
+
+# ------------------------------------------------------------------------ run
+def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
+            env_kwargs: dict[str, Any]):
+    from datetime import datetime, timezone
+
+    from cra_lang.experiments.config import ExperimentConfig, versions
+
+    first = plan.presets[0]  # the tabular preset when there is one
+    return ExperimentConfig(
         spec_path=str(spec), spec_text=spec.read_text(encoding="utf-8"), env_id=args.env,
-        algos=tuple(algos),
-        preset="+".join(p.name for p in (preset, deep_preset) if p is not None),
-        hypers=hypers, steps=steps, seeds=args.seeds, base_seed=args.seed,
-        eval_every=eval_every, eval_episodes=eval_episodes, env_kwargs=env_kwargs,
-        versions=versions(), created=datetime.now(timezone.utc).isoformat(timespec="seconds"))
-    out = Path(args.out or f"runs/{spec.stem}-{args.env}")
+        algos=tuple(algos), preset="+".join(p.name for p in plan.presets), hypers=plan.hypers,
+        steps=args.steps if args.steps is not None else first.steps,
+        seeds=args.seeds, base_seed=args.seed,
+        eval_every=args.eval_every if args.eval_every is not None else first.eval_every,
+        eval_episodes=(args.eval_episodes if args.eval_episodes is not None
+                       else first.eval_episodes),
+        env_kwargs=env_kwargs, versions=versions(),
+        created=datetime.now(timezone.utc).isoformat(timespec="seconds"))
+
+
+def _execute(config: Any, out: Path, args: argparse.Namespace) -> int:
+    from cra_lang.experiments.backends import run_experiment
+    from cra_lang.experiments.config import ExperimentError
+
     try:
         summaries = run_experiment(config, out, backend=args.backend, workers=args.workers,
                                    resume=args.resume, ray_address=args.ray_address,
@@ -155,10 +250,26 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 130
     for algo, s in summaries.items():
-        st = s["steps_to_solve"]
-        fs = s["final_success"]
+        st, fs = s["steps_to_solve"], s["final_success"]
         print(f"{algo:>8}: steps to solve {st['mean']:.0f} [{st['low']:.0f}, {st['high']:.0f}]"
               f" ({s['solved_runs']}/{s['runs']} solved), final success {fs['mean']:.2f}"
               f" [{fs['low']:.2f}, {fs['high']:.2f}]")
     print(f"results in {out}")
     return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        _check_flags(args)
+        algos = _algos(args.algo)
+        spec = Path(args.spec)
+        if not spec.is_file():
+            raise TrainError(f"spec file {spec} not found", 1)
+        env_kwargs = _env_kwargs(args.env_arg)
+        _check_extras(algos, args.backend)
+        plan = _plan(args, algos, spec)
+        _apply_overrides(plan, args.overrides)
+        config = _config(args, spec, algos, plan, env_kwargs)
+    except TrainError as err:
+        return _error(str(err), err.code)
+    return _execute(config, Path(args.out or f"runs/{spec.stem}-{args.env}"), args)

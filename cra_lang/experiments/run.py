@@ -1,97 +1,26 @@
-"""Experiments: (algorithm, seed) runs, their output directory, resume, local and Ray backends.
+"""One run: train one (algorithm, seed) of an experiment and return its learning curve.
 
-Layout of an experiment directory::
-
-    config.json            everything needed to re-run (spec text, env, preset, versions)
-    <algo>/seed_<k>.json   one learning curve per run, written atomically (tmp + os.replace)
-    <algo>/summary.json    mean and bootstrap 95% CI over seeds of the headline metrics
-    summary.json           the per-algorithm summaries together
-
-A run is finished when its curve file exists; `resume` skips finished runs, so a killed
-experiment loses only the runs in flight.  A run is a pure function of (config, algo, seed).
+A run is a pure function of (config, algo, seed): the same seeds give the same curve (timing
+fields aside).  `validate` checks, before any run starts, everything that can fail for a
+reason the user can fix, so that a bad flag costs one line, not a crashed pool.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import json
-import os
-import platform
-import subprocess
-import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-IDENTITY_EXCLUDE = ("versions", "created")
+from cra_lang.analysis.emulating_rm import TooLarge
+from cra_lang.experiments.config import ExperimentConfig, ExperimentError
+from cra_lang.experiments.results import CURVE_SERIES, curve_path, read_curve
+from cra_lang.rl.registry import DEEP, TABULAR, AlgorithmSpec, get_algorithm, missing_extra
 
-
-class ExperimentError(ValueError):
-    """Bad experiment input: reported as one clear line, nothing overwritten."""
-
-
-@dataclass(frozen=True)
-class ExperimentConfig:
-    spec_path: str
-    spec_text: str
-    env_id: str
-    algos: tuple[str, ...]
-    preset: str
-    hypers: dict[str, dict[str, Any]]
-    steps: int
-    seeds: int
-    base_seed: int = 0
-    eval_every: int = 1000
-    eval_episodes: int = 5
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
-    versions: dict[str, str] = field(default_factory=dict)
-    created: str = ""
-
-    def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d["algos"] = list(self.algos)
-        d["spec_sha256"] = hashlib.sha256(self.spec_text.encode()).hexdigest()
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> ExperimentConfig:
-        d = {k: v for k, v in d.items() if k != "spec_sha256"}
-        d["algos"] = tuple(d["algos"])
-        return cls(**d)
-
-    def identity(self) -> dict[str, Any]:
-        d = self.to_dict()
-        for k in IDENTITY_EXCLUDE:
-            d.pop(k, None)
-        return d
-
-    def run_seeds(self) -> list[int]:
-        return [self.base_seed + k for k in range(self.seeds)]
-
-
-def versions() -> dict[str, str]:
-    import gymnasium
-
-    out = {"python": platform.python_version(), "numpy": np.__version__,
-           "gymnasium": gymnasium.__version__}
-    try:
-        from importlib.metadata import version
-
-        out["cra_lang"] = version("cra-lang")
-    except Exception:  # pragma: no cover - not installed as a distribution
-        out["cra_lang"] = "unknown"
-    try:
-        root = Path(__file__).resolve().parent.parent
-        out["git"] = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
-                                    capture_output=True, text=True, timeout=5).stdout.strip()
-    except Exception:  # pragma: no cover - no git
-        out["git"] = "unknown"
-    return out
+__all__ = ["ExperimentConfig", "curve_path", "load_task", "make_env", "read_curve",
+           "train_run", "validate"]
 
 
 # ------------------------------------------------------------------------ building blocks
@@ -111,149 +40,155 @@ def make_env(env_id: str, env_kwargs: dict[str, Any]):
 
 
 def load_task(spec_text: str, spec_path: str):
+    """The compiled machine of the spec (CraError, with locations, when it has errors)."""
     from cra_lang.api import compile as compile_spec
     from cra_lang.api import load
 
     return compile_spec(load(spec_text, file=spec_path))
 
 
+# ------------------------------------------------------------------------ validation
 def validate(config: ExperimentConfig) -> None:
-    """Check everything that can be checked before any run starts."""
-    from cra_lang.rl.registry import get_algorithm
-
+    """Check everything that can be checked before any run starts (ExperimentError)."""
     if config.steps <= 0 or config.seeds <= 0:
         raise ExperimentError("--steps and --seeds must be positive")
     if config.eval_every <= 0 or config.eval_episodes <= 0:
         raise ExperimentError("evaluation interval and episodes must be positive")
-    for algo in config.algos:
-        try:
-            get_algorithm(algo)
-        except KeyError as err:
-            raise ExperimentError(str(err)) from None
+    specs = _algorithms(config.algos)
+    deep = [a for a in config.algos if specs[a].family == DEEP]
+    tabular = [a for a in config.algos if specs[a].family == TABULAR]
     env = make_env(config.env_id, config.env_kwargs)
     task = load_task(config.spec_text, config.spec_path)
-    deep = [a for a in config.algos if get_algorithm(a).family == "deep"]
-    if deep:
-        import importlib.util
+    if deep and (msg := missing_extra("deep", ", ".join(deep))):
+        raise ExperimentError(msg)
+    _check_propositions(config, env, task)
+    if tabular and not hasattr(env.observation_space, "n"):
+        raise ExperimentError(f"{config.env_id} has a continuous observation space; the "
+                              f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
+                              f"use a deep algorithm (dqn, cdqn, ...)")
+    _check_deep_hypers(config, deep)
+    _check_tabular_builds(config, [specs[a] for a in tabular], env, task)
 
-        missing_pkgs = [m for m in ("torch", "stable_baselines3")
-                        if importlib.util.find_spec(m) is None]
-        if missing_pkgs:
-            raise ExperimentError(f"{', '.join(deep)} need(s) the deep extra "
-                                  f"({', '.join(missing_pkgs)} missing): pip install "
-                                  f"torch==2.13.0 && pip install 'cra-lang[deep]'")
+
+def _algorithms(algos: tuple[str, ...]) -> dict[str, AlgorithmSpec]:
+    try:
+        return {a: get_algorithm(a) for a in algos}
+    except KeyError as err:
+        raise ExperimentError(str(err)) from None
+
+
+def _check_propositions(config: ExperimentConfig, env: Any, task: Any) -> None:
     env_props = set(getattr(env, "propositions", ()))
     missing = [p for p in task.propositions if p not in env_props]
     if missing:
         raise ExperimentError(
             f"spec {config.spec_path} uses proposition(s) {', '.join(missing)} that "
             f"{config.env_id} never reports (it reports: {', '.join(sorted(env_props))})")
-    tabular = [a for a in config.algos if a not in deep]
-    if tabular and not hasattr(env.observation_space, "n"):
-        raise ExperimentError(f"{config.env_id} has a continuous observation space; the "
-                              f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
-                              f"use a deep algorithm (dqn, cdqn, ...)")
-    if deep:
-        from cra_lang.rl.presets import DeepHyper
 
-        for algo in deep:
-            try:
-                DeepHyper(**config.hypers[algo])
-            except TypeError as err:
-                raise ExperimentError(f"{algo}: bad deep hyperparameters: {err}") from None
+
+def _check_deep_hypers(config: ExperimentConfig, deep: list[str]) -> None:
+    from cra_lang.rl.presets import DeepHyper
+
+    for algo in deep:
+        try:
+            DeepHyper(**config.hypers[algo])
+        except (TypeError, ValueError) as err:
+            raise ExperimentError(f"{algo}: bad deep hyperparameters: {err}") from None
+
+
+def _check_tabular_builds(config: ExperimentConfig, specs: list[AlgorithmSpec], env: Any,
+                          task: Any) -> None:
+    """Build each agent once: emulating RMs, potentials and memory fail here, not in a run."""
     from cra_lang.rl.presets import TabularHyper
 
-    for algo in tabular:  # build each agent once: emulating RMs, potentials, memory
+    for spec in specs:
         try:
-            TabularHyper(**config.hypers[algo])
-            get_algorithm(algo).factory(task, env, TabularHyper(**config.hypers[algo]),
-                                        np.random.default_rng(0), config.steps)
-        except (RuntimeError, ValueError, TypeError, MemoryError) as err:
-            raise ExperimentError(f"{algo}: {err}") from None
-        except Exception as err:  # analysis.TooLarge and friends
-            if type(err).__name__ in ("TooLarge", "NoGoal"):
-                raise ExperimentError(f"{algo}: {err}") from None
-            raise
-
-
-def atomic_write_json(path: Path, data: Any) -> None:
-    """Write JSON so that a reader (or a crash) sees the old file or the new one, never half."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(data, f, indent=1, allow_nan=True)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def curve_path(out: Path, algo: str, seed: int) -> Path:
-    return out / algo / f"seed_{seed}.json"
-
-
-def read_curve(path: Path) -> dict[str, Any] | None:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return data if data.get("complete") else None
+            hyper = TabularHyper(**config.hypers[spec.name])
+            spec.factory(task, env, hyper, np.random.default_rng(0), config.steps)
+        except (RuntimeError, ValueError, TypeError, MemoryError, TooLarge) as err:
+            # ValueError includes analysis.potentials.NoGoal, RuntimeError MissingAnalysis
+            raise ExperimentError(f"{spec.name}: {err}") from None
 
 
 # ------------------------------------------------------------------------ one run
 def train_run(config: ExperimentConfig, algo: str, seed: int,
               progress: Callable[[int], None] | None = None) -> dict[str, Any]:
     """Train one agent and return its learning curve (a JSON-able dict)."""
-    from cra_lang.rl.registry import get_algorithm
-
-    if get_algorithm(algo).family == "deep":
+    spec = get_algorithm(algo)
+    if spec.family == DEEP:
         return _train_deep_run(config, algo, seed)
-    from cra_lang.rl.evaluation import area_under_curve, evaluate, steps_to_solve
+    return _train_tabular_run(config, spec, seed, progress)
+
+
+@dataclass
+class _Curve:
+    """The curve of a tabular run: one entry per greedy evaluation, episodes in between."""
+
+    agent: Any
+    task: Any
+    eval_env: Any
+    eval_seeds: list[int]
+    seed: int
+    series: dict[str, list] = field(default_factory=lambda: {k: [] for k in CURVE_SERIES})
+    start: float = field(default_factory=time.perf_counter)
+    last_flux: float = 0.0
+    last_step: int = 0
+    ep_returns: list[float] = field(default_factory=list)
+    ep_success: list[bool] = field(default_factory=list)
+    n_episodes: int = 0
+
+    def episode(self, ret: float, success: bool) -> None:
+        self.ep_returns.append(ret)
+        self.ep_success.append(success)
+        self.n_episodes += 1
+
+    def record(self, t: int) -> None:
+        """Evaluate the greedy policy at step t; the training episodes since the last one."""
+        from cra_lang.rl.evaluation import evaluate
+
+        res = evaluate(self.agent, self.task, self.eval_env, self.eval_seeds,
+                       rng_seed=self.seed + t)
+        s = self.series
+        s["steps"].append(t)
+        s["success"].append(res.success)
+        s["eval_return"].append(res.ret)
+        s["eval_length"].append(res.length)
+        s["eval_success_length"].append(
+            None if np.isnan(res.success_length) else res.success_length)
+        s["train_return"].append(float(np.mean(self.ep_returns)) if self.ep_returns else None)
+        s["train_success"].append(float(np.mean(self.ep_success)) if self.ep_success else None)
+        s["episodes"].append(self.n_episodes)
+        s["wall"].append(time.perf_counter() - self.start)
+        span = max(t - self.last_step, 1)
+        s["flux"].append((self.agent.flux - self.last_flux) / span)
+        self.last_flux, self.last_step = self.agent.flux, t
+        self.ep_returns.clear()
+        self.ep_success.clear()
+
+
+def _train_tabular_run(config: ExperimentConfig, spec: AlgorithmSpec, seed: int,
+                       progress: Callable[[int], None] | None) -> dict[str, Any]:
     from cra_lang.rl.presets import TabularHyper
     from cra_lang.rl.tabular.common import LabelReader
 
-    hyper = TabularHyper(**config.hypers[algo])
+    hyper = TabularHyper(**config.hypers[spec.name])
     env = make_env(config.env_id, config.env_kwargs)
     eval_env = make_env(config.env_id, config.env_kwargs)
     task = load_task(config.spec_text, config.spec_path)
     labels = LabelReader(task)
     rng = np.random.default_rng(seed)
-    agent = get_algorithm(algo).factory(task, env, hyper, rng, config.steps)
+    agent = spec.factory(task, env, hyper, rng, config.steps)
     eval_seeds = [1_000_000 + seed * config.eval_episodes + i
                   for i in range(config.eval_episodes)]
+    curve = _Curve(agent, task, eval_env, eval_seeds, seed)
+    curve.record(0)
+    _interact(config, env, agent, task, labels, curve, seed, progress)
+    return _tabular_result(spec.name, seed, curve, config.steps)
 
-    curve: dict[str, list] = {k: [] for k in (
-        "steps", "success", "eval_return", "eval_length", "eval_success_length",
-        "train_return", "train_success", "episodes", "wall", "flux")}
-    start = time.perf_counter()
-    last_flux, last_step = 0.0, 0
-    ep_returns: list[float] = []
-    ep_success: list[bool] = []
-    n_episodes = 0
 
-    def record(t: int) -> None:
-        nonlocal last_flux, last_step
-        res = evaluate(agent, task, eval_env, eval_seeds, rng_seed=seed + t)
-        curve["steps"].append(t)
-        curve["success"].append(res.success)
-        curve["eval_return"].append(res.ret)
-        curve["eval_length"].append(res.length)
-        curve["eval_success_length"].append(
-            None if np.isnan(res.success_length) else res.success_length)
-        curve["train_return"].append(float(np.mean(ep_returns)) if ep_returns else None)
-        curve["train_success"].append(float(np.mean(ep_success)) if ep_success else None)
-        curve["episodes"].append(n_episodes)
-        curve["wall"].append(time.perf_counter() - start)
-        span = max(t - last_step, 1)
-        curve["flux"].append((agent.flux - last_flux) / span)
-        last_flux, last_step = agent.flux, t
-        ep_returns.clear()
-        ep_success.clear()
-
-    record(0)
+def _interact(config: ExperimentConfig, env: Any, agent: Any, task: Any, labels: Any,
+              curve: _Curve, seed: int, progress: Callable[[int], None] | None) -> None:
+    """The training loop: act, learn, step the task machine, evaluate every eval_every."""
     obs, _ = env.reset(seed=seed)
     agent.begin(obs)
     u, c = task.initial()
@@ -266,9 +201,7 @@ def train_run(config: ExperimentConfig, algo: str, seed: int,
         u, c, r = task.step(u, c, labels(info["labels"]), feats)
         ep_ret += r
         if done or terminated or truncated:
-            ep_returns.append(ep_ret)
-            ep_success.append(bool(task.accepting[u]))
-            n_episodes += 1
+            curve.episode(ep_ret, bool(task.accepting[u]))
             obs, _ = env.reset()
             agent.begin(obs)
             u, c = task.initial()
@@ -276,40 +209,42 @@ def train_run(config: ExperimentConfig, algo: str, seed: int,
         else:
             obs = nxt
         if t % config.eval_every == 0 or t == config.steps:
-            record(t)
+            curve.record(t)
             if progress is not None:
                 progress(t)
-    wall = time.perf_counter() - start
-    sts = steps_to_solve(curve["steps"], curve["success"])
+
+
+def _tabular_result(algo: str, seed: int, curve: _Curve, steps: int) -> dict[str, Any]:
+    from cra_lang.rl.evaluation import area_under_curve, steps_to_solve
+
+    wall = time.perf_counter() - curve.start
+    s = curve.series
     return {
-        "algo": algo, "seed": seed, "complete": True, **curve,
-        "steps_to_solve": sts,
-        "final_success": curve["success"][-1],
-        "auc": area_under_curve(curve["steps"], curve["success"]),
-        "wall_time": wall, "steps_per_second": config.steps / wall if wall > 0 else None,
-        "agent": agent.stats(),
+        "algo": algo, "seed": seed, "complete": True, **s,
+        "steps_to_solve": steps_to_solve(s["steps"], s["success"]),
+        "final_success": s["success"][-1],
+        "auc": area_under_curve(s["steps"], s["success"]),
+        "wall_time": wall, "steps_per_second": steps / wall if wall > 0 else None,
+        "agent": curve.agent.stats(),
     }
 
 
 def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str, Any]:
     """A deep run (SB3's own loop, `cra_lang.rl.deep`), in the same curve layout as tabular runs."""
-    from dataclasses import replace
-
-    from cra_lang.rl.deep.dqn import train_deep
     from cra_lang.rl.evaluation import area_under_curve, steps_to_solve
     from cra_lang.rl.presets import DeepHyper
+    from cra_lang.rl.registry import deep_trainer
 
     preset = replace(DeepHyper(**config.hypers[algo]), eval_every=config.eval_every,
                      eval_episodes=config.eval_episodes)
     task = load_task(config.spec_text, config.spec_path)
-    c = train_deep(algo, task, config.env_id, config.steps, seed, out_dir=None, preset=preset,
-                   env_kwargs=config.env_kwargs)
+    c = deep_trainer()(algo, task, config.env_id, config.steps, seed, out_dir=None,
+                       preset=preset, env_kwargs=config.env_kwargs)
     n = len(c.steps)
     curve = {"steps": list(c.steps), "success": list(c.success),
              "eval_return": list(c.returns), "progress": list(c.progress)}
-    for key in ("eval_length", "eval_success_length", "train_return", "train_success",
-                "episodes", "wall", "flux"):
-        curve[key] = [None] * n
+    for key in CURVE_SERIES:
+        curve.setdefault(key, [None] * n)
     return {
         "algo": algo, "seed": seed, "complete": True, "family": "deep", **curve,
         "steps_to_solve": steps_to_solve(curve["steps"], curve["success"]),
@@ -318,207 +253,3 @@ def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str,
         "wall_time": c.wall_s, "steps_per_second": c.env_steps_per_s,
         "agent": {"configurations": None, "q_bytes": None},
     }
-
-
-def run_and_save(config_dict: dict[str, Any], out: str, algo: str, seed: int,
-                 queue: Any = None) -> str:
-    """Worker entry point (picklable): train, then write the curve atomically."""
-    config = ExperimentConfig.from_dict(config_dict)
-    progress = None
-    if queue is not None:
-        def progress(t: int) -> None:
-            queue.put((algo, seed, t))
-    curve = train_run(config, algo, seed, progress)
-    atomic_write_json(curve_path(Path(out), algo, seed), curve)
-    return f"{algo}/{seed}"
-
-
-# ------------------------------------------------------------------------ experiments
-EXTENDABLE = ("algos", "seeds", "hypers")  # what --resume may grow in an existing directory
-
-
-def merge_configs(old: ExperimentConfig, new: ExperimentConfig) -> ExperimentConfig:
-    """`old` grown by `new`'s extra algorithms and seeds, or ExperimentError if they differ.
-
-    An algorithm both name must have the same hyperparameters: its finished curves are reused.
-    """
-    a, b = old.identity(), new.identity()
-    diff = sorted(k for k in set(a) | set(b) if k not in EXTENDABLE and a.get(k) != b.get(k))
-    diff += sorted(f"hyperparameters of {algo}" for algo in new.algos
-                   if algo in old.hypers and old.hypers[algo] != new.hypers[algo])
-    if diff:
-        raise ExperimentError(f"differs in: {', '.join(diff)}")
-    algos = old.algos + tuple(x for x in new.algos if x not in old.algos)
-    hypers = {**new.hypers, **old.hypers}
-    return dataclasses.replace(old, algos=algos, hypers=hypers,
-                               seeds=max(old.seeds, new.seeds))
-
-
-def prepare_out(config: ExperimentConfig, out: Path, resume: bool) -> ExperimentConfig:
-    """Refuse another experiment's directory; write config.json; return the directory's config.
-
-    With `resume` an experiment may be extended by more seeds or algorithms (config.json is
-    rewritten to the union); anything else that differs is refused without touching the files.
-    """
-    cfg_path = out / "config.json"
-    if cfg_path.exists():
-        try:
-            old = ExperimentConfig.from_dict(json.loads(cfg_path.read_text(encoding="utf-8")))
-        except (ValueError, TypeError, KeyError) as err:
-            raise ExperimentError(f"{cfg_path} is not a cra train config ({err}); "
-                                  f"choose another --out") from None
-        try:
-            merged = merge_configs(old, config)
-        except ExperimentError as err:
-            raise ExperimentError(f"{out} holds another experiment ({err}); "
-                                  f"choose another --out") from None
-        if not resume:
-            raise ExperimentError(f"{out} already holds this experiment; pass --resume to "
-                                  f"finish or extend it, or choose another --out")
-        if merged.identity() != old.identity():
-            atomic_write_json(cfg_path, merged.to_dict())
-        return merged
-    if out.exists() and any(out.iterdir()) and not resume:
-        raise ExperimentError(f"{out} exists and is not empty; choose another --out")
-    atomic_write_json(cfg_path, config.to_dict())
-    return config
-
-
-def pending_runs(config: ExperimentConfig, out: Path) -> list[tuple[str, int]]:
-    return [(a, s) for a in config.algos for s in config.run_seeds()
-            if read_curve(curve_path(out, a, s)) is None]
-
-
-def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local",
-                   workers: int | None = None, resume: bool = False,
-                   ray_address: str | None = None, show_progress: bool = True) -> dict:
-    """Run every unfinished (algo, seed); returns the summaries.  Raises KeyboardInterrupt."""
-    validate(config)
-    merged = prepare_out(config, out, resume)
-    todo = pending_runs(config, out)  # this call's runs; the summary covers the directory
-    cfg = config.to_dict()
-    if todo:
-        if backend == "local":
-            _run_local(cfg, out, todo, workers, show_progress, config.steps)
-        elif backend == "ray":
-            _run_ray(cfg, out, todo, ray_address, show_progress, config.steps)
-        else:
-            raise ExperimentError(f"unknown backend {backend!r} (local, ray)")
-    return summarize(merged, out)
-
-
-def _progress_bars(show: bool):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), disable=not show, transient=False)
-
-
-def _run_local(cfg, out: Path, todo, workers, show, steps) -> None:
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
-    workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
-    with _progress_bars(show) as bars:
-        tasks = {(a, s): bars.add_task(f"{a} seed {s}", total=steps) for a, s in todo}
-        if workers == 1:
-            for a, s in todo:
-                cfg_obj = ExperimentConfig.from_dict(cfg)
-                curve = train_run(cfg_obj, a, s,
-                                  lambda t, k=(a, s): bars.update(tasks[k], completed=t))
-                atomic_write_json(curve_path(out, a, s), curve)
-            return
-        ctx = mp.get_context("spawn")
-        manager = ctx.Manager()
-        queue = manager.Queue()
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
-        try:
-            futures = {pool.submit(run_and_save, cfg, str(out), a, s, queue): (a, s)
-                       for a, s in todo}
-            pending = set(futures)
-            while pending:
-                done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                while not queue.empty():
-                    a, s, t = queue.get_nowait()
-                    bars.update(tasks[(a, s)], completed=t)
-                for f in done:
-                    f.result()  # re-raise a worker's error
-                    bars.update(tasks[futures[f]], completed=steps)
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            manager.shutdown()
-            raise
-        pool.shutdown()
-        manager.shutdown()
-
-
-def _run_ray(cfg, out: Path, todo, address, show, steps) -> None:
-    try:
-        import ray
-    except ModuleNotFoundError:
-        raise ExperimentError("--backend ray needs the ray extra (pip install "
-                              "'cra-lang[ray]')") from None
-    started = False
-    if not ray.is_initialized():
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=2, log_to_driver=False, include_dashboard=False)
-        started = True
-    try:
-        remote = ray.remote(run_and_save)
-        refs = {remote.remote(cfg, str(out.resolve()), a, s): (a, s) for a, s in todo}
-        with _progress_bars(show) as bars:
-            tasks = {k: bars.add_task(f"{k[0]} seed {k[1]}", total=steps) for k in todo}
-            pending = list(refs)
-            while pending:
-                done, pending = ray.wait(pending, num_returns=1)
-                for ref in done:
-                    ray.get(ref)
-                    bars.update(tasks[refs[ref]], completed=steps)
-    except BaseException:
-        for ref in list(locals().get("refs", {})):
-            ray.cancel(ref, force=True)
-        raise
-    finally:
-        if started:
-            ray.shutdown()
-
-
-# ------------------------------------------------------------------------ summaries
-def _mean_or_none(values: list) -> float | None:
-    vals = [v for v in values if v is not None]
-    return float(np.mean(vals)) if vals else None
-
-
-def summarize(config: ExperimentConfig, out: Path, n_resamples: int = 10_000) -> dict:
-    """Per-algorithm mean and bootstrap CI over seeds; writes <algo>/summary.json."""
-    from cra_lang.experiments.stats import bootstrap_ci
-
-    result: dict[str, Any] = {}
-    for algo in config.algos:
-        curves = [c for s in config.run_seeds()
-                  if (c := read_curve(curve_path(out, algo, s))) is not None]
-        if not curves:
-            continue
-        solved = [c["steps_to_solve"] for c in curves if c["steps_to_solve"] is not None]
-        censored = [c["steps_to_solve"] if c["steps_to_solve"] is not None else config.steps
-                    for c in curves]
-        summary = {
-            "algo": algo, "runs": len(curves), "solved_runs": len(solved),
-            "steps_to_solve": bootstrap_ci(censored, n_resamples).to_dict(),
-            "steps_to_solve_note": "unsolved runs count as the full budget (censored)",
-            "steps_to_solve_solved_only": (bootstrap_ci(solved, n_resamples).to_dict()
-                                           if solved else None),
-            "final_success": bootstrap_ci([c["final_success"] for c in curves],
-                                          n_resamples).to_dict(),
-            "auc": bootstrap_ci([c["auc"] for c in curves], n_resamples).to_dict(),
-            "steps_per_second": float(np.mean([c["steps_per_second"] for c in curves])),
-            "configurations": _mean_or_none([c["agent"].get("configurations")
-                                             for c in curves]),
-            "q_bytes": _mean_or_none([c["agent"].get("q_bytes") for c in curves]),
-        }
-        atomic_write_json(out / algo / "summary.json", summary)
-        result[algo] = summary
-    atomic_write_json(out / "summary.json", result)
-    return result

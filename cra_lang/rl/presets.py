@@ -15,9 +15,131 @@ algorithms each with its published setting:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
+
+
+# ------------------------------------------------------------------------ the schema
+@dataclass(frozen=True)
+class Param:
+    """A hyperparameter's type and valid range: checks preset contents and `--set` values.
+
+    `kind` is "int", "float" or "ints" (a tuple of positive ints, written "64,64").  Bounds
+    are inclusive unless `low_open`; None means unbounded.  Floats must be finite.
+    """
+
+    name: str
+    kind: str
+    low: float | None = None
+    high: float | None = None
+    allow_none: bool = False
+    doc: str = ""
+    low_open: bool = False
+
+    def describe(self) -> str:
+        """The valid values in words, e.g. 'a number in (0, 1]'."""
+        if self.kind == "ints":
+            return "comma-separated positive integers"
+        what = "an integer" if self.kind == "int" else "a number"
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        if self.low is not None or self.high is not None:
+            what += f" in {'(' if self.low_open or self.low is None else '['}{lo}, {hi}"
+            what += "]" if self.high is not None else ")"
+        return what + (" or none" if self.allow_none else "")
+
+    def parse(self, text: str) -> Any:
+        """The value of `--set NAME=text`; ValueError (one line) when it is not valid."""
+        if text.strip().lower() == "none" and self.allow_none:
+            return None
+        try:
+            if self.kind == "ints":
+                value: Any = tuple(int(x) for x in text.split(","))
+            elif self.kind == "int":
+                value = int(text)
+            else:
+                value = float(text)
+        except ValueError:
+            raise ValueError(f"{self.name}={text!r}: must be {self.describe()}") from None
+        try:
+            self.check(value)
+        except ValueError:
+            raise ValueError(f"{self.name}={text!r}: must be {self.describe()}") from None
+        return value
+
+    def check(self, value: Any) -> None:
+        """ValueError unless `value` has this parameter's type and lies in its range."""
+        if value is None:
+            if not self.allow_none:
+                raise ValueError(f"{self.name}=None: must be {self.describe()}")
+            return
+        if self.kind == "ints":
+            ok = isinstance(value, (list, tuple)) and len(value) > 0 and all(
+                isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in value)
+            if not ok:
+                raise ValueError(f"{self.name}={value!r}: must be {self.describe()}")
+            return
+        numeric = (int,) if self.kind == "int" else (int, float)
+        if isinstance(value, bool) or not isinstance(value, numeric) or not math.isfinite(value):
+            raise ValueError(f"{self.name}={value!r}: must be {self.describe()}")
+        below = self.low is not None and (value <= self.low if self.low_open
+                                          else value < self.low)
+        if below or (self.high is not None and value > self.high):
+            raise ValueError(f"{self.name}={value!r}: must be {self.describe()}")
+
+
+def _schema(*params: Param) -> dict[str, Param]:
+    return {p.name: p for p in params}
+
+
+def _unit(name: str, doc: str, **kw: Any) -> Param:
+    return Param(name, "float", 0.0, 1.0, doc=doc, **kw)
+
+
+TABULAR_SCHEMA: dict[str, Param] = _schema(
+    _unit("gamma", "discount factor γ"),
+    _unit("lr", "learning rate α", low_open=True),
+    _unit("eps_start", "ε of ε-greedy at the start"),
+    _unit("eps_end", "ε of ε-greedy after the decay"),
+    _unit("eps_decay_fraction", "fraction of the budget over which ε decays linearly"),
+    Param("q_init", "float", doc="initial Q value"),
+    Param("omega", "float", 0.0, doc="RS-CRA potential scale ω"),
+    Param("r_plus", "float", doc="option reward r+ on reaching the target configuration"),
+    Param("r_minus", "float", doc="option reward r− on reaching another configuration"),
+    _unit("shaping_gamma", "discount of the shaping potential (none: γ)", allow_none=True),
+    Param("trap_penalty", "float", doc="RS-CRA trap-state reward p"),
+    Param("rm_horizon", "int", 1, allow_none=True,
+          doc="emulating-RM and potential horizon (none: the spec's horizon)"),
+)
+
+DEEP_SCHEMA: dict[str, Param] = _schema(
+    Param("learning_starts", "int", 0, doc="env steps before the first gradient step"),
+    _unit("learning_rate", "Adam learning rate", low_open=True),
+    _unit("exploration_final_eps", "final ε"),
+    _unit("exploration_fraction", "fraction of the budget over which ε decays"),
+    Param("batch_size", "int", 1, doc="minibatch size (before the |U| scaling)"),
+    Param("buffer_size", "int", 1, doc="replay buffer size (before the |U| scaling)"),
+    Param("gradient_steps", "int", 1, doc="gradient steps per training call"),
+    Param("target_update_interval", "int", 1, doc="env steps between target updates"),
+    Param("train_freq", "int", 1, doc="env steps between training calls"),
+    _unit("tau", "soft target update coefficient"),
+    _unit("gamma", "discount factor γ"),
+    Param("beta", "int", 1, doc="gradient steps multiplier β (CDQN, HCRA-DQN, +RS)"),
+    Param("r_plus", "float", doc="option reward r+ on reaching the target configuration"),
+    Param("r_minus", "float", doc="option reward r− on reaching another configuration"),
+    Param("omega", "float", 0.0, doc="RS-CRA reward modifier ω"),
+    Param("net_arch", "ints", doc="hidden layer sizes of the Q network"),
+    Param("eval_every", "int", 1, doc="env steps between greedy evaluations"),
+    Param("eval_episodes", "int", 1, doc="greedy episodes per evaluation"),
+)
+
+
+def check_hyper(hyper: Any, schema: Mapping[str, Param]) -> None:
+    """ValueError naming the first field of `hyper` outside its schema's type or range."""
+    for name, param in schema.items():
+        param.check(getattr(hyper, name))
 
 
 @dataclass(frozen=True)
@@ -36,6 +158,9 @@ class TabularHyper:
     shaping_gamma: float | None = None  # None: the learning γ
     trap_penalty: float = -1.0  # RS-CRA trap-state reward p
     rm_horizon: int | None = None  # emulating-RM horizon (None: the spec's horizon)
+
+    def __post_init__(self) -> None:
+        check_hyper(self, TABULAR_SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -65,6 +190,9 @@ class DeepHyper:
     eval_every: int = 5000  # env steps between greedy evaluations
     eval_episodes: int = 5
     extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_hyper(self, DEEP_SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -153,11 +281,30 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
 )}
 
 
+class UnknownPreset(KeyError):
+    def __str__(self) -> str:  # KeyError quotes its message otherwise
+        return str(self.args[0])
+
+
 def get_preset(name: str) -> Preset:
+    """The preset `name`; UnknownPreset (with a did-you-mean) otherwise."""
     try:
         return PRESETS[name]
     except KeyError:
-        raise KeyError(f"unknown preset {name!r}; known: {', '.join(PRESETS)}") from None
+        from cra_lang.lang.diagnostics import did_you_mean
+
+        raise UnknownPreset(f"unknown preset {name!r}{did_you_mean(name, PRESETS)}; known: "
+                            f"{', '.join(PRESETS)}") from None
+
+
+def schema(family: str) -> dict[str, Param]:
+    """The hyperparameter schema of a family ("tabular" or "deep")."""
+    return TABULAR_SCHEMA if family == "tabular" else DEEP_SCHEMA
+
+
+def tunable(cls: type) -> list[str]:
+    """The fields of a hyperparameter class that `--set` may change (all but name/extra)."""
+    return [f.name for f in fields(cls) if f.name not in ("name", "extra")]
 
 
 def deep_hyper(name: str, **overrides: Any) -> DeepHyper:
@@ -169,5 +316,6 @@ def deep_hyper(name: str, **overrides: Any) -> DeepHyper:
     return replace(hyper, **overrides) if overrides else hyper
 
 
-__all__ = ["PRESETS", "DeepHyper", "Hyper", "Preset", "TabularHyper", "deep_hyper",
-           "get_preset"]
+__all__ = ["DEEP_SCHEMA", "PRESETS", "TABULAR_SCHEMA", "DeepHyper", "Hyper", "Param", "Preset",
+           "TabularHyper", "UnknownPreset", "check_hyper", "deep_hyper", "get_preset", "schema",
+           "tunable"]

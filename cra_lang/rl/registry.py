@@ -1,57 +1,77 @@
-"""The algorithm registry: one name -> how to build an agent for a (machine, environment).
+"""The algorithm registry: the one table of every algorithm name `cra train` knows.
 
-Tabular algorithms are variants of two learners (`qlearning.QLearning`,
-`hierarchical.HierarchicalQ`) chosen by parameters.  Other families (deep RL, issue 6) plug in
-with `register`; their names are reserved now so that users get a clear message instead of an
-"unknown algorithm".
+Each entry says its family, its description (the wording `cra train --help`, the runner's
+messages and docs/training.md use), the parameters that make it a variant of its family's
+learner, and how it is built:
 
-An agent offers `begin(obs)`, `act(obs) -> action`, `learn(obs, action, next_obs, labels,
-features, terminated, truncated) -> done`, `policy(rng)` (a greedy policy with `reset(obs)`,
-`act(obs)`, `advance(labels, features)`), `stats()` and a `flux` attribute (reward that entered
-learning so far).
+* tabular: variants of two learners (`QLearning`, `HierarchicalQ`) chosen by `TabularVariant`;
+  `AlgorithmSpec.factory` builds the agent for a (machine, environment).
+* deep: Stable-Baselines3 runs its own training loop, so the family dispatches to
+  `deep_trainer()` (`train_deep`); the per-algorithm deep flags live in `cra_lang.rl.deep`
+  and a test keeps its names equal to this table's.
+* reserved-continuous: names of the thesis's continuous-action algorithms, known so that a user
+  gets "not implemented" instead of "unknown algorithm".
+
+A tabular agent offers `begin(obs)`, `act(obs) -> action`, `learn(obs, action, next_obs,
+labels, features, terminated, truncated) -> done`, `policy(rng)` (a greedy policy with
+`reset(obs)`, `act(obs)`, `advance(labels, features)`), `stats()` and a `flux` attribute (reward
+that entered learning so far).
+
+Importing this module is cheap (no gymnasium, torch or the learners): `cra train --help` and
+`cra check` build their parsers from it.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from cra_lang.machine.machine import Machine
+from cra_lang.lang.diagnostics import did_you_mean
 from cra_lang.rl.presets import TabularHyper
 
-Factory = Callable[[Machine, Any, TabularHyper, np.random.Generator, int], Any]
+if TYPE_CHECKING:
+    import numpy as np
+
+    from cra_lang.machine.machine import Machine
+
+Factory = Callable[["Machine", Any, TabularHyper, "np.random.Generator", int], Any]
+
+TABULAR, DEEP, RESERVED_CONTINUOUS = "tabular", "deep", "reserved-continuous"
+FAMILIES = (TABULAR, DEEP, RESERVED_CONTINUOUS)
+NOT_IMPLEMENTED = ("is not implemented: the counterfactual buffer works with SB3's "
+                   "continuous-action agents (tests/deep), but no continuous-action environment "
+                   "ships yet")
+
+
+@dataclass(frozen=True)
+class TabularVariant:
+    """What makes a tabular algorithm: the learner, the machine it learns on, the shaping."""
+
+    hierarchical: bool  # HierarchicalQ (options) instead of QLearning
+    counterfactual: bool  # update every counterfactual configuration, not only the real one
+    emulating: bool  # learn on the emulating reward machine (Theorem 5) instead of the CRA
+    shaping: str | None  # potential: "automated" (Algorithm 7), "rs-cra" (Section 6.3) or None
 
 
 @dataclass(frozen=True)
 class AlgorithmSpec:
     name: str
     description: str
-    factory: Factory
-    family: str = "tabular"
+    family: str = TABULAR
+    variant: TabularVariant | None = None
+    builder: Factory | None = None  # a custom tabular factory (`register`); else the variant's
 
-
-ALGORITHMS: dict[str, AlgorithmSpec] = {}
-RESERVED: dict[str, str] = {
-    name: "is not implemented: the counterfactual buffer works with SB3's continuous-action "
-          "agents (tests/deep), but no continuous-action environment ships yet"
-    for name in ("ddpg", "cddpg", "td3", "sac")
-}
-
-# Deep algorithms (cra_lang.rl.deep, issue 6) run Stable-Baselines3's own training loop, so the
-# runner calls `cra_lang.rl.deep.dqn.train_deep` for them instead of an agent factory.
-# Their names are listed here so that `cra train` knows them without importing torch.
-DEEP_ALGORITHMS: dict[str, str] = {
-    "dqn": "DQN on the product MDP (baseline)",
-    "crm-dqn": "Algorithm 3: counterfactuals over machine states, batch/buffer × |U|",
-    "cdqn": "Algorithm 4: counterfactuals over configurations, β gradient steps",
-    "crm-dqn+rs": "CRM-DQN on the RS-CRA shaped reward",
-    "cdqn+rs": "CDQN on the RS-CRA shaped reward (Section 6.4.2)",
-    "hcra-dqn": "Algorithm 6: options between configurations, one network per level",
-    "hrm-dqn": "HRM: options between machine states, CRM-style counterfactuals",
-}
+    def factory(self, task: Machine, env: Any, hyper: TabularHyper, rng: np.random.Generator,
+                total_steps: int) -> Any:
+        """Build this tabular algorithm's agent for `task` in `env`."""
+        if self.builder is not None:
+            return self.builder(task, env, hyper, rng, total_steps)
+        if self.variant is None:
+            raise TypeError(f"{self.name} is a {self.family} algorithm: the runner trains it "
+                            f"with the family's trainer, not an agent factory")
+        return build_tabular(self.variant, task, env, hyper, rng, total_steps)
 
 
 class UnknownAlgorithm(KeyError):
@@ -59,77 +79,138 @@ class UnknownAlgorithm(KeyError):
         return str(self.args[0])
 
 
+ALGORITHMS: dict[str, AlgorithmSpec] = {}
+
+
 def register(spec: AlgorithmSpec) -> None:
-    """Add an algorithm (also replaces a reserved name)."""
+    """Add an algorithm (or replace one, a reserved name included)."""
     ALGORITHMS[spec.name] = spec
-    RESERVED.pop(spec.name, None)
 
 
-def _deep_factory(*_args: Any) -> Any:
-    raise TypeError("deep algorithms are trained by cra_lang.rl.deep.dqn.train_deep")
+def names(family: str | None = None) -> list[str]:
+    """The registered names (of one family), in table order."""
+    return [n for n, s in ALGORITHMS.items() if family is None or s.family == family]
 
 
 def get_algorithm(name: str) -> AlgorithmSpec:
-    if name in DEEP_ALGORITHMS:
-        return AlgorithmSpec(name, DEEP_ALGORITHMS[name], _deep_factory, family="deep")
-    if name in ALGORITHMS:
-        return ALGORITHMS[name]
-    if name in RESERVED:
-        raise UnknownAlgorithm(f"algorithm {name!r} {RESERVED[name]}")
-    raise UnknownAlgorithm(f"unknown algorithm {name!r}; known: "
-                           f"{', '.join([*ALGORITHMS, *DEEP_ALGORITHMS])}")
+    """The entry of a runnable algorithm; UnknownAlgorithm (with a did-you-mean) otherwise."""
+    spec = ALGORITHMS.get(name)
+    if spec is None:
+        runnable = [n for n, s in ALGORITHMS.items() if s.family != RESERVED_CONTINUOUS]
+        raise UnknownAlgorithm(f"unknown algorithm {name!r}{did_you_mean(name, runnable)}; "
+                               f"known: {', '.join(runnable)}")
+    if spec.family == RESERVED_CONTINUOUS:
+        raise UnknownAlgorithm(f"algorithm {name!r} {NOT_IMPLEMENTED}")
+    return spec
 
 
-def _tabular(name: str, description: str, *, hierarchical: bool, counterfactual: bool,
-             emulating: bool, shaping: str | None) -> AlgorithmSpec:
-    def factory(task: Machine, env: Any, hyper: TabularHyper, rng: np.random.Generator,
-                total_steps: int) -> Any:
-        from cra_lang.rl.shaping import emulating_machine, potential
-        from cra_lang.rl.tabular.common import EpsilonSchedule
-        from cra_lang.rl.tabular.hierarchical import HierarchicalQ, HParams
-        from cra_lang.rl.tabular.qlearning import QLearning, QParams
+def default_preset(family: str, env_id: str, constant_rewards: bool) -> str:
+    """The preset a run uses when none is named (the one place this rule lives).
 
-        machine = emulating_machine(task, hyper.rm_horizon or task.horizon) if emulating else task
-        pot = None
-        if shaping is not None:
-            machine, pot = potential(shaping, machine, hyper.shaping_gamma or hyper.gamma,
-                                     hyper.omega, hyper.trap_penalty,
-                                     hyper.rm_horizon or task.horizon)
-        eps = EpsilonSchedule(hyper.eps_start, hyper.eps_end,
-                              int(hyper.eps_decay_fraction * total_steps))
-        n_obs, n_act = int(env.observation_space.n), int(env.action_space.n)
-        if hierarchical:
-            hp = HParams(hyper.gamma, hyper.lr, eps, hyper.q_init, hyper.r_plus, hyper.r_minus,
-                         hyper.shaping_gamma)
-            return HierarchicalQ(machine, n_obs, n_act, hp, rng, pot)
-        qp = QParams(hyper.gamma, hyper.lr, eps, hyper.q_init, counterfactual,
-                     "reachable" if emulating else "seen", machine.horizon or task.horizon,
+    Tabular: Table A.2 for the Office environments, else Table A.1.  Deep: Table A.4 (dense)
+    when the spec's rewards read features, else Table A.3 (sparse).
+    """
+    if family == TABULAR:
+        return "thesis-officeworld" if "Office" in env_id else "thesis-letterworld"
+    if family == DEEP:
+        return "a3-sparse" if constant_rewards else "a4-dense"
+    raise ValueError(f"no preset for family {family!r}")
+
+
+def deep_trainer() -> Callable[..., Any]:
+    """`train_deep(algo, spec, env_id, steps, seed, ...) -> Curve` (imports torch and SB3)."""
+    return importlib.import_module("cra_lang.rl.deep.dqn").train_deep
+
+
+# ------------------------------------------------------------------------ optional extras
+# extra -> (modules it provides, the install line); `missing_extra` names what to install.
+EXTRAS: dict[str, tuple[tuple[str, ...], str]] = {
+    "rl": (("gymnasium", "rich"), "pip install 'cra-lang[rl]'"),
+    "deep": (("torch", "stable_baselines3"),
+             "pip install torch==2.13.0 && pip install 'cra-lang[deep]'"),
+    "ray": (("ray",), "pip install 'cra-lang[ray]'"),
+}
+
+
+def missing_extra(extra: str, needed_by: str) -> str | None:
+    """None when `extra` is installed, else one line naming the missing modules and the fix."""
+    modules, install = EXTRAS[extra]
+    missing = []
+    for mod in modules:
+        try:
+            importlib.import_module(mod)
+        except ImportError:
+            missing.append(mod)
+    if not missing:
+        return None
+    return (f"{needed_by} needs the {extra} extra ({', '.join(missing)} not installed): "
+            f"{install}")
+
+
+# ------------------------------------------------------------------------ tabular builder
+def build_tabular(variant: TabularVariant, task: Machine, env: Any, hyper: TabularHyper,
+                  rng: np.random.Generator, total_steps: int) -> Any:
+    """The tabular agent of `variant` for `task` in `env` (a Discrete observation space)."""
+    from cra_lang.rl.shaping import emulating_machine, potential
+    from cra_lang.rl.tabular.common import EpsilonSchedule
+    from cra_lang.rl.tabular.hierarchical import HierarchicalQ, HParams
+    from cra_lang.rl.tabular.qlearning import QLearning, QParams
+
+    horizon = hyper.rm_horizon or task.horizon
+    machine = emulating_machine(task, horizon) if variant.emulating else task
+    pot = None
+    if variant.shaping is not None:
+        machine, pot = potential(variant.shaping, machine, hyper.shaping_gamma or hyper.gamma,
+                                 hyper.omega, hyper.trap_penalty, horizon)
+    eps = EpsilonSchedule(hyper.eps_start, hyper.eps_end,
+                          int(hyper.eps_decay_fraction * total_steps))
+    n_obs, n_act = int(env.observation_space.n), int(env.action_space.n)
+    if variant.hierarchical:
+        hp = HParams(hyper.gamma, hyper.lr, eps, hyper.q_init, hyper.r_plus, hyper.r_minus,
                      hyper.shaping_gamma)
-        return QLearning(machine, n_obs, n_act, qp, rng, pot)
+        return HierarchicalQ(machine, n_obs, n_act, hp, rng, pot)
+    qp = QParams(hyper.gamma, hyper.lr, eps, hyper.q_init, variant.counterfactual,
+                 "reachable" if variant.emulating else "seen", machine.horizon or task.horizon,
+                 hyper.shaping_gamma)
+    return QLearning(machine, n_obs, n_act, qp, rng, pot)
 
-    return AlgorithmSpec(name, description, factory)
+
+# ------------------------------------------------------------------------ the table
+def _tab(name: str, description: str, hierarchical: bool, counterfactual: bool,
+         emulating: bool, shaping: str | None) -> AlgorithmSpec:
+    return AlgorithmSpec(name, description, TABULAR,
+                         TabularVariant(hierarchical, counterfactual, emulating, shaping))
 
 
 for _spec in (
-    _tabular("ql", "Q-learning on the product MDP (Algorithm 1)", hierarchical=False,
-             counterfactual=False, emulating=False, shaping=None),
-    _tabular("cql", "counterfactual Q-learning over seen configurations (Algorithm 2)",
-             hierarchical=False, counterfactual=True, emulating=False, shaping=None),
-    _tabular("crm", "counterfactual QL on the emulating reward machine (Theorem 5)",
-             hierarchical=False, counterfactual=True, emulating=True, shaping=None),
-    _tabular("hcra", "options between configurations (Algorithm 5)", hierarchical=True,
-             counterfactual=True, emulating=False, shaping=None),
-    _tabular("hrm", "HCRA on the emulating reward machine (Theorem 9)", hierarchical=True,
-             counterfactual=True, emulating=True, shaping=None),
-    _tabular("ql+rs", "QL with automated shaping (Algorithm 7)", hierarchical=False,
-             counterfactual=False, emulating=False, shaping="automated"),
-    _tabular("cql+rs", "CQL with RS-CRA shaping (Section 6.3)", hierarchical=False,
-             counterfactual=True, emulating=False, shaping="rs-cra"),
-    _tabular("crm+rs", "CRM with automated shaping (Algorithm 7)", hierarchical=False,
-             counterfactual=True, emulating=True, shaping="automated"),
-    _tabular("hcra+rs", "HCRA with RS-CRA shaping of the policy over options",
-             hierarchical=True, counterfactual=True, emulating=False, shaping="rs-cra"),
-    _tabular("hrm+rs", "HRM with automated shaping of the policy over options",
-             hierarchical=True, counterfactual=True, emulating=True, shaping="automated"),
+    #    name       description                                    hier.  cf.   emul.  shaping
+    _tab("ql", "Q-learning on the product MDP (Algorithm 1)", False, False, False, None),
+    _tab("cql", "counterfactual Q-learning over seen configurations (Algorithm 2)",
+         False, True, False, None),
+    _tab("crm", "counterfactual QL on the emulating reward machine (Theorem 5)",
+         False, True, True, None),
+    _tab("hcra", "options between configurations (Algorithm 5)", True, True, False, None),
+    _tab("hrm", "HCRA on the emulating reward machine (Theorem 9)", True, True, True, None),
+    _tab("ql+rs", "QL with automated shaping (Algorithm 7)", False, False, False, "automated"),
+    _tab("cql+rs", "CQL with RS-CRA shaping (Section 6.3)", False, True, False, "rs-cra"),
+    _tab("crm+rs", "CRM with automated shaping (Algorithm 7)", False, True, True, "automated"),
+    _tab("hcra+rs", "HCRA with RS-CRA shaping of the policy over options",
+         True, True, False, "rs-cra"),
+    _tab("hrm+rs", "HRM with automated shaping of the policy over options",
+         True, True, True, "automated"),
+    AlgorithmSpec("dqn", "DQN on the product MDP (baseline)", DEEP),
+    AlgorithmSpec("crm-dqn", "Algorithm 3: counterfactuals over machine states, "
+                  "batch/buffer × |U|", DEEP),
+    AlgorithmSpec("cdqn", "Algorithm 4: counterfactuals over configurations, β gradient steps",
+                  DEEP),
+    AlgorithmSpec("crm-dqn+rs", "CRM-DQN on the RS-CRA shaped reward", DEEP),
+    AlgorithmSpec("cdqn+rs", "CDQN on the RS-CRA shaped reward (Section 6.4.2)", DEEP),
+    AlgorithmSpec("hcra-dqn", "Algorithm 6: options between configurations, one network per "
+                  "level", DEEP),
+    AlgorithmSpec("hrm-dqn", "HRM: options between machine states, CRM-style counterfactuals",
+                  DEEP),
+    *(AlgorithmSpec(n, f"{d} (continuous actions; not implemented)", RESERVED_CONTINUOUS)
+      for n, d in (("ddpg", "DDPG"), ("cddpg", "counterfactual DDPG"), ("td3", "TD3"),
+                   ("sac", "SAC"))),
 ):
     register(_spec)

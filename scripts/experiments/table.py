@@ -12,7 +12,8 @@ import argparse
 import json
 from pathlib import Path
 
-from cra_lang.experiments.run import ExperimentConfig, atomic_write_json, curve_path, read_curve
+from cra_lang.experiments.config import ExperimentConfig
+from cra_lang.experiments.results import atomic_write_json, curve_path, read_curve
 from cra_lang.experiments.stats import bootstrap_ci
 from cra_lang.rl.evaluation import steps_to_optimal
 

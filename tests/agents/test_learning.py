@@ -7,7 +7,7 @@ import pytest
 
 from cra_lang.experiments.run import ExperimentConfig, train_run
 from cra_lang.rl.presets import TabularHyper
-from cra_lang.rl.registry import ALGORITHMS, get_algorithm
+from cra_lang.rl.registry import TABULAR, get_algorithm, names
 from cra_lang.rl.shaping import MissingAnalysis
 from tests.agents.corridor import ENV_ID, SPEC
 
@@ -20,7 +20,7 @@ def config(algo: str, steps: int = 3000, **kw) -> ExperimentConfig:
                             eval_episodes=4)
 
 
-@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
+@pytest.mark.parametrize("algo", sorted(names(TABULAR)))
 def test_algorithm_learns_corridor(algo):
     try:
         curve = train_run(config(algo), algo, seed=3)

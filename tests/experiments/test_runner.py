@@ -8,7 +8,10 @@ import os
 import pytest
 
 from cra_lang.cli.main import main
-from cra_lang.experiments.run import ExperimentConfig, atomic_write_json, run_experiment, train_run
+from cra_lang.experiments.backends import run_experiment
+from cra_lang.experiments.config import ExperimentConfig
+from cra_lang.experiments.results import atomic_write_json
+from cra_lang.experiments.run import train_run
 from cra_lang.rl.evaluation import area_under_curve, steps_to_optimal, steps_to_solve
 from tests.agents.corridor import ENV_ID, SPEC
 from tests.agents.test_learning import HYPER

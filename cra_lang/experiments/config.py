@@ -1,0 +1,101 @@
+"""What an experiment is: its config (identity, merge on --resume) and the software versions.
+
+An experiment directory holds one `config.json`; two configs are the same experiment when their
+identities (everything but versions and creation time) agree.  `--resume` may grow an
+experiment by algorithms and seeds (`merge_configs`), never change it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import platform
+import subprocess
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+IDENTITY_EXCLUDE = ("versions", "created")
+EXTENDABLE = ("algos", "seeds", "hypers")  # what --resume may grow in an existing directory
+
+
+class ExperimentError(ValueError):
+    """Bad experiment input: reported as one clear line, nothing overwritten."""
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    spec_path: str
+    spec_text: str
+    env_id: str
+    algos: tuple[str, ...]
+    preset: str
+    hypers: dict[str, dict[str, Any]]
+    steps: int
+    seeds: int
+    base_seed: int = 0
+    eval_every: int = 1000
+    eval_episodes: int = 5
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    versions: dict[str, str] = field(default_factory=dict)
+    created: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["algos"] = list(self.algos)
+        d["spec_sha256"] = hashlib.sha256(self.spec_text.encode()).hexdigest()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ExperimentConfig:
+        d = {k: v for k, v in d.items() if k != "spec_sha256"}
+        d["algos"] = tuple(d["algos"])
+        return cls(**d)
+
+    def identity(self) -> dict[str, Any]:
+        d = self.to_dict()
+        for k in IDENTITY_EXCLUDE:
+            d.pop(k, None)
+        return d
+
+    def run_seeds(self) -> list[int]:
+        return [self.base_seed + k for k in range(self.seeds)]
+
+
+def merge_configs(old: ExperimentConfig, new: ExperimentConfig) -> ExperimentConfig:
+    """`old` grown by `new`'s extra algorithms and seeds, or ExperimentError if they differ.
+
+    An algorithm both name must have the same hyperparameters: its finished curves are reused.
+    """
+    a, b = old.identity(), new.identity()
+    diff = sorted(k for k in set(a) | set(b) if k not in EXTENDABLE and a.get(k) != b.get(k))
+    diff += sorted(f"hyperparameters of {algo}" for algo in new.algos
+                   if algo in old.hypers and old.hypers[algo] != new.hypers[algo])
+    if diff:
+        raise ExperimentError(f"differs in: {', '.join(diff)}")
+    algos = old.algos + tuple(x for x in new.algos if x not in old.algos)
+    hypers = {**new.hypers, **old.hypers}
+    return dataclasses.replace(old, algos=algos, hypers=hypers,
+                               seeds=max(old.seeds, new.seeds))
+
+
+def versions() -> dict[str, str]:
+    """Python, numpy, gymnasium, cra-lang and the git commit: recorded in config.json."""
+    import gymnasium
+    import numpy as np
+
+    out = {"python": platform.python_version(), "numpy": np.__version__,
+           "gymnasium": gymnasium.__version__}
+    try:
+        from importlib.metadata import version
+
+        out["cra_lang"] = version("cra-lang")
+    except Exception:  # pragma: no cover - not installed as a distribution
+        out["cra_lang"] = "unknown"
+    try:
+        root = Path(__file__).resolve().parent.parent
+        out["git"] = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"],
+                                    capture_output=True, text=True, timeout=5).stdout.strip()
+    except Exception:  # pragma: no cover - no git
+        out["git"] = "unknown"
+    return out
