@@ -1,0 +1,82 @@
+"""Every hyperparameter has a type and a valid range; presets and --set values obey them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+
+from cra_lang.rl.presets import (
+    DEEP_SCHEMA,
+    PRESETS,
+    TABULAR_SCHEMA,
+    DeepHyper,
+    Param,
+    TabularHyper,
+    check_hyper,
+    get_preset,
+    tunable,
+)
+
+
+def test_the_schema_covers_every_tunable_field():
+    assert list(TABULAR_SCHEMA) == tunable(TabularHyper)
+    assert list(DEEP_SCHEMA) == tunable(DeepHyper)
+    assert all(p.doc for p in (*TABULAR_SCHEMA.values(), *DEEP_SCHEMA.values()))
+
+
+def test_every_preset_obeys_the_schema():
+    for preset in PRESETS.values():
+        hypers = [*preset.algos.values(), *([preset.default] if preset.default else [])]
+        assert hypers, preset.name
+        for h in hypers:
+            check_hyper(h, TABULAR_SCHEMA if preset.family == "tabular" else DEEP_SCHEMA)
+
+
+@pytest.mark.parametrize("text", ["abc", "nan", "inf", "-5", "0", "2", ""])
+def test_bad_learning_rates_are_refused(text):
+    with pytest.raises(ValueError, match=r"lr=.*must be a number in \(0, 1\]"):
+        TABULAR_SCHEMA["lr"].parse(text)
+
+
+def test_parse_gives_the_declared_type():
+    assert TABULAR_SCHEMA["lr"].parse("1") == 1.0 and isinstance(
+        TABULAR_SCHEMA["lr"].parse("1"), float)
+    assert TABULAR_SCHEMA["rm_horizon"].parse("12") == 12
+    assert TABULAR_SCHEMA["rm_horizon"].parse("none") is None
+    with pytest.raises(ValueError, match="an integer"):
+        TABULAR_SCHEMA["rm_horizon"].parse("1.5")
+    with pytest.raises(ValueError):
+        TABULAR_SCHEMA["gamma"].parse("none")  # not optional
+    assert DEEP_SCHEMA["net_arch"].parse("128,64") == (128, 64)
+    with pytest.raises(ValueError):
+        DEEP_SCHEMA["net_arch"].parse("64,-1")
+    assert TABULAR_SCHEMA["q_init"].parse("-3.5") == -3.5  # unbounded, but finite
+    with pytest.raises(ValueError):
+        TABULAR_SCHEMA["q_init"].parse("-inf")
+
+
+def test_bounds_are_inclusive_unless_open():
+    p = Param("x", "float", 0.0, 1.0)
+    p.check(0.0)
+    p.check(1.0)
+    with pytest.raises(ValueError):
+        Param("x", "float", 0.0, 1.0, low_open=True).check(0.0)
+    with pytest.raises(ValueError):
+        p.check(True)  # a bool is not a number here
+    assert "[0, 1]" in p.describe() and "(0, 1]" in TABULAR_SCHEMA["lr"].describe()
+
+
+def test_a_hyperparameter_set_out_of_range_cannot_be_built():
+    with pytest.raises(ValueError, match="gamma"):
+        TabularHyper(gamma=2.0)
+    with pytest.raises(ValueError, match="batch_size"):
+        replace(get_preset("smoke").default, batch_size=0)
+    assert math.isclose(DeepHyper("x", learning_rate=1e-3).learning_rate, 1e-3)
+    DeepHyper("x", net_arch=[32, 32])  # from a config.json, where tuples are lists
+
+
+def test_unknown_preset_suggests_a_name():
+    with pytest.raises(KeyError, match=r"did you mean 'a3-sparse'"):
+        get_preset("a3-spars")

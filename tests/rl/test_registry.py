@@ -1,0 +1,88 @@
+"""The registry is the one table of algorithm names: every other list agrees with it."""
+
+from __future__ import annotations
+
+import pytest
+
+from cra_lang.rl import registry
+from cra_lang.rl.presets import PRESETS
+from cra_lang.rl.registry import (
+    DEEP,
+    FAMILIES,
+    RESERVED_CONTINUOUS,
+    TABULAR,
+    default_preset,
+    get_algorithm,
+    names,
+)
+
+
+def test_every_entry_has_a_family_and_a_description():
+    for name, spec in registry.ALGORITHMS.items():
+        assert spec.name == name and spec.family in FAMILIES and spec.description
+        assert (spec.variant is not None) == (spec.family == TABULAR), name
+
+
+def test_the_deep_trainer_table_has_the_registry_deep_names():
+    pytest.importorskip("torch")
+    pytest.importorskip("stable_baselines3")
+    from cra_lang.rl.deep.dqn import ALGORITHMS as DEEP_TABLE
+
+    assert list(DEEP_TABLE) == names(DEEP)
+
+
+def test_tabular_variants_are_distinct():
+    variants = [get_algorithm(n).variant for n in names(TABULAR)]
+    assert len(set(variants)) == len(variants) == 10
+
+
+def test_unknown_and_reserved_names():
+    with pytest.raises(KeyError, match=r"unknown algorithm 'qll' \(did you mean 'ql'\?\)"):
+        get_algorithm("qll")
+    for name in names(RESERVED_CONTINUOUS):
+        with pytest.raises(KeyError, match="not implemented"):
+            get_algorithm(name)
+    assert set(names(RESERVED_CONTINUOUS)) >= {"sac", "td3", "ddpg"}
+
+
+def test_deep_entries_have_no_agent_factory():
+    with pytest.raises(TypeError, match="trainer"):
+        get_algorithm("dqn").factory(None, None, None, None, 0)
+
+
+def test_default_presets_exist_and_match_the_family():
+    cases = [(TABULAR, "OfficeWorld-v0", True, "thesis-officeworld"),
+             (TABULAR, "OfficeWorldMail-v0", False, "thesis-officeworld"),
+             (TABULAR, "LetterWorld-v0", True, "thesis-letterworld"),
+             (DEEP, "PuckWorld-v0", True, "a3-sparse"),
+             (DEEP, "PuckWorld-v0", False, "a4-dense")]
+    for family, env, constant, expected in cases:
+        name = default_preset(family, env, constant)
+        assert name == expected and PRESETS[name].family == family
+
+
+def test_every_preset_covers_every_algorithm_of_its_family():
+    for preset in PRESETS.values():
+        for name in names(preset.family):
+            preset.hyper(name)  # no KeyError
+
+
+def test_missing_extra_names_the_pip_line(monkeypatch):
+    monkeypatch.setitem(__import__("sys").modules, "rich", None)
+    msg = registry.missing_extra("rl", "cra train")
+    assert msg is not None and "rich" in msg and "pip install 'cra-lang[rl]'" in msg
+    assert registry.missing_extra("rl", "cra train") is not None
+    monkeypatch.undo()
+    assert registry.missing_extra("rl", "cra train") is None
+
+
+def test_importing_the_registry_imports_no_learner():
+    import subprocess
+    import sys
+
+    code = ("import sys, cra_lang.rl.registry; "
+            "bad = [m for m in ('gymnasium', 'torch', 'cra_lang.rl.tabular.qlearning', "
+            "'cra_lang.machine.machine') if m in sys.modules]; print(bad)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "[]"
