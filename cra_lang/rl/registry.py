@@ -199,8 +199,8 @@ for _spec in (
     _tab("hrm+rs", "HRM with automated shaping of the policy over options",
          True, True, True, "automated"),
     AlgorithmSpec("dqn", "DQN on the product MDP (baseline)", DEEP),
-    AlgorithmSpec("crm-dqn", "Algorithm 3: counterfactuals over machine states, "
-                  "batch/buffer × |U|", DEEP),
+    AlgorithmSpec("crm-dqn", "Algorithm 3: counterfactuals over machine states, batch and "
+                  "buffer × the number of states", DEEP),
     AlgorithmSpec("cdqn", "Algorithm 4: counterfactuals over configurations, β gradient steps",
                   DEEP),
     AlgorithmSpec("crm-dqn+rs", "CRM-DQN on the RS-CRA shaped reward", DEEP),

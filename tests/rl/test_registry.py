@@ -86,3 +86,39 @@ def test_importing_the_registry_imports_no_learner():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == "[]"
+
+
+# ------------------------------------------------------------------------ docs/training.md
+def markdown_tables() -> dict[str, str]:
+    """The tables docs/training.md shows, rendered from the registry and the presets."""
+    from cra_lang.rl.presets import DEEP_SCHEMA, TABULAR_SCHEMA
+
+    algos = ["| name | family | description |", "|---|---|---|"]
+    algos += [f"| `{n}` | {s.family} | {s.description} |"
+              for n, s in registry.ALGORITHMS.items()]
+    presets = ["| preset | family | steps | eval every | eval episodes | description |",
+               "|---|---|---|---|---|---|"]
+    presets += [f"| `{n}` | {p.family} | {p.steps:,} | {p.eval_every:,} | {p.eval_episodes} | "
+                f"{p.description} |" for n, p in PRESETS.items()]
+    params = ["| hyperparameter | family | valid values | meaning |", "|---|---|---|---|"]
+    for family, schema in ((TABULAR, TABULAR_SCHEMA), (DEEP, DEEP_SCHEMA)):
+        params += [f"| `{n}` | {family} | {p.describe()} | {p.doc} |" for n, p in schema.items()]
+    return {"algorithms": "\n".join(algos), "presets": "\n".join(presets),
+            "hyperparameters": "\n".join(params)}
+
+
+def test_docs_tables_are_the_registry():
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "training.md").read_text()
+    for name, table in markdown_tables().items():
+        begin, end = f"<!-- table:{name} -->\n", f"\n<!-- /table:{name} -->"
+        assert begin in doc and end in doc, name
+        shown = doc.split(begin, 1)[1].split(end, 1)[0]
+        assert shown == table, f"docs/training.md {name} table: regenerate with " \
+                               f"`python -m tests.rl.test_registry`"
+
+
+if __name__ == "__main__":  # print the tables for docs/training.md
+    for _name, _table in markdown_tables().items():
+        print(f"<!-- table:{_name} -->\n{_table}\n<!-- /table:{_name} -->\n")
