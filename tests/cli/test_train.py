@@ -225,3 +225,19 @@ def test_sigterm_stops_the_pool(tmp_path):
             os.kill(p, signal.SIGKILL)
     assert code == 130 and not survivors
     assert "rerun with --resume" in proc.stderr.read()
+
+
+def test_a_deep_experiment_resumes(tmp_path, capsys):
+    pytest.importorskip("stable_baselines3")
+    from tests.deep import toy
+
+    spec = tmp_path / "press3.cra"
+    spec.write_text(toy.SPEC)
+    args = ["train", str(spec), "--env", toy.ENV_ID, "--algo", "dqn", "--preset", "smoke",
+            "--steps", "400", "--eval-every", "200", "--eval-episodes", "2", "--workers", "1",
+            "--quiet", "--out", str(tmp_path / "d"), "--set", "net_arch=16,16"]
+    assert main([*args, "--seeds", "1"]) == 0
+    # config.json stores net_arch as a list: the same experiment, extended by a seed
+    assert main([*args, "--seeds", "2", "--resume"]) == 0, capsys.readouterr().err
+    config = json.loads((tmp_path / "d" / "config.json").read_text())
+    assert config["seeds"] == 2 and config["hypers"]["dqn"]["net_arch"] == [16, 16]
