@@ -75,25 +75,25 @@ def curve_problem(data: Any) -> str | None:
     return None
 
 
-def read_curve(path: Path) -> dict[str, Any] | None:
-    """The curve at `path`; None when absent, or (with a warning) when corrupt or incomplete."""
+SKIPPED = "skipped (cra train --resume runs it again)"
+
+
+def read_curve(path: Path, unusable: str = SKIPPED) -> dict[str, Any] | None:
+    """The curve at `path`; None when absent, or when corrupt or incomplete (then a one-line
+    warning on stderr ending in `unusable`, what the caller does about it)."""
+    data: Any = None
     try:
-        text = path.read_text(encoding="utf-8")
+        data = json.loads(path.read_text(encoding="utf-8"))
+        problem = curve_problem(data)
     except FileNotFoundError:
         return None
     except OSError as err:
-        return _unusable(path, f"unreadable ({err.strerror})")
-    try:
-        data = json.loads(text)
-    except ValueError:
-        return _unusable(path, "not valid JSON")
-    problem = curve_problem(data)
-    return data if problem is None else _unusable(path, problem)
-
-
-def _unusable(path: Path, why: str) -> None:
-    print(f"warning: {path}: {why}; ignored (run again with --resume to redo it)",
-          file=sys.stderr)
+        problem = f"unreadable ({err.strerror})"
+    except (ValueError, RecursionError):  # UnicodeDecodeError included
+        problem = "not valid JSON"
+    if problem is None:
+        return data
+    print(f"warning: {path}: {problem}; {unusable}", file=sys.stderr)
     return None
 
 
@@ -132,4 +132,4 @@ def prepare_out(config: ExperimentConfig, out: Path, resume: bool) -> Experiment
 def pending_runs(config: ExperimentConfig, out: Path) -> list[tuple[str, int]]:
     """This config's (algo, seed) runs without a complete curve file in `out`."""
     return [(a, s) for a in config.algos for s in config.run_seeds()
-            if read_curve(curve_path(out, a, s)) is None]
+            if read_curve(curve_path(out, a, s), "running it again") is None]

@@ -114,7 +114,7 @@ def test_help_lists_every_algorithm_and_preset(capsys):
         assert f"  {name} " in out and spec.description in out
 
 
-@pytest.mark.parametrize("content", ['{"complete": true}', '{"complete": tr', "[]",
+@pytest.mark.parametrize("content", ['{"complete": true}', '{"complete": tr', "[]", "[" * 100_000,
                                      '{"complete": true, "steps": "x"}'])
 def test_an_incomplete_seed_file_is_rerun_on_resume(tmp_path, capsys, content):
     assert _train(tmp_path) == 0
