@@ -17,7 +17,14 @@ import numpy as np
 from cra_lang.analysis.emulating_rm import TooLarge
 from cra_lang.experiments.config import ExperimentConfig, ExperimentError
 from cra_lang.experiments.results import CURVE_SERIES, curve_path, read_curve
-from cra_lang.rl.registry import DEEP, TABULAR, AlgorithmSpec, get_algorithm, missing_extra
+from cra_lang.rl.registry import (
+    DEEP,
+    TABULAR,
+    AlgorithmSpec,
+    get_algorithm,
+    missing_extra,
+    names,
+)
 
 __all__ = ["ExperimentConfig", "curve_path", "load_task", "make_env", "read_curve",
            "train_run", "validate"]
@@ -65,7 +72,7 @@ def validate(config: ExperimentConfig) -> None:
     if tabular and not hasattr(env.observation_space, "n"):
         raise ExperimentError(f"{config.env_id} has a continuous observation space; the "
                               f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
-                              f"use a deep algorithm (dqn, cdqn, ...)")
+                              f"use a deep algorithm ({', '.join(names(DEEP))})")
     _check_deep_hypers(config, deep)
     _check_tabular_builds(config, [specs[a] for a in tabular], env, task)
 
