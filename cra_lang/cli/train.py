@@ -40,7 +40,7 @@ def _epilog() -> str:
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from cra_lang.rl.presets import PRESETS
-    from cra_lang.rl.registry import DEEP, TABULAR, names
+    from cra_lang.rl.registry import DEEP, DEFAULT_PRESET_RULE, TABULAR, names
 
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.epilog = _epilog()
@@ -52,9 +52,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"tabular: {', '.join(names(TABULAR))}; deep (needs the deep extra): "
                         f"{', '.join(names(DEEP))}; repeat (or comma-separate) to compare")
     p.add_argument("--preset", default=None,
-                   help=f"tabular: {presets[TABULAR]} (default: thesis-officeworld for Office "
-                        f"envs, else thesis-letterworld); deep: {presets[DEEP]} (default: "
-                        f"a4-dense when the spec's rewards use features, else a3-sparse)")
+                   help="; ".join(f"{f}: {presets[f]} (default: {DEFAULT_PRESET_RULE[f]})"
+                                  for f in (TABULAR, DEEP)))
     p.add_argument("--steps", type=int, default=None, help="env steps per run (preset's)")
     p.add_argument("--seeds", type=int, default=5, help="independent runs per algorithm")
     p.add_argument("--seed", type=int, default=0, help="first seed (>= 0)")

@@ -104,6 +104,12 @@ def get_algorithm(name: str) -> AlgorithmSpec:
     return spec
 
 
+DEFAULT_PRESET_RULE = {  # default_preset in words, for --help
+    TABULAR: "thesis-officeworld for Office envs, else thesis-letterworld",
+    DEEP: "a4-dense when the spec's rewards use features, else a3-sparse",
+}
+
+
 def default_preset(family: str, env_id: str, constant_rewards: bool) -> str:
     """The preset a run uses when none is named (the one place this rule lives).
 

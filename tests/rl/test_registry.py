@@ -61,6 +61,13 @@ def test_default_presets_exist_and_match_the_family():
         assert name == expected and PRESETS[name].family == family
 
 
+def test_the_default_rule_in_words_names_the_presets_it_returns():
+    for family in (TABULAR, DEEP):
+        returned = {default_preset(family, env, c) for env in ("OfficeWorld-v0", "X-v0")
+                    for c in (True, False)}
+        assert all(name in registry.DEFAULT_PRESET_RULE[family] for name in returned)
+
+
 def test_every_preset_covers_every_algorithm_of_its_family():
     for preset in PRESETS.values():
         for name in names(preset.family):
