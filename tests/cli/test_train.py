@@ -163,7 +163,16 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _threads(pid: int) -> int:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return 0
+    return int(status.split("Threads:", 1)[1].split()[0])
+
+
 def _start_pool(tmp_path) -> tuple[subprocess.Popen, set[int], Path]:
+    """`cra train --workers 2` on runs far too long to finish, once both workers are set up."""
     spec = tmp_path / "t.cra"
     spec.write_text(SPEC)
     out = tmp_path / "o"
@@ -173,19 +182,19 @@ def _start_pool(tmp_path) -> tuple[subprocess.Popen, set[int], Path]:
          "--algo", "ql,cql", "--seeds", "2", "--steps", "50000000", "--eval-every", "1000000",
          "--workers", "2", "--quiet", "--out", str(out)],
         cwd=ROOT, env=env, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 90
     children: set[int] = set()
     while time.monotonic() < deadline and proc.poll() is None:
         children |= _children(proc.pid)
-        # two pool workers and the resource tracker, each through its initializer
-        if len(children) >= 3 and (out / "config.json").exists():
+        # a worker past its initializer runs the parent watchdog thread (the resource
+        # tracker and a worker still starting up have one thread)
+        if sum(_threads(p) >= 2 for p in children) >= 2:
             break
         time.sleep(0.2)
     assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
-    time.sleep(6)  # let the workers import and start training
-    children |= _children(proc.pid)
-    assert len(children) >= 2, children
-    return proc, children, out
+    assert sum(_threads(p) >= 2 for p in children) >= 2, children
+    time.sleep(1)
+    return proc, children | _children(proc.pid), out
 
 
 def _wait_dead(pids: set[int], within: float) -> set[int]:
