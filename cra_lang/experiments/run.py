@@ -26,6 +26,7 @@ from cra_lang.rl.registry import (
     names,
 )
 
+# ExperimentConfig, curve_path and read_curve are re-exported for experiments/plots.py
 __all__ = ["ExperimentConfig", "curve_path", "load_task", "make_env", "read_curve",
            "train_run", "validate"]
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cra_lang.experiments.run import ExperimentConfig, train_run
+from cra_lang.experiments.config import ExperimentConfig
+from cra_lang.experiments.run import train_run
 from cra_lang.rl.presets import TabularHyper
 from cra_lang.rl.registry import TABULAR, get_algorithm, names
 from cra_lang.rl.shaping import MissingAnalysis

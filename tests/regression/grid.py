@@ -30,7 +30,7 @@ CASES = (
 
 
 def _config(case: tuple) -> Any:
-    from cra_lang.experiments.run import ExperimentConfig
+    from cra_lang.experiments.config import ExperimentConfig
 
     _name, spec, env, preset, algos, steps, seeds, every, episodes = case
     if spec is None:
