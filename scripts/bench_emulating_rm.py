@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import cra_lang
-from cra_lang.analysis.emulating_rm import materialise, structural
+from cra_lang.analysis.emulating_rm import materialise
 from cra_lang.machine.configurations import reachable
 
 SPEC = Path(__file__).resolve().parents[1] / "specs" / "officeworld" / "mail_coffee.cra"
@@ -33,7 +33,7 @@ def main() -> None:
     bfs, fill = [], []
     for _ in range(args.repeat):
         t0 = time.perf_counter()
-        reach = reachable(structural(m), args.horizon, max_configs=10**8)
+        reach = reachable(m, args.horizon, max_configs=10**8)
         t1 = time.perf_counter()
         rm = materialise(m, args.horizon, reach)
         t2 = time.perf_counter()

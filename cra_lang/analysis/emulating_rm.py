@@ -1,11 +1,10 @@
 """The emulating reward machine of a CRA within a horizon (Bester 2024, Theorem 5).
 
 The RM's states are the CRA configurations <u, c> reachable within H steps (the exact set from
-`cra_lang.machine.configurations.reachable`,
-not the full product (U ∪ F) × {0..Γ}^k of the proof), and
-its transition on σ from <u, c> is the CRA's step.  Tables are filled with one vectorised table
-lookup per chunk of (configuration × label) rows, and successors are mapped to RM state ids with
-`ConfigurationIndex.lookup`.
+`cra_lang.machine.configurations.reachable`, not the full product (U ∪ F) × {0..Γ}^k of the
+proof), and its transition on σ from <u, c> is the CRA's step.  Tables are filled with one
+vectorised `Machine.table_step` per label over each chunk of configurations, and successors are
+mapped to RM state ids by direct addressing (small counter boxes) or `ConfigurationIndex.lookup`.
 
 The horizon boundary.  A configuration first reached at depth d < H has all its successors in
 the set (BFS expanded it).  A configuration first reached only at depth H was not expanded, and
@@ -17,14 +16,13 @@ CRA agree on every reward and termination of every trace of length ≤ H; beyond
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
-from cra_lang.lang.rewards import ZERO, Const, Reward
+from cra_lang.lang.rewards import Const, Reward
 from cra_lang.machine.configurations import ConfigurationIndex, Reachable, gamma_bound, reachable
 from cra_lang.machine.machine import KIND_ACCEPT, KIND_NORMAL, KIND_REJECT, Machine, Rule
 
@@ -52,40 +50,6 @@ def transitions_formula(machine: Machine, horizon: int) -> int:
 def cra_transitions(machine: Machine) -> int:
     """Theorem 7's count for the CRA itself: |dom δ_u| = |U| · 2^k · |Σ|."""
     return int((~machine.terminal).sum()) * (1 << machine.num_counters) * machine.num_labels
-
-
-# ---------------------------------------------------------------------------- table stepping
-def structural(machine: Machine) -> Machine:
-    """The same automaton with every reward replaced by 0.
-
-    Reachability needs only δ_u and δ_c, but `Machine.step_batch` evaluates rewards and so
-    needs environment features for reward terms (PuckWorld dense); this copy needs none.
-    """
-    if machine.is_constant:
-        return machine
-    return dataclasses.replace(machine, rewards=tuple(ZERO for _ in machine.rewards))
-
-
-def zero_pattern(counters: np.ndarray) -> np.ndarray:
-    """Z(c) as a bitmask per row (bit j set when counter j is non-zero), without a matmul."""
-    z = np.zeros(counters.shape[0], dtype=np.int64)
-    for j in range(counters.shape[1]):
-        z |= (counters[:, j] != 0).astype(np.int64) << j
-    return z
-
-
-def table_step(machine: Machine, states: np.ndarray, counters: np.ndarray,
-               labels: np.ndarray | int, z: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(next states, next counters, reward ids) from the tables; no reward is evaluated."""
-    k = machine.num_counters
-    n_l, n_z = machine.next_state.shape[1:]
-    if z is None:
-        z = zero_pattern(counters)
-    idx = (states * n_l + labels) * n_z + z
-    ns = machine.next_state.reshape(-1)[idx]
-    nc = counters + machine.delta.reshape(-1, k)[idx] if k else counters
-    return ns, nc, machine.reward_id.reshape(-1)[idx]
 
 
 # ---------------------------------------------------------------------------- names
@@ -284,7 +248,7 @@ def emulate(machine: Machine, horizon: int, max_states: int = DEFAULT_MAX_STATES
     there, so memory stays bounded) and ValueError for a bad horizon.
     """
     gamma_bound(machine, horizon)  # validates the horizon before any work
-    reach = reachable(structural(machine), horizon, max_configs=max_states)
+    reach = reachable(machine, horizon, max_configs=max_states)
     if not reach.complete or len(reach) > max_states:
         raise TooLarge(f"more than {max_states:,} configurations are reachable within "
                        f"{horizon} steps")
@@ -303,22 +267,20 @@ def materialise(machine: Machine, horizon: int, reach: Reachable) -> EmulatingRM
     # with the dense box, a successor's address is a per-cell offset plus a per-config base
     cell = dense.cell_offsets(machine) if dense is not None else None
     rid_flat = machine.reward_id.reshape(-1)
-    n_z = machine.next_state.shape[2]
     per_chunk = max(1, CHUNK_ROWS // max(n_l, 1))
     for lo in range(0, n, per_chunk):  # chunks bound the temporaries; labels are few
         hi = min(n, lo + per_chunk)
         s, c = reach.states[lo:hi], reach.counters[lo:hi]
-        z = zero_pattern(c)
+        z = machine.zero_pattern(c)
         own = np.arange(lo, hi, dtype=np.int64)
-        row = s * (n_l * n_z) + z
         base = dense.base(c) if dense is not None else None
         for lab in range(n_l):
             if cell is not None:
-                idx = row + lab * n_z
+                idx = machine.cell(s, lab, z)
                 ids = dense.table[cell[idx] + base]
                 rid = rid_flat[idx]
             else:
-                ns, nc, rid = table_step(machine, s, c, lab, z)
+                ns, nc, rid = machine.table_step(s, c, lab, z)
                 ids = lookup(ns, nc)
             outside = ids < 0
             if outside.any():

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cra_lang.analysis.emulating_rm import table_step
 from cra_lang.machine.configurations import ConfigurationIndex
 from cra_lang.machine.machine import Machine
 
@@ -121,8 +120,8 @@ def compare(a: Machine, b: Machine, horizon: int) -> Comparison:
         cA = np.repeat(ia.counters[fa], n_lab, axis=0)
         cB = np.repeat(ib.counters[fb], n_lab, axis=0)
         lab_a, lab_b = np.tile(la, frontier.size), np.tile(lb, frontier.size)
-        nsa, nca, ra = table_step(a, sa, cA, lab_a)
-        nsb, ncb, rb = table_step(b, sb, cB, lab_b)
+        nsa, nca, ra = a.table_step(sa, cA, lab_a)
+        nsb, ncb, rb = b.table_step(sb, cB, lab_b)
         ta, tb = a.terminal[nsa], b.terminal[nsb]
         bad = (code_a[ra] != code_b[rb]) | (ta != tb)
         par = np.repeat(frontier, n_lab)

@@ -170,8 +170,27 @@ class Machine:
 
     def zero_pattern(self, counters) -> np.ndarray | int:
         """Z(c) as a bitmask: bit i set when counter i is non-zero; batched over leading axes."""
-        c = np.asarray(counters)
-        return ((c != 0) * self._pow2).sum(axis=-1)
+        if not self._pow2.size:
+            return 0
+        return (np.asarray(counters) != 0) @ self._pow2
+
+    def table_step(self, states: np.ndarray, counters: np.ndarray, labels: int | np.ndarray,
+                   z: np.ndarray | int | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(next states, next counters, reward ids) read from the tables; no reward is scored.
+
+        The one place the tables are indexed: `step_batch` scores the reward ids, searches and
+        table builders (reachability, emulating RMs, options) need only successors.  `states`
+        (N,) and `counters` (N, k) int64; `z` their zero patterns when the caller has them.
+        """
+        idx = self.cell(states, labels, self.zero_pattern(counters) if z is None else z)
+        return self._ns[idx], counters + self._delta[idx], self._rid[idx]
+
+    def cell(self, states: np.ndarray | int, labels: np.ndarray | int,
+             z: np.ndarray | int) -> np.ndarray | int:
+        """Flat index of the table cell (state, label, zero pattern) in the reshaped tables."""
+        n_labels, n_pats = self._shape
+        return (states * n_labels + labels) * n_pats + z
 
     # ------------------------------------------------------------------ stepping
     def step(self, state: int, counters: tuple[int, ...], label: int,
@@ -198,14 +217,9 @@ class Machine:
         """
         states = np.asarray(states, dtype=np.int64)
         counters = np.asarray(counters, dtype=np.int64).reshape(states.shape[0], -1)
-        n_labels, n_pats = self._shape
-        z = (counters != 0) @ self._pow2 if self._pow2.size else 0
-        idx = (states * n_labels + label) * n_pats + z
-        ns = self._ns[idx]
-        nc = counters + self._delta[idx]
+        ns, nc, rid = self.table_step(states, counters, label)
         if not with_rewards:
             return ns, nc, np.zeros(ns.shape, dtype=np.float64), self.terminal[ns]
-        rid = self._rid[idx]
         r = self._const[rid]
         for j in self._term_ids:
             mask = rid == j
