@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cra_lang.machine.machine import Machine
-from cra_lang.rl.tabular.common import LabelReader
+from cra_lang.rl.labels import LabelReader
 
 
 @dataclass(frozen=True)

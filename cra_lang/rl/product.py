@@ -29,6 +29,7 @@ from cra_lang.machine.counterfactual import (
     counterfactual_outcomes,
 )
 from cra_lang.machine.machine import Machine
+from cra_lang.rl.labels import LabelReader
 
 
 class ProductError(ValueError):
@@ -130,10 +131,10 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.counter_scale = counter_scale
         self.dict_obs = dict_obs
         self.configs = _make_configs(machine, configurations, horizon)
-        self._mprops = frozenset(machine.propositions)
-        self._label_cache: dict[frozenset, int] = {}
+        self.labels = LabelReader(machine)
         self._terminal = machine.terminal.tolist()
-        self._features_needed = bool(reward_features(machine))
+        # reward terms read features: only then are they passed to the machine (and copied)
+        self.features_needed = bool(reward_features(machine))
         self._part_cache: dict[int, tuple] = {}
 
         ground_space = env.observation_space
@@ -183,14 +184,19 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
     # ------------------------------------------------------------------ labels and encoding
     def label_of(self, labels: frozenset[str]) -> int:
         """Label index of the env's proposition set; propositions the spec ignores are dropped."""
-        idx = self._label_cache.get(labels)
-        if idx is None:
-            try:
-                idx = self.machine.label_index(labels & self._mprops)
-            except ValueError as e:
-                raise ProductError(f"environment reported labels {sorted(labels)}: {e}") from None
-            self._label_cache[labels] = idx
-        return idx
+        try:
+            return self.labels(labels)
+        except ValueError as e:
+            raise ProductError(str(e)) from None
+
+    def step_label(self, info: Mapping[str, Any]) -> int:
+        """The label index of a step's info (the product's own, else read from its labels)."""
+        label = info.get("label")
+        return self.label_of(info["labels"]) if label is None else label
+
+    def step_features(self, info: Mapping[str, Any]) -> Any:
+        """A step's features when the machine's reward terms read them, else None."""
+        return info.get("features") if self.features_needed else None
 
     def _scaled(self, counters) -> np.ndarray:
         c = np.asarray(counters, dtype=np.float32)
@@ -292,7 +298,7 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, ground_reward, ground_term, truncated, info = self.env.step(action)
         labels = info["labels"]
         label = self.label_of(labels)
-        feats = info.get("features") if self._features_needed else None
+        feats = self.step_features(info)
         u, c, r = self.machine.step(self.state, self.counters, label, feats)
         self.state, self.counters = u, c
         self._ground_obs = obs
@@ -315,10 +321,7 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         next_obs [N, D], terminal [N]) over the non-terminal configurations of `configs`;
         terminal is machine-terminal or ground-terminated.
         """
-        label = info.get("label")
-        if label is None:
-            label = self.label_of(info["labels"])
-        feats = info.get("features") if self._features_needed else None
+        label, feats = self.step_label(info), self.step_features(info)
         if "machine_state" in info:  # the real successor joins a growing set (no-op if fixed)
             self.configs.observe(info["machine_state"], info["counters"])
         out = counterfactual_outcomes(self.machine, self.configs, label, feats)

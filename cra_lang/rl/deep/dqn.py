@@ -165,10 +165,7 @@ class StateGenerator:
     def __call__(self, obs, action, next_obs, info) -> Experience:
         env = self.env
         _, c = self.decode(obs)
-        label = info.get("label")
-        if label is None:
-            label = env.label_of(info["labels"])
-        feats = info.get("features") if env._features_needed else None
+        label, feats = env.step_label(info), env.step_features(info)
         out = counterfactual_outcomes(env.machine, _StatesAt(env.machine, c[0]), label, feats)
         o = env.encode(env.ground_part(obs), out.states, out.counters)
         o_next = env.encode(env.ground_part(next_obs), out.next_states, out.next_counters)

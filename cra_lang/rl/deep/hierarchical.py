@@ -142,10 +142,7 @@ class OptionGenerator:
     def __call__(self, obs, action, next_obs, info) -> Experience:
         env, o, enc = self.env, self.options, self.encode
         g, g_next = obs[:enc.g], next_obs[:enc.g]
-        label = info.get("label")
-        if label is None:
-            label = env.label_of(info["labels"])
-        feats = info.get("features") if env._features_needed else None
+        label, feats = env.step_label(info), env.step_features(info)
         if o.over == "configs":
             configs = env.configs
         else:

@@ -1,18 +1,18 @@
-"""Pieces every tabular learner shares: ε schedules, label reading, growing Q-tables, greedy.
+"""Pieces every tabular learner shares: ε schedules, growing Q-tables, greedy, configuration ids.
 
 Kept apart from the algorithms so that QL/CQL/CRM (`qlearning`) and HCRA/HRM (`hierarchical`)
-differ only in what they learn, not in how they read labels or explore.
+differ only in what they learn, not in how they read labels (`cra_lang.rl.labels`) or explore.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from cra_lang.machine.machine import Machine
+from cra_lang.rl.labels import LabelReader
 
 
 @dataclass(frozen=True)
@@ -31,27 +31,6 @@ class EpsilonSchedule:
             return self.start
         frac = min(1.0, step / self.decay_steps)
         return self.start + frac * (self.end - self.start)
-
-
-class LabelReader:
-    """Maps an environment's label (a frozenset of propositions) to a machine label index.
-
-    Propositions the machine does not declare are dropped (they cannot change its behaviour);
-    results are cached per distinct label set, which keeps the per-step cost a dict lookup.
-    """
-
-    def __init__(self, machine: Machine):
-        self.machine = machine
-        self._known = frozenset(machine.propositions)
-        self._cache: dict[frozenset[str], int] = {}
-
-    def __call__(self, labels: Iterable[str]) -> int:
-        key = labels if isinstance(labels, frozenset) else frozenset(labels)
-        idx = self._cache.get(key)
-        if idx is None:
-            idx = self.machine.label_index(key & self._known)
-            self._cache[key] = idx
-        return idx
 
 
 class GrowingTable:
