@@ -25,8 +25,8 @@ def agent() -> HierarchicalQ:
 
 def option(a: HierarchicalQ, src: tuple, dst: tuple) -> int:
     cfg = a.configs
-    s, d = a._ids[src], int(cfg.index.lookup(np.array([dst[0]]), np.array([dst[1]]))[0])
-    hits = np.flatnonzero((cfg.opt_src == s) & (cfg.opt_dst == d))
+    s, d = a.known_id(*src), int(cfg.index.lookup(np.array([dst[0]]), np.array([dst[1]]))[0])
+    hits = np.flatnonzero((cfg.options.src == s) & (cfg.options.dst == d))
     assert hits.size == 1
     return int(hits[0])
 
@@ -65,7 +65,7 @@ def test_option_change_bootstraps_from_the_next_configurations_options():
     to_u1 = option(a, (u0, c0), (m.states.index("u1"), (1,)))
     a.option, a.opt_obs, a.opt_return, a.opt_t = to_u1, 1, 0.0, 0
     a.learn(1, 0, 0, frozenset({"a"}), None, False)
-    nxt = a.configs.options_of[a._ids[(m.states.index("u1"), (1,))]]
+    nxt = a.configs.options.of(a.known_id(m.states.index("u1"), (1,)))
     assert nxt.size > 0 and a.option == -1
     a.q_high.data[nxt, 0] = 0.5
     a.option, a.opt_obs, a.opt_return, a.opt_t = to_u1, 1, 0.0, 0

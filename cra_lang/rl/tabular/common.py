@@ -97,6 +97,10 @@ class ConfigurationLearner:
         """Make the tables cover every configuration (or option) the set now holds."""
         raise NotImplementedError
 
+    def known_id(self, u: int, c: tuple[int, ...]) -> int | None:
+        """The id the learner gave configuration <u, c>, None if it never met it."""
+        return self._ids.get((u, c))
+
     def _id(self, u: int, c: tuple[int, ...]) -> int:
         key = (u, c)
         cid = self._ids.get(key)

@@ -13,13 +13,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cra_lang.machine.configurations import ConfigurationIndex
 from cra_lang.machine.counterfactual import IndexedConfigurations, counterfactual_outcomes
 from cra_lang.machine.machine import Machine
+from cra_lang.rl.options import Options, configuration_options, option_reward
 from cra_lang.rl.tabular.common import (
     ConfigurationLearner,
     EpsilonSchedule,
@@ -27,7 +28,9 @@ from cra_lang.rl.tabular.common import (
     epsilon_greedy,
     greedy,
 )
-from cra_lang.rl.tabular.qlearning import Potential
+
+if TYPE_CHECKING:
+    from cra_lang.analysis.potentials import Potential
 
 
 @dataclass(frozen=True)
@@ -45,7 +48,8 @@ class ExpandedConfigurations(IndexedConfigurations):
     """Configurations seen (expanded: their options exist) plus their one-step successors.
 
     Implements `cra_lang.machine.counterfactual.ConfigurationSet` so that `counterfactual_outcomes`
-    ranges over the expanded, non-terminal configurations only: those that own options.
+    ranges over the expanded, non-terminal configurations only: those that own options.  The
+    options (`cra_lang.rl.options.Options`, nodes = configuration ids) grow with the set.
     """
 
     def __init__(self, machine: Machine):
@@ -53,17 +57,14 @@ class ExpandedConfigurations(IndexedConfigurations):
         self.index = ConfigurationIndex(machine)
         self._expanded = np.zeros(0, dtype=bool)
         self._live = np.empty(0, dtype=np.int64)
-        self.options_of: list[np.ndarray] = []  # per configuration id: its option ids
-        self.opt_src = np.empty(0, dtype=np.int64)
-        self.opt_dst = np.empty(0, dtype=np.int64)
+        self.options = Options()
 
     def _grow(self) -> None:
         n = len(self.index)
         if n > self._expanded.shape[0]:
             self._expanded = np.concatenate([self._expanded,
                                              np.zeros(n - self._expanded.shape[0], bool)])
-            self.options_of.extend(np.empty(0, dtype=np.int64)
-                                   for _ in range(n - len(self.options_of)))
+            self.options.grow(n)
 
     def ids_of(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
         ids = self.index.add(states, counters)
@@ -85,22 +86,12 @@ class ExpandedConfigurations(IndexedConfigurations):
             self._expanded[cid] = True
             if m.terminal[self.states[cid]]:
                 continue
-            labels = np.arange(m.num_labels)
-            ns, nc, _, _ = m.step_batch(np.full(labels.shape, self.states[cid]),
-                                        np.repeat(self.counters[cid:cid + 1], labels.size, 0),
-                                        labels)
-            succ = np.unique(self.ids_of(ns, nc))
-            succ = succ[succ != cid]
-            start = self.opt_src.shape[0]
-            self.opt_src = np.concatenate([self.opt_src, np.full(succ.shape, cid)])
-            self.opt_dst = np.concatenate([self.opt_dst, succ])
-            self.options_of[cid] = np.arange(start, start + succ.size, dtype=np.int64)
+            src, dst, _, _ = configuration_options(m, self.states[cid:cid + 1],
+                                                   self.counters[cid:cid + 1],
+                                                   np.array([cid]), self.ids_of)
+            self.options.add(src, dst)
             self._live = np.concatenate([self._live, [cid]])
         return ids
-
-    @property
-    def num_options(self) -> int:
-        return int(self.opt_src.shape[0])
 
 
 class HierarchicalQ(ConfigurationLearner):
@@ -115,17 +106,9 @@ class HierarchicalQ(ConfigurationLearner):
         self.begin(0)
 
     def _grow(self) -> None:
-        n = self.configs.num_options
+        n = len(self.configs.options)
         self.q_opt.ensure(n)
         self.q_high.ensure(n)
-
-    def _shaped(self, u, c, nu, nc, r: float) -> float:
-        if self.potential is None:
-            return r
-        phi = self.potential.phi
-        term = bool(self.machine.terminal[nu])
-        nxt = 0.0 if term else float(phi(np.array([nu]), np.array([nc]))[0])
-        return r + self.shaping_gamma * nxt - float(phi(np.array([u]), np.array([c]))[0])
 
     def begin(self, obs: int) -> None:
         self.u, self.c = self.machine.initial()
@@ -133,11 +116,10 @@ class HierarchicalQ(ConfigurationLearner):
         self.option = -1
 
     def _choose(self, obs: int, eps: float, rng: np.random.Generator) -> int:
-        opts = self.configs.options_of[self.cid]
-        if opts.size == 0:
+        opts = self.configs.options.span(self.cid)
+        if opts.start == opts.stop:
             return -1
-        k = epsilon_greedy(self.q_high.data[opts, obs], eps, rng)
-        return int(opts[k])
+        return opts.start + epsilon_greedy(self.q_high.data[opts, obs], eps, rng)
 
     def act(self, obs: int) -> int:
         eps = self.params.epsilon(self.step_count)
@@ -151,61 +133,79 @@ class HierarchicalQ(ConfigurationLearner):
     def learn(self, obs: int, action: int, next_obs: int, labels: frozenset[str],
               features: Mapping[str, np.ndarray] | None, terminated: bool,
               truncated: bool = False) -> bool:
+        """One ground step: every option's update, then the policy over options' if one ended."""
         self.step_count += 1
-        p, m = self.params, self.machine
+        m = self.machine
         label = self.labels(labels)
         nu, nc, r = m.step(self.u, self.c, label, features)
         nid = self._id(nu, nc)
-        cfg = self.configs
-        # counterfactual option updates over every option of every expanded configuration
-        o = counterfactual_outcomes(m, cfg, label, features)
-        n_opt = cfg.num_options
-        if n_opt:
-            pos = np.full(len(cfg), -1, dtype=np.int64)
-            pos[o.config_ids] = np.arange(len(o))
-            src, dst = cfg.opt_src, cfg.opt_dst
-            at = pos[src]
-            nxt, r_base = o.next_config_ids[at], o.rewards[at]
-            changed = nxt != src
-            r_opt = r_base + np.where(changed, np.where(nxt == dst, p.r_plus, p.r_minus), 0.0)
-            cont = ~changed & (not terminated)
-            qo = self.q_opt.data
-            opts = np.arange(n_opt)
-            boot = np.where(cont, qo[opts, next_obs].max(axis=-1), 0.0)
-            cur = qo[opts, obs, action]
-            qo[opts, obs, action] = cur + p.lr * (r_opt + p.gamma * boot - cur)
-            self.updates += n_opt
-            self.flux += float(r_opt.sum())
-        # the policy over options (SMDP Q-learning) when the running option ends
-        r_high = self._shaped(self.u, self.c, nu, nc, r)
+        self._update_options(obs, action, next_obs, label, features, terminated)
+        if self.potential is not None:
+            r += float(self.potential.shaping(np.array([self.u]), np.array([self.c]),
+                                              np.array([nu]), np.array([nc]),
+                                              self.shaping_gamma)[0])
         done = bool(m.terminal[nu])
         if self.option >= 0:
-            ret = self.opt_return + p.gamma ** self.opt_t * r_high
-            if nid != self.cid or done or terminated or truncated:
-                qh = self.q_high.data
-                if done or terminated:
-                    boot = 0.0
-                elif nid == self.cid:
-                    # truncated while the option still runs: it would have continued (options
-                    # are not interrupted), so bootstrap from *its own* value, not the best
-                    # option's; max here leaks value into options that never terminate
-                    boot = float(qh[self.option, next_obs])
-                else:
-                    opts_next = cfg.options_of[nid]
-                    boot = float(qh[opts_next, next_obs].max()) if opts_next.size else 0.0
-                target = ret + p.gamma ** (self.opt_t + 1) * boot
-                qh[self.option, self.opt_obs] += p.lr * (target - qh[self.option, self.opt_obs])
-                self.option = -1
-            else:
-                self.opt_return, self.opt_t = ret, self.opt_t + 1
+            self._update_high(next_obs, nid, r, done or terminated, truncated)
         self.u, self.c, self.cid = nu, nc, nid
         return done
+
+    def _update_options(self, obs: int, action: int, next_obs: int, label: int,
+                        features: Mapping[str, np.ndarray] | None, terminated: bool) -> None:
+        """Counterfactual updates of every option of every expanded configuration (l. 18-29)."""
+        p, cfg = self.params, self.configs
+        # always stepped, options or not: the successors it meets join the set in this order
+        o = counterfactual_outcomes(self.machine, cfg, label, features)
+        options = cfg.options
+        n_opt = len(options)
+        if not n_opt:
+            return
+        pos = np.full(len(cfg), -1, dtype=np.int64)
+        pos[o.config_ids] = np.arange(len(o))
+        at = pos[options.src]
+        r_opt, ended = option_reward(o.rewards[at], options.src, o.next_config_ids[at],
+                                     options.dst, p.r_plus, p.r_minus)
+        cont = ~ended & (not terminated)
+        qo = self.q_opt.data
+        opts = np.arange(n_opt)
+        boot = np.where(cont, qo[opts, next_obs].max(axis=-1), 0.0)
+        cur = qo[opts, obs, action]
+        qo[opts, obs, action] = cur + p.lr * (r_opt + p.gamma * boot - cur)
+        self.updates += n_opt
+        self.flux += float(r_opt.sum())
+
+    def _update_high(self, next_obs: int, nid: int, r: float, ended: bool,
+                     truncated: bool) -> None:
+        """SMDP Q-learning of the policy over options when the running option ends (l. 31-36).
+
+        `r` is the (shaped) reward of the step, `ended` whether the episode's machine or ground
+        ended it.
+        """
+        p = self.params
+        ret = self.opt_return + p.gamma ** self.opt_t * r
+        if not (nid != self.cid or ended or truncated):
+            self.opt_return, self.opt_t = ret, self.opt_t + 1
+            return
+        qh = self.q_high.data
+        if ended:
+            boot = 0.0
+        elif nid == self.cid:
+            # truncated while the option still runs: it would have continued (options are not
+            # interrupted), so bootstrap from *its own* value, not the best option's; max here
+            # leaks value into options that never terminate
+            boot = float(qh[self.option, next_obs])
+        else:
+            nxt = self.configs.options.span(nid)
+            boot = float(qh[nxt, next_obs].max()) if nxt.stop > nxt.start else 0.0
+        target = ret + p.gamma ** (self.opt_t + 1) * boot
+        qh[self.option, self.opt_obs] += p.lr * (target - qh[self.option, self.opt_obs])
+        self.option = -1
 
     def policy(self, rng: np.random.Generator) -> GreedyOptionPolicy:
         return GreedyOptionPolicy(self, rng)
 
     def stats(self) -> dict[str, Any]:
-        n_opt = self.configs.num_options
+        n_opt = len(self.configs.options)
         return {"configurations": len(self.configs), "options": n_opt,
                 "q_bytes": self.q_opt.nbytes(n_opt) + self.q_high.nbytes(n_opt),
                 "updates": self.updates}
@@ -218,7 +218,7 @@ class GreedyOptionPolicy:
         self.agent, self.rng = agent, rng
 
     def _lookup(self, u: int, c: tuple[int, ...]) -> int:
-        cid = self.agent._ids.get((u, c))
+        cid = self.agent.known_id(u, c)
         return -1 if cid is None else cid
 
     def reset(self, obs: int) -> None:
@@ -229,9 +229,9 @@ class GreedyOptionPolicy:
     def act(self, obs: int) -> int:
         a = self.agent
         if self.option < 0 and self.cid >= 0:
-            opts = a.configs.options_of[self.cid]
-            if opts.size:
-                self.option = int(opts[greedy(a.q_high.data[opts, obs], self.rng)])
+            opts = a.configs.options.span(self.cid)
+            if opts.stop > opts.start:
+                self.option = opts.start + greedy(a.q_high.data[opts, obs], self.rng)
         if self.option < 0:
             return int(self.rng.integers(a.n_actions))
         return greedy(a.q_opt.data[self.option, obs], self.rng)

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,11 +34,8 @@ from cra_lang.rl.tabular.common import (
     greedy,
 )
 
-
-class Potential(Protocol):
-    """A shaping potential over machine configurations (cra_lang.analysis provides them)."""
-
-    def phi(self, states: np.ndarray, counters: np.ndarray) -> np.ndarray: ...
+if TYPE_CHECKING:
+    from cra_lang.analysis.potentials import Potential
 
 
 @dataclass(frozen=True)
@@ -76,11 +73,6 @@ class QLearning(ConfigurationLearner):
     def _grow(self) -> None:
         self.q.ensure(len(self.configs))
 
-    def _bonus(self, states, counters, next_states, next_counters, terminal) -> np.ndarray:
-        phi = self.potential.phi  # type: ignore[union-attr]
-        nxt = np.where(terminal, 0.0, phi(next_states, next_counters))
-        return self.shaping_gamma * nxt - phi(states, counters)
-
     # ---------------------------------------------------------------- acting and learning
     def begin(self, obs: int) -> None:
         self.u, self.c = self.machine.initial()
@@ -107,8 +99,8 @@ class QLearning(ConfigurationLearner):
             o = counterfactual_outcomes(m, self.configs, label, features)
             ids, nxt, rew, done = o.config_ids, o.next_config_ids, o.rewards, o.terminal
             if self.potential is not None:
-                rew = rew + self._bonus(o.states, o.counters, o.next_states, o.next_counters,
-                                        o.terminal)
+                rew = rew + self.potential.shaping(o.states, o.counters, o.next_states,
+                                                   o.next_counters, self.shaping_gamma)
             if nxt.size and nxt.min() >= 0:  # the common case: every successor has a row
                 boot = q[nxt, next_obs].max(axis=-1)
             else:
@@ -122,9 +114,9 @@ class QLearning(ConfigurationLearner):
         elif self.cid >= 0:
             term = bool(m.terminal[nu])
             if self.potential is not None:
-                r = r + float(self._bonus(np.array([self.u]), np.array([self.c]),
-                                          np.array([nu]), np.array([nc]),
-                                          np.array([term]))[0])
+                r = r + float(self.potential.shaping(np.array([self.u]), np.array([self.c]),
+                                                     np.array([nu]), np.array([nc]),
+                                                     self.shaping_gamma)[0])
             boot = 0.0 if (term or terminated) else (
                 q[nid, next_obs].max() if nid >= 0 else p.q_init)
             q[self.cid, obs, action] += p.lr * (r + p.gamma * boot - q[self.cid, obs, action])
@@ -154,7 +146,7 @@ class GreedyQPolicy:
         cid = self._ids.get(key)
         if cid is None:
             a = self.agent
-            cid = a._ids.get(key)
+            cid = a.known_id(u, c)
             if cid is None:
                 cid = int(a.configs.index.lookup(np.array([u]),
                                                  np.array([c], dtype=np.int64))[0])
