@@ -219,7 +219,8 @@ def make_pycrm_env(max_steps: int = 1000):
 # ------------------------------------------------------------------ the two agents
 def build_ours(steps: int):
     from cra_lang import load_machine
-    from cra_lang.rl.deep.dqn import build_dqn, get_algo
+    from cra_lang.rl.deep.dqn import build_dqn
+    from cra_lang.rl.deep.variants import get_algo
     from cra_lang.rl.presets import deep_hyper
 
     machine = load_machine(ROOT / "specs/puckworld/t1t2t3_sparse.cra")

@@ -12,7 +12,6 @@ import ast
 from pathlib import Path
 
 import networkx as nx
-import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "cra_lang"
 RANK = {"lang": 0, "envs": 0, "grammars": 0, "machine": 1, "analysis": 2, "emit": 2, "rl": 3,
@@ -74,7 +73,6 @@ def test_imports_flow_one_way():
     assert not bad, "upward imports:\n" + "\n".join(bad)
 
 
-@pytest.mark.xfail(strict=True, reason="rl/deep: dqn <-> hierarchical, being split")
 def test_no_import_cycles():
     modules = _modules()
     graph = nx.DiGraph()
@@ -86,7 +84,6 @@ def test_no_import_cycles():
     assert not cycles, f"import cycles: {cycles[:5]}"
 
 
-@pytest.mark.xfail(strict=True, reason="rl/deep: dqn <-> hierarchical, being split")
 def test_no_private_names_across_modules():
     modules = _modules()
     bad = [f"{path.relative_to(PKG.parent)}:{line}: {n} from {target}"

@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError:
             ap.error(f"--set {item!r}: expected FIELD=INT")
 
-    from cra_lang.rl.deep.dqn import train_deep
+    from cra_lang.rl.deep.train import train_deep
     from cra_lang.rl.presets import deep_hyper
 
     spec, preset_name = SPECS[args.spec]

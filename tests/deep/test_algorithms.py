@@ -8,7 +8,8 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from cra_lang import load_machine
-from cra_lang.rl.deep.dqn import ALGORITHMS, get_algo, train_deep
+from cra_lang.rl.deep.train import train_deep
+from cra_lang.rl.deep.variants import ALGORITHMS, get_algo
 from cra_lang.rl.presets import deep_hyper
 from tests.deep import toy
 

@@ -141,7 +141,9 @@ def test_sac_uses_the_same_buffer():
 def test_product_generator_rows_per_env_with_machine_terminal_flags():
     """The real generator (CRAEnv over reachable configurations) through the training vec env."""
     from cra_lang import load_machine
-    from cra_lang.rl.deep.dqn import Decoder, build_dqn, get_algo
+    from cra_lang.rl.deep.dqn import build_dqn
+    from cra_lang.rl.deep.env import Decoder
+    from cra_lang.rl.deep.variants import get_algo
     from cra_lang.rl.presets import deep_hyper
     from tests.deep import toy
 
@@ -179,7 +181,7 @@ def test_continuous_agents_with_a_spec(algo_name):
     import stable_baselines3
 
     from cra_lang import load_machine
-    from cra_lang.rl.deep.dqn import configuration_set
+    from cra_lang.rl.deep.env import configuration_set
     from cra_lang.rl.product import CRAEnv
     from tests.deep import toy
 

@@ -28,83 +28,53 @@ from gymnasium import spaces
 from cra_lang.machine.counterfactual import counterfactual_outcomes
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.buffer import CounterfactualReplayBuffer, Experience
-from cra_lang.rl.deep.dqn import (
-    Decoder,
-    DeepAlgo,
-    _StatesAt,
-    counter_scale,
-    dqn_kwargs,
-    greedy_episodes,
-    make_product,
-    vec_env,
-)
+from cra_lang.rl.deep.dqn import dqn_kwargs
+from cra_lang.rl.deep.env import Decoder, Products, vec_env
+from cra_lang.rl.deep.evaluation import Evaluate, greedy_evaluator
+from cra_lang.rl.deep.generators import StatesAt
+from cra_lang.rl.deep.variants import DeepAlgo
+from cra_lang.rl.options import Options, configuration_options, option_reward, state_options
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.product import CRAEnv
 
 
-class OptionSpace:
-    """Every option of the machine, per node, as flat arrays (CSR) for batched expansion.
+class OptionSpace(Options):
+    """Every option of the machine over the nodes of a product env (`cra_lang.rl.options`).
 
     `over` "configs": nodes are the reachable configurations (HCRA, Section 5.2's 𝒯 without
     self-loops, whose options could never terminate); "states": nodes are machine states (HRM).
+    Each option also keeps its target's state and counters, which the option network sees.
     """
 
     def __init__(self, env: CRAEnv, over: str):
         m = env.machine
-        self.machine, self.over = m, over
-        labels = np.arange(m.num_labels)
+        self.over = over
         if over == "configs":
-            states, counters = env.configs.states, env.configs.counters
+            cfg = env.configs
+            n = len(cfg)
+            src, dst, self.dst_state, self.dst_counters = configuration_options(
+                m, cfg.states, cfg.counters, np.arange(n), cfg.ids_of)
         else:
-            states = np.arange(m.num_states)
-            counters = np.repeat(m.initial_counters.reshape(1, -1), m.num_states, axis=0)
-        n = states.shape[0]
-        src_rep = np.repeat(np.arange(n), labels.size)
-        # the tables, not step_batch: successors only, no features to score rewards with
-        lab = np.tile(labels, n)
-        z = np.asarray(m.zero_pattern(counters[src_rep]), dtype=np.int64)
-        ns = m.next_state[states[src_rep], lab, z]
-        nc = counters[src_rep] + m.delta[states[src_rep], lab, z]
-        if over == "configs":
-            dst = env.configs.ids_of(ns, nc)
-            dst_state = ns
-            dst_counters = nc
-        else:  # a state's successors under any label and any zero pattern of its counters
-            src_rep = np.repeat(np.arange(n), labels.size * m.next_state.shape[2])
-            dst = m.next_state.reshape(-1)
-            dst_state, dst_counters = dst, np.zeros((dst.size, m.num_counters), np.int64)
-        keep = (dst != src_rep) & (dst >= 0) & ~m.terminal[states[src_rep]]
-        pairs, first = np.unique(np.stack([src_rep[keep], dst[keep]], 1), axis=0,
-                                 return_index=True)
-        self.src, self.dst = pairs[:, 0], pairs[:, 1]
-        self.src_state = states[self.src]
-        self.dst_state = dst_state[keep][first]
-        self.dst_counters = dst_counters[keep][first]
-        self.n_nodes = n
-        self.count = np.bincount(self.src, minlength=n)
-        self.ptr = np.concatenate([[0], np.cumsum(self.count)])
-        self.max_slots = int(max(1, self.count.max()))
-        self.node_states, self.node_counters = states, counters
-
-    def __len__(self) -> int:
-        return int(self.src.size)
+            n = m.num_states
+            src, dst = state_options(m)
+            self.dst_state = dst
+            self.dst_counters = np.zeros((dst.size, m.num_counters), np.int64)
+        super().__init__(n)
+        self.add(src, dst)
+        self.src_state = cfg.states[src] if over == "configs" else src
 
     def node_of(self, env: CRAEnv, states: np.ndarray, counters: np.ndarray) -> np.ndarray:
+        """Node ids of configurations: their configuration ids, or their machine states."""
         if self.over == "configs":
             return env.configs.ids_of(states, counters)
         return np.asarray(states, dtype=np.int64)
 
-    def expand(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(row of `nodes` each option belongs to, option id) over all options of `nodes`."""
-        nodes = np.asarray(nodes)
-        cnt = np.where(nodes >= 0, self.count[np.maximum(nodes, 0)], 0)
-        rows = np.repeat(np.arange(nodes.size), cnt)
-        offs = np.arange(rows.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        return rows, self.ptr[nodes[rows]] + offs
-
-    def option(self, node: int, slot: int) -> int:
-        n = int(self.count[node])
-        return int(self.ptr[node] + slot % n) if n else -1
+    def rows_per_step(self, env: CRAEnv) -> int:
+        """Option rows one env step adds to the buffer (all options of all live nodes)."""
+        if self.over == "configs":
+            nodes = self.node_of(env, env.configs.states, env.configs.counters)
+            return max(1, int(self.count[nodes].sum()))
+        return max(1, len(self))
 
 
 class OptionEncoder:
@@ -148,15 +118,15 @@ class OptionGenerator:
         else:
             base = enc.g + 2 * enc.u
             real_c = np.rint(obs[base:base + enc.k].astype(np.float64) * enc.scale)
-            configs = _StatesAt(env.machine, real_c.astype(np.int64))
+            configs = StatesAt(env.machine, real_c.astype(np.int64))
         out = counterfactual_outcomes(env.machine, configs, label, feats)
         src = o.node_of(env, out.states, out.counters)
         nxt = o.node_of(env, out.next_states, out.next_counters)
         rows, opts = o.expand(src)
-        changed = (nxt[rows] != src[rows]) | out.terminal[rows]
-        hit = changed & (nxt[rows] == o.dst[opts])
-        r = out.rewards[rows] + np.where(hit, self.r_plus, np.where(changed, self.r_minus, 0.0))
-        done = changed | bool(info.get("ground_terminated", False))
+        # the sources are live, so a terminal successor is always a change of node
+        r, ended = option_reward(out.rewards[rows], src[rows], nxt[rows], o.dst[opts],
+                                 self.r_plus, self.r_minus)
+        done = ended | bool(info.get("ground_terminated", False))
         x = enc(np.broadcast_to(g, (opts.size, enc.g)), opts, out.counters[rows])
         x_next = enc(np.broadcast_to(g_next, (opts.size, enc.g)), opts, out.next_counters[rows])
         act = np.repeat(np.asarray(action)[None], opts.size, axis=0)
@@ -213,7 +183,14 @@ class OptionsEnv(gym.Wrapper):
 
 
 class Controller:
-    """The policy over options: an SB3 DQN fed SMDP transitions by `OptionsEnv` (lines 26-35)."""
+    """The policy over options: an SB3 DQN fed SMDP transitions by `OptionsEnv` (lines 26-35).
+
+    SB3's `learn` cannot drive this network: it owns the env loop, while the high level's
+    transitions are SMDP transitions that end inside the option network's env steps.  So the
+    model is stepped through its public attributes instead: `num_timesteps`, the exploration
+    schedule and rate, the target network (`polyak_update` of `q_net` into `q_net_target` every
+    `target_update_interval` steps) and `train` — what DQN's own rollout step does.
+    """
 
     def __init__(self, obs_space: spaces.Space, n_slots: int, kw: dict[str, Any],
                  gamma: float, seed: int):
@@ -224,11 +201,11 @@ class Controller:
         dummy = _SpaceEnv(obs_space, spaces.Discrete(n_slots))
         self.model = DQN("MlpPolicy", DummyVecEnv([lambda: dummy]), seed=seed, device="cpu",
                          replay_buffer_class=CounterfactualReplayBuffer, **kw)
-        self.model._current_progress_remaining = 1.0
         self.train_freq = int(kw["train_freq"])
         self.grad_steps = int(kw["gradient_steps"])
         self.batch = int(kw["batch_size"])
         self.starts = int(kw["learning_starts"])
+        self.calls = 0  # env steps of the high level's clock
 
     def choose(self, obs_p: np.ndarray, greedy: bool) -> int:
         if not greedy and self.model.num_timesteps < self.starts:
@@ -241,11 +218,21 @@ class Controller:
                                              np.array([ret]), done, np.array([bool(timeout)]))
 
     def on_env_step(self, progress_remaining: float) -> None:
-        """One env step of the high level's clock: ε schedule, target updates, β updates."""
+        """One env step of the high level's clock: target updates, ε schedule, β updates.
+
+        The learning rate is the preset's constant, so SB3's progress-driven learning-rate
+        schedule (read inside `train`) needs no progress from here.
+        """
+        from stable_baselines3.common.utils import polyak_update
+
         m = self.model
         m.num_timesteps += 1
-        m._current_progress_remaining = progress_remaining
-        m._on_step()
+        self.calls += 1
+        if self.calls % max(m.target_update_interval // m.n_envs, 1) == 0:
+            polyak_update(m.q_net.parameters(), m.q_net_target.parameters(), m.tau)
+            polyak_update(m.batch_norm_stats, m.batch_norm_stats_target, 1.0)
+        m.exploration_rate = m.exploration_schedule(progress_remaining)
+        m.logger.record("rollout/exploration_rate", m.exploration_rate)
         if (m.num_timesteps > self.starts and m.num_timesteps % self.train_freq == 0
                 and m.replay_buffer.size() > 0):
             m.train(gradient_steps=self.grad_steps, batch_size=self.batch)
@@ -265,38 +252,36 @@ class _SpaceEnv(gym.Env):
 
 
 def build_hierarchical(algo: DeepAlgo, machine: Machine, env_id: str, preset: DeepHyper,
-                       seed: int, total_steps: int, env_kwargs: dict[str, Any] | None = None):
+                       seed: int, total_steps: int, env_kwargs: dict[str, Any] | None = None
+                       ) -> tuple[Any, Evaluate, list]:
     """(option-level SB3 DQN, greedy evaluator, callbacks that drive the high level)."""
     from stable_baselines3 import DQN
-    from stable_baselines3.common.callbacks import BaseCallback
 
-    over = "configs" if algo.counterfactuals == "configs" else "states"
-    probe = make_product(env_id, machine, env_kwargs=env_kwargs)
-    scale = counter_scale(machine, probe.configs)
-    gen_env = make_product(env_id, machine, env_kwargs=env_kwargs, scale=scale)
-    options = OptionSpace(gen_env, over)
+    products = Products.of(env_id, machine, env_kwargs)
+    gen_env = products.make()
+    options = OptionSpace(gen_env, "configs" if algo.counterfactuals == "configs" else "states")
     enc = OptionEncoder(gen_env, options)
-    rows = int(options.count[options.node_of(gen_env, gen_env.configs.states,
-                                             gen_env.configs.counters)].sum()) if over == \
-        "configs" else len(options)
-    kw = dqn_kwargs(algo, preset, machine, total_steps, max(1, rows))
+    kw = dqn_kwargs(algo, preset, machine, total_steps, options.rows_per_step(gen_env))
     high_kw = dqn_kwargs(algo, preset, machine, total_steps, 1)
     high_kw["buffer_size"] = min(high_kw["buffer_size"], total_steps + 1)
     controller = Controller(gen_env.observation_space, options.max_slots, high_kw,
                             preset.gamma, seed)
-    train_env = OptionsEnv(make_product(env_id, machine, seed, env_kwargs, scale), options,
-                           enc, controller)
-    eval_env = OptionsEnv(make_product(env_id, machine, None, env_kwargs, scale), options,
-                          enc, controller, greedy=True)
+    train_env = OptionsEnv(products.make(seed), options, enc, controller)
+    eval_env = OptionsEnv(products.make(), options, enc, controller, greedy=True)
     gen = OptionGenerator(gen_env, options, enc, preset.r_plus, preset.r_minus)
     model = DQN("MlpPolicy", vec_env([lambda: train_env]), seed=seed, device="cpu",
                 replay_buffer_class=CounterfactualReplayBuffer,
                 replay_buffer_kwargs={"generator": gen}, **kw)
     controller.model.set_logger(_null_logger())
+    evaluate = greedy_evaluator(model, eval_env, preset.eval_episodes, seed)
+    return model, evaluate, [high_level_callback(controller, total_steps)]
+
+
+def high_level_callback(controller: Controller, total_steps: int):
+    """An SB3 callback that advances the policy over options with the option network's steps."""
+    from stable_baselines3.common.callbacks import BaseCallback
 
     class HighLevel(BaseCallback):
-        """Advances the policy over options with the option network's env steps."""
-
         def _on_training_start(self) -> None:
             controller.model.set_logger(self.model.logger)
 
@@ -304,13 +289,7 @@ def build_hierarchical(algo: DeepAlgo, machine: Machine, env_id: str, preset: De
             controller.on_env_step(1.0 - self.num_timesteps / max(1, total_steps))
             return True
 
-    def policy(obs: np.ndarray) -> int:
-        return int(model.predict(obs, deterministic=True)[0])
-
-    def evaluate() -> tuple[float, float, float]:
-        return greedy_episodes(policy, eval_env, preset.eval_episodes, 10_000 + seed * 100)
-
-    return model, evaluate, [HighLevel()]
+    return HighLevel()
 
 
 def _null_logger():

@@ -1,0 +1,81 @@
+"""Greedy evaluation of a deep run: episodes on fixed seeds, and the callback that runs them.
+
+As for the tabular learners (`cra_lang.rl.evaluation`), progress is judged only from separate
+greedy episodes, never from ε-greedy training reward.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import gymnasium as gym
+
+from cra_lang.machine.machine import Machine
+from cra_lang.rl.product import CRAEnv
+
+Evaluate = Callable[[], tuple[float, float, float]]
+
+
+def machine_of(env: gym.Env) -> Machine:
+    """The machine of a CRAEnv, or of the CRAEnv inside a wrapper."""
+    while not isinstance(env, CRAEnv):
+        env = env.env
+    return env.machine
+
+
+def greedy_episodes(policy: Callable, env: gym.Env, episodes: int,
+                    seed: int) -> tuple[float, float, float]:
+    """Mean machine return, acceptance rate and progress over greedy episodes.
+
+    Progress counts the steps on which the configuration changed to a non-rejecting one (for
+    PuckWorld: tracking steps plus phase changes, 33 at most), so a sparse task that no agent
+    completes yet still shows how far its greedy policy gets.
+    """
+    total, wins, progress = 0.0, 0, 0
+    m = machine_of(env)
+    for ep in range(episodes):
+        obs, info = env.reset(seed=seed + ep)
+        conf = (info["machine_state"], tuple(info["counters"]))
+        done = False
+        while not done:
+            obs, r, term, trunc, info = env.step(policy(obs))
+            total += r
+            done = term or trunc
+            nxt = (info["machine_state"], tuple(info["counters"]))
+            progress += nxt != conf and not m.rejecting[nxt[0]]
+            conf = nxt
+        wins += bool(m.accepting[conf[0]])
+    return total / episodes, wins / episodes, progress / episodes
+
+
+def greedy_evaluator(model, env: gym.Env, episodes: int, seed: int) -> Evaluate:
+    """Greedy episodes of an SB3 model on `env`, seeds 10,000 + 100·seed onwards."""
+    def policy(obs) -> int:
+        return int(model.predict(obs, deterministic=True)[0])
+
+    def evaluate() -> tuple[float, float, float]:
+        return greedy_episodes(policy, env, episodes, 10_000 + seed * 100)
+
+    return evaluate
+
+
+def eval_callback(evaluate: Evaluate, every: int, record: list):
+    """An SB3 callback: greedy episodes every `every` env steps, appended to `record`."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EvalEvery(BaseCallback):
+        """Greedy episodes every `every` env steps; results also go to the SB3 logger."""
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps // every > len(record) - 1:
+                ret, win, prog = evaluate()
+                record.append((self.num_timesteps, ret, win, prog))
+                self.logger.record("eval/return", ret)
+                self.logger.record("eval/success", win)
+                self.logger.record("eval/progress", prog)
+            return True
+
+    return EvalEvery()
+
+
+__all__ = ["Evaluate", "eval_callback", "greedy_episodes", "greedy_evaluator", "machine_of"]
