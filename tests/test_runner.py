@@ -10,8 +10,8 @@ import pytest
 from cra_lang.cli.main import main
 from cra_lang.experiments.run import ExperimentConfig, atomic_write_json, run_experiment, train_run
 from cra_lang.rl.evaluation import area_under_curve, steps_to_optimal, steps_to_solve
-from tests.agents.corridor import ENV_ID, SPEC
-from tests.agents.test_learning import HYPER
+from tests.rl.tabular.corridor import ENV_ID, SPEC
+from tests.rl.tabular.test_learning import HYPER
 
 
 def cfg(algos=("ql", "cql"), seeds=2, steps=1500) -> ExperimentConfig:

@@ -70,7 +70,11 @@ class Potential:
         return float(self.phi(np.array([state]), c)[0])
 
     def shaping(self, states, counters, next_states, next_counters, gamma: float) -> np.ndarray:
-        """γΦ(next) - Φ(current), the shaping reward of potential-based shaping."""
+        """γΦ(next) - Φ(current), the shaping reward of potential-based shaping.
+
+        The one shaping term of every learner (tabular QL/CQL/CRM, HCRA's policy over options,
+        the deep +RS generators); `phi` is 0 on terminals, as potential-based shaping needs.
+        """
         return gamma * self.phi(next_states, next_counters) - self.phi(states, counters)
 
 

@@ -6,9 +6,9 @@ the machine's reward.  Observations follow Appendix C: the ground observation (o
 Discrete space, raw for a Box), then a one-hot of the machine state, then the counter values.
 
 `encode` and `counterfactual_experience` turn the batched outcomes of
-`cra_lang.machine.counterfactual`
-into product observations, so a replay buffer can take every counterfactual transition of one
-ground step in one call (Algorithm 2 and CRM-style replay).
+`cra_lang.machine.counterfactual` into product observations, so a replay buffer can take every
+counterfactual transition of one ground step in one call (Algorithm 2 and CRM-style replay).
+Labels are read by the one `cra_lang.rl.labels.LabelReader`.
 """
 
 from __future__ import annotations

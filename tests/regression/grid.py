@@ -34,7 +34,7 @@ def _config(case: tuple) -> Any:
 
     _name, spec, env, preset, algos, steps, seeds, every, episodes = case
     if spec is None:
-        from tests.deep import toy
+        from tests.rl.deep import toy
 
         text, path = toy.SPEC, "press3.cra"
         from cra_lang.rl.presets import deep_hyper
@@ -59,7 +59,7 @@ def strip(curve: dict[str, Any]) -> dict[str, Any]:
 def generate() -> dict[str, Any]:
     import cra_lang.envs  # noqa: F401  (registers the environments)
     from cra_lang.experiments.run import train_run
-    from tests.deep import toy  # noqa: F401  (registers the toy)
+    from tests.rl.deep import toy  # noqa: F401  (registers the toy)
 
     out: dict[str, Any] = {}
     for case in CASES:

@@ -76,11 +76,11 @@ class ConfigurationLearner:
     """What QL/CQL/CRM and HCRA/HRM share: labels, configuration ids, shaping γ, statistics.
 
     Configuration ids come from the learner's configuration set; a dict caches them per
-    (state, counters) so the per-step cost is one lookup, and `_grow` lets a learner extend its
-    tables when a new configuration appears.
+    (state, counters) so the per-step cost is one lookup, and `grow_tables` lets a learner
+    extend its tables when a new configuration appears.
     """
 
-    def _setup(self, machine: Machine, n_obs: int, n_actions: int, params: Any,
+    def setup_learner(self, machine: Machine, n_obs: int, n_actions: int, params: Any,
                rng: np.random.Generator, potential: Any, configs: Any) -> None:
         self.machine, self.params, self.rng = machine, params, rng
         self.n_obs, self.n_actions = n_obs, n_actions
@@ -93,7 +93,7 @@ class ConfigurationLearner:
         self.updates = 0
         self.step_count = 0
 
-    def _grow(self) -> None:
+    def grow_tables(self) -> None:
         """Make the tables cover every configuration (or option) the set now holds."""
         raise NotImplementedError
 
@@ -101,11 +101,11 @@ class ConfigurationLearner:
         """The id the learner gave configuration <u, c>, None if it never met it."""
         return self._ids.get((u, c))
 
-    def _id(self, u: int, c: tuple[int, ...]) -> int:
+    def config_id(self, u: int, c: tuple[int, ...]) -> int:
         key = (u, c)
         cid = self._ids.get(key)
         if cid is None:
             cid = int(self.configs.observe(u, c)[0])
             self._ids[key] = cid
-            self._grow()
+            self.grow_tables()
         return cid

@@ -99,20 +99,20 @@ class HierarchicalQ(ConfigurationLearner):
 
     def __init__(self, machine: Machine, n_obs: int, n_actions: int, params: HParams,
                  rng: np.random.Generator, potential: Potential | None = None):
-        self._setup(machine, n_obs, n_actions, params, rng, potential,
+        self.setup_learner(machine, n_obs, n_actions, params, rng, potential,
                     ExpandedConfigurations(machine))
         self.q_opt = GrowingTable((n_obs, n_actions), params.q_init, 16)  # [option, s, a]
         self.q_high = GrowingTable((n_obs,), params.q_init, 16)  # [option, s]
         self.begin(0)
 
-    def _grow(self) -> None:
+    def grow_tables(self) -> None:
         n = len(self.configs.options)
         self.q_opt.ensure(n)
         self.q_high.ensure(n)
 
     def begin(self, obs: int) -> None:
         self.u, self.c = self.machine.initial()
-        self.cid = self._id(self.u, self.c)
+        self.cid = self.config_id(self.u, self.c)
         self.option = -1
 
     def _choose(self, obs: int, eps: float, rng: np.random.Generator) -> int:
@@ -138,7 +138,7 @@ class HierarchicalQ(ConfigurationLearner):
         m = self.machine
         label = self.labels(labels)
         nu, nc, r = m.step(self.u, self.c, label, features)
-        nid = self._id(nu, nc)
+        nid = self.config_id(nu, nc)
         self._update_options(obs, action, next_obs, label, features, terminated)
         if self.potential is not None:
             r += float(self.potential.shaping(np.array([self.u]), np.array([self.c]),

@@ -66,17 +66,17 @@ class QLearning(ConfigurationLearner):
     def __init__(self, machine: Machine, n_obs: int, n_actions: int, params: QParams,
                  rng: np.random.Generator, potential: Potential | None = None):
         configs = make_configurations(machine, params.configurations, params.horizon)
-        self._setup(machine, n_obs, n_actions, params, rng, potential, configs)
+        self.setup_learner(machine, n_obs, n_actions, params, rng, potential, configs)
         self.q = GrowingTable((n_obs, n_actions), params.q_init, max(8, len(self.configs)))
         self.begin(0)
 
-    def _grow(self) -> None:
+    def grow_tables(self) -> None:
         self.q.ensure(len(self.configs))
 
     # ---------------------------------------------------------------- acting and learning
     def begin(self, obs: int) -> None:
         self.u, self.c = self.machine.initial()
-        self.cid = self._id(self.u, self.c)
+        self.cid = self.config_id(self.u, self.c)
 
     def act(self, obs: int) -> int:
         eps = self.params.epsilon(self.step_count)
@@ -93,7 +93,7 @@ class QLearning(ConfigurationLearner):
         label = self.labels(labels)
         m = self.machine
         nu, nc, r = m.step(self.u, self.c, label, features)
-        nid = self._id(nu, nc)
+        nid = self.config_id(nu, nc)
         q = self.q.data
         if p.counterfactual:
             o = counterfactual_outcomes(m, self.configs, label, features)

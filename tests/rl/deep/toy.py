@@ -56,7 +56,7 @@ class Press(LabelledEnv):
 
 ENV_ID = "PressToy-v0"
 if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point="tests.deep.toy:Press")
+    gym.register(id=ENV_ID, entry_point="tests.rl.deep.toy:Press")
 
 
 class PressContinuous(Press):
@@ -72,4 +72,4 @@ class PressContinuous(Press):
 
 CONTINUOUS_ENV_ID = "PressToyContinuous-v0"
 if CONTINUOUS_ENV_ID not in gym.registry:
-    gym.register(id=CONTINUOUS_ENV_ID, entry_point="tests.deep.toy:PressContinuous")
+    gym.register(id=CONTINUOUS_ENV_ID, entry_point="tests.rl.deep.toy:PressContinuous")

@@ -19,7 +19,7 @@ from cra_lang.envs.officeworld import OBJECTS
 from cra_lang.envs.officeworld import move as office_move
 from cra_lang.rl.product import CRAEnv, ProductError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PAIRS = [
     ("LetterWorld-v0", "letterworld/anbcn.cra"),
     ("OfficeWorld-v0", "officeworld/rm_t1_coffee.cra"),

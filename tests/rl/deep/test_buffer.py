@@ -145,7 +145,7 @@ def test_product_generator_rows_per_env_with_machine_terminal_flags():
     from cra_lang.rl.deep.env import Decoder
     from cra_lang.rl.deep.variants import get_algo
     from cra_lang.rl.presets import deep_hyper
-    from tests.deep import toy
+    from tests.rl.deep import toy
 
     machine = load_machine(toy.SPEC)
     model, gen_env = build_dqn(get_algo("cdqn"), machine, toy.ENV_ID,
@@ -183,7 +183,7 @@ def test_continuous_agents_with_a_spec(algo_name):
     from cra_lang import load_machine
     from cra_lang.rl.deep.env import configuration_set
     from cra_lang.rl.product import CRAEnv
-    from tests.deep import toy
+    from tests.rl.deep import toy
 
     machine = load_machine(toy.SPEC)
 

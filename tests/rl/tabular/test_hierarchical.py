@@ -12,7 +12,7 @@ import numpy as np
 from cra_lang.experiments.run import load_task
 from cra_lang.rl.tabular.common import EpsilonSchedule
 from cra_lang.rl.tabular.hierarchical import HierarchicalQ, HParams
-from tests.agents.corridor import SPEC
+from tests.rl.tabular.corridor import SPEC
 
 GAMMA, LR = 0.9, 0.5
 

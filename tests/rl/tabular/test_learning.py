@@ -9,7 +9,7 @@ from cra_lang.experiments.run import ExperimentConfig, train_run
 from cra_lang.rl.presets import TabularHyper
 from cra_lang.rl.registry import ALGORITHMS, get_algorithm
 from cra_lang.rl.shaping import MissingAnalysis
-from tests.agents.corridor import ENV_ID, SPEC
+from tests.rl.tabular.corridor import ENV_ID, SPEC
 
 HYPER = TabularHyper(gamma=0.9, lr=0.5, eps_start=0.3, eps_end=0.3, eps_decay_fraction=0.0)
 

@@ -7,7 +7,7 @@ import json
 import pytest
 
 from cra_lang.cli.main import main
-from tests.deep import toy
+from tests.rl.deep import toy
 
 
 @pytest.fixture

@@ -3,7 +3,7 @@
 Cells 0..4, start at 2; arriving at cell 0 labels `a`, arriving at cell 4 labels `g`.  The task
 (SPEC) is "see a, then g": a random walk rarely does it within the horizon, a learnt policy does
 in 6 steps.  Importing this module registers `Corridor-v0`, so subprocess workers can make it
-as "tests.agents.corridor:Corridor-v0".
+as "tests.rl.tabular.corridor:Corridor-v0".
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ u1 -> done on g and n != 0 reward 1
 u1 -> u1   otherwise
 """
 
-ENV_ID = "tests.agents.corridor:Corridor-v0"
+ENV_ID = "tests.rl.tabular.corridor:Corridor-v0"
 
 
 class Corridor(LabelledEnv):

@@ -11,7 +11,7 @@ from cra_lang import load_machine
 from cra_lang.rl.deep.train import train_deep
 from cra_lang.rl.deep.variants import ALGORITHMS, get_algo
 from cra_lang.rl.presets import deep_hyper
-from tests.deep import toy
+from tests.rl.deep import toy
 
 STEPS = 1600
 
