@@ -1,4 +1,14 @@
 """Function approximation for CRAs (Bester 2024, Sections 4.6, 5.4, 6.4.2) on Stable-Baselines3.
 
 The only torch/SB3 importers in cra-lang: nothing the CLI loads at startup imports this package.
+One concept per module, imports in this order (no cycles):
+
+    variants      the 7 algorithms as flags (DeepAlgo, get_algo); no SB3 import
+    buffer        the counterfactual replay buffer (any SB3 off-policy agent)
+    env           product envs of a run (Products, Decoder, the info-sharing vec env)
+    generators    counterfactual experience: StatesAt/StateGenerator (CRM), Shaped (+RS)
+    evaluation    greedy episodes and the evaluation callback
+    dqn           build_dqn: DQN, CRM-DQN, CDQN and their +RS variants
+    hierarchical  build_hierarchical: HCRA-DQN and HRM-DQN (options from cra_lang.rl.options)
+    train         train_deep: a variant name to a learning curve
 """
