@@ -12,7 +12,7 @@ from collections import deque
 
 from cra_lang.api import load_machine
 from cra_lang.envs.officeworld import MAIL_CELL, OBJECTS, START, move
-from cra_lang.rl.tabular.common import LabelReader
+from cra_lang.rl.labels import LabelReader
 
 
 def optimal_length(spec: str, mail: int | None = None) -> int | None:
