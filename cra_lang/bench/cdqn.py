@@ -42,7 +42,8 @@ def work_settings(learning: bool) -> dict[str, Any]:
 def build_ours(steps: int, settings: dict[str, Any]) -> tuple[Any, int]:
     """Our CDQN (β = 4) on PuckWorld-v0 and the counterfactuals it generates per step."""
     from cra_lang import load_machine
-    from cra_lang.rl.deep.dqn import build_dqn, get_algo
+    from cra_lang.rl.deep.dqn import build_dqn
+    from cra_lang.rl.deep.variants import get_algo
     from cra_lang.rl.presets import deep_hyper
 
     machine = load_machine(spec_path("specs/puckworld/t1t2t3_sparse.cra"))

@@ -176,8 +176,8 @@ class _Curve:
 
 def _train_tabular_run(config: ExperimentConfig, spec: AlgorithmSpec, seed: int,
                        progress: Callable[[int], None] | None) -> dict[str, Any]:
+    from cra_lang.rl.labels import LabelReader
     from cra_lang.rl.presets import TabularHyper
-    from cra_lang.rl.tabular.common import LabelReader
 
     hyper = TabularHyper(**config.hypers[spec.name])
     env = make_env(config.env_id, config.env_kwargs)

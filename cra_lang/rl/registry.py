@@ -41,7 +41,7 @@ Factory = Callable[["Machine", Any, TabularHyper, "np.random.Generator", int], A
 TABULAR, DEEP, RESERVED_CONTINUOUS = "tabular", "deep", "reserved-continuous"
 FAMILIES = (TABULAR, DEEP, RESERVED_CONTINUOUS)
 NOT_IMPLEMENTED = ("is not implemented: the counterfactual buffer works with SB3's "
-                   "continuous-action agents (tests/deep), but no continuous-action environment "
+                   "continuous-action agents (tests/rl/deep), but no continuous-action environment "
                    "ships yet")
 
 
@@ -125,7 +125,7 @@ def default_preset(family: str, env_id: str, constant_rewards: bool) -> str:
 
 def deep_trainer() -> Callable[..., Any]:
     """`train_deep(algo, spec, env_id, steps, seed, ...) -> Curve` (imports torch and SB3)."""
-    return importlib.import_module("cra_lang.rl.deep.dqn").train_deep
+    return importlib.import_module("cra_lang.rl.deep.train").train_deep
 
 
 # ------------------------------------------------------------------------ optional extras

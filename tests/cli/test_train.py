@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from cra_lang.cli.main import main
-from tests.agents.corridor import ENV_ID, SPEC
+from tests.rl.tabular.corridor import ENV_ID, SPEC
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -238,7 +238,7 @@ def test_sigterm_stops_the_pool(tmp_path):
 
 def test_a_deep_experiment_resumes(tmp_path, capsys):
     pytest.importorskip("stable_baselines3")
-    from tests.deep import toy
+    from tests.rl.deep import toy
 
     spec = tmp_path / "press3.cra"
     spec.write_text(toy.SPEC)

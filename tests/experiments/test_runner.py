@@ -13,8 +13,8 @@ from cra_lang.experiments.config import ExperimentConfig
 from cra_lang.experiments.results import atomic_write_json
 from cra_lang.experiments.run import train_run
 from cra_lang.rl.evaluation import area_under_curve, steps_to_optimal, steps_to_solve
-from tests.agents.corridor import ENV_ID, SPEC
-from tests.agents.test_learning import HYPER
+from tests.rl.tabular.corridor import ENV_ID, SPEC
+from tests.rl.tabular.test_learning import HYPER
 
 
 def cfg(algos=("ql", "cql"), seeds=2, steps=1500) -> ExperimentConfig:

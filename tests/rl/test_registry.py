@@ -26,7 +26,7 @@ def test_every_entry_has_a_family_and_a_description():
 def test_the_deep_trainer_table_has_the_registry_deep_names():
     pytest.importorskip("torch")
     pytest.importorskip("stable_baselines3")
-    from cra_lang.rl.deep.dqn import ALGORITHMS as DEEP_TABLE
+    from cra_lang.rl.deep.variants import ALGORITHMS as DEEP_TABLE
 
     assert list(DEEP_TABLE) == names(DEEP)
 
