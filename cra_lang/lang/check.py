@@ -9,12 +9,17 @@ from __future__ import annotations
 
 from collections import defaultdict
 
-import numpy as np
-
 from cra_lang.lang import ir
 from cra_lang.lang.alphabet import MAX_FULL_PROPOSITIONS, Alphabet
+from cra_lang.lang.bdd import FALSE
 from cra_lang.lang.diagnostics import Diagnostic, Location, did_you_mean
-from cra_lang.lang.guards import MAX_COUNTERS, GuardSpace
+from cra_lang.lang.guards import (
+    MAX_COUNTERS,
+    TABLE_BUDGET_BYTES,
+    StateSpace,
+    SymbolicSpace,
+    table_bytes,
+)
 from cra_lang.lang.terms import TermError, compile_reward
 
 
@@ -115,6 +120,8 @@ class _Checker:
 
     def rules(self) -> None:
         self.resolved: list[ir.Transition] = []
+        # ids of resolved rules: membership must be O(1), a list scan made checks quadratic
+        self.resolved_ids: set[int] = set()
         self.rewards_ok = True
         defaults: dict[str, ir.Transition] = {}
         for t in self.spec.transitions:
@@ -172,75 +179,111 @@ class _Checker:
                     defaults[t.source] = t
             if ok:
                 self.resolved.append(t)
+                self.resolved_ids.add(id(t))
+
+    # ------------------------------------------------------------------ table budget
+    def table_budget(self) -> None:
+        """The compiled tables must fit TABLE_BUDGET_BYTES, so that check-ok implies compile-ok."""
+        spec = self.spec
+        if any(d.code == "too-large" for d in self.diags):
+            return
+        n_labels = Alphabet(tuple(self.props), spec.exclusive).size
+        k = len(self.counters)
+        need = table_bytes(len(spec.states), n_labels, k)
+        if need <= TABLE_BUDGET_BYTES:
+            return
+        fixes = []
+        if not spec.exclusive and self.props:
+            fixes.append("declare the propositions 'exclusive' if at most one holds per step")
+        if k:
+            fixes.append("use fewer counters")
+        fixes.append("use fewer states")
+        where = (spec.propositions[0].loc if not spec.exclusive and self.props
+                 else spec.counters[0].loc if spec.counters
+                 else spec.states[0].loc if spec.states else spec.loc)
+        self.error(f"the compiled machine's tables would take {_size(need)} ({len(spec.states)} "
+                   f"states x {n_labels} labels x 2^{k} zero patterns), over the "
+                   f"{_size(TABLE_BUDGET_BYTES)} budget; " + ", or ".join(fixes),
+                   where, "table-budget")
 
     # ------------------------------------------------------------------ semantics
     def semantics(self) -> None:
         spec = self.spec
         if any(d.code == "too-large" for d in self.diags):
             return
-        alphabet = Alphabet(tuple(self.props), spec.exclusive)
-        space = GuardSpace(alphabet, tuple(self.counters))
+        space = SymbolicSpace(Alphabet(tuple(self.props), spec.exclusive),
+                              tuple(self.counters))
         by_state: dict[str, list[ir.Transition]] = defaultdict(list)
         for t in self.resolved:
             by_state[t.source].append(t)
         # states with an unresolved rule are skipped: their coverage is unknown
-        broken = {t.source for t in spec.transitions if t not in self.resolved}
+        broken = {t.source for t in spec.transitions if id(t) not in self.resolved_ids}
         satisfiable: list[ir.Transition] = []
         for st in spec.states:
             if st.kind != "normal" or st.name in broken:
                 continue
-            rules = by_state.get(st.name, [])
-            explicit = [(t, space.eval(t.guard)) for t in rules if t.guard is not None]
-            default = next((t for t in rules if t.guard is None), None)
-            covered = np.zeros(space.shape, dtype=bool)
-            for i, (t, m) in enumerate(explicit):
-                if not m.any():
-                    self.warning("this transition can never fire: its guard is unsatisfiable"
-                                 + (" (propositions are exclusive)" if spec.exclusive else ""),
-                                 t.loc, "dead-rule")
-                    continue
-                satisfiable.append(t)
-                for t2, m2 in explicit[:i]:
-                    both = m & m2
-                    if both.any():
-                        lab, pat = np.argwhere(both)[0]
-                        self.error(
-                            f"non-deterministic: this transition and the one on line "
-                            f"{t2.loc.line} can both fire from '{st.name}' on "
-                            f"{space.describe(int(lab), int(pat))}",
-                            t.loc, "nondeterministic", [("the other transition", t2.loc)])
-                covered |= m
-                self._decrement_warning(t, m, space)
-            if default is not None:
-                if covered.all():
-                    self.warning(f"the 'otherwise' transition of '{st.name}' never fires: the "
-                                 f"other transitions cover every input", default.loc,
-                                 "dead-rule")
-                else:
-                    satisfiable.append(default)
-                    self._decrement_warning(default, ~covered, space)
-            elif not covered.all():
-                lab, pat = np.argwhere(~covered)[0]
-                missing = int((~covered).sum())
-                total = covered.size
-                self.error(
-                    f"incomplete: no transition of '{st.name}' matches "
-                    f"{space.describe(int(lab), int(pat))} ({missing} of {total} inputs "
-                    f"unmatched); add a transition or an 'otherwise' rule",
-                    st.loc, "incomplete")
+            satisfiable += self._state_rules(st, by_state.get(st.name, []), space)
         # rules of states we could not analyse still count as edges (over-approximation)
         satisfiable += [t for t in spec.transitions
                         if t.source in broken and t.source in self.states
                         and t.target in self.states]
         self._reachability(satisfiable)
 
-    def _decrement_warning(self, t: ir.Transition, m: np.ndarray, space: GuardSpace) -> None:
+    def _state_rules(self, st: ir.StateDecl, rules: list[ir.Transition],
+                     space: SymbolicSpace) -> list[ir.Transition]:
+        """Determinism, completeness and dead rules of one state; returns its live rules.
+
+        Decided on BDDs over the inputs the state's guards distinguish; an overlap is searched
+        pair by pair only when a rule meets the union of the earlier ones, so a deterministic
+        state costs one BDD operation per rule.
+        """
+        spec = self.spec
+        view = space.state(t.guard for t in rules if t.guard is not None)
+        bdd = view.bdd
+        explicit = [(t, view.guard(t.guard)) for t in rules if t.guard is not None]
+        default = next((t for t in rules if t.guard is None), None)
+        live: list[ir.Transition] = []
+        covered = FALSE
+        for i, (t, m) in enumerate(explicit):
+            if m == FALSE:
+                self.warning("this transition can never fire: its guard is unsatisfiable"
+                             + (" (propositions are exclusive)" if spec.exclusive else ""),
+                             t.loc, "dead-rule")
+                continue
+            live.append(t)
+            if bdd.conj(m, covered) != FALSE:
+                for t2, m2 in explicit[:i]:
+                    both = view.witness(bdd.conj(m, m2))
+                    if both is not None:
+                        self.error(
+                            f"non-deterministic: this transition and the one on line "
+                            f"{t2.loc.line} can both fire from '{st.name}' on "
+                            f"{view.describe(*both)}",
+                            t.loc, "nondeterministic", [("the other transition", t2.loc)])
+            covered = bdd.disj(covered, m)
+            self._decrement_warning(t, m, view)
+        if default is not None:
+            if view.is_full(covered):
+                self.warning(f"the 'otherwise' transition of '{st.name}' never fires: the "
+                             f"other transitions cover every input", default.loc, "dead-rule")
+            else:
+                live.append(default)
+                self._decrement_warning(default, view.complement(covered), view)
+        elif not view.is_full(covered):
+            gap = view.complement(covered)
+            lab, pat = view.witness(gap)  # type: ignore[misc]
+            self.error(
+                f"incomplete: no transition of '{st.name}' matches "
+                f"{view.describe(lab, pat)} ({view.count(gap)} of {view.total} inputs "
+                f"unmatched); add a transition or an 'otherwise' rule",
+                st.loc, "incomplete")
+        return live
+
+    def _decrement_warning(self, t: ir.Transition, m: int, view: StateSpace) -> None:
         for u in t.updates:
             if u.amount >= 0:
                 continue
-            ci = space.counter_index[u.counter]
-            zero_pats = ~space.zero_bits[:, ci]
-            if (m[:, zero_pats]).any():
+            if view.when_zero(m, u.counter) != FALSE:
                 self.warning(f"this transition can fire when '{u.counter}' == 0, making it "
                              f"negative; add '{u.counter} != 0' to the guard if that is not meant",
                              u.loc, "negative-counter")
@@ -269,13 +312,20 @@ class _Checker:
                              st.loc, "unreachable")
         accepting = [s for s in spec.states if s.kind == "accept"]
         if accepting and not any(s.name in seen for s in accepting):
-            broken = any(t not in self.resolved for t in spec.transitions)
+            broken = len(self.resolved_ids) < len(spec.transitions)
             if not broken:
                 start_decl = spec.setting("start")
                 self.error("no accepting state is reachable from the start state: the task can "
                            "never be completed", start_decl.loc if start_decl else spec.loc,
                            "no-accept-reachable",
                            [(f"accepting state '{s.name}'", s.loc) for s in accepting])
+
+
+def _size(n: int) -> str:
+    for unit, scale in (("GiB", 1 << 30), ("MiB", 1 << 20)):
+        if n >= scale:
+            return f"{n / scale:,.1f} {unit}"
+    return f"{n:,} bytes"
 
 
 def _first(decls) -> dict:
@@ -289,6 +339,7 @@ def check(spec: ir.Spec) -> list[Diagnostic]:
     """All diagnostics for a spec, errors first in source order, then warnings."""
     c = _Checker(spec)
     c.declarations()
+    c.table_budget()
     c.rules()
     c.semantics()
     order = {"error": 0, "warning": 1, "note": 2}

@@ -1,19 +1,77 @@
-"""Guards evaluated over the whole input space at once.
+"""Guards over the input space Σ × {0,1}^k: dense matrices for lowering, BDDs for the checks.
 
-A guard is the thesis's pair (φ, ω) written as one formula.  Evaluating it for every label of
-the alphabet and every zero-test pattern gives a boolean matrix [label, pattern]; the checks use
-it to find overlaps and gaps with witnesses, and lowering uses it to fill the machine's tables.
-Pattern bit i is 1 when counter i is non-zero (the thesis's Z(c)_i).
+A guard is the thesis's pair (φ, ω) written as one formula.  Lowering needs it as a boolean
+matrix [label, pattern] to fill the machine's tables (`GuardSpace`, only ever built within the
+table budget).  The checks only need emptiness, a witness and a count, which `StateSpace`
+answers symbolically, so `cra check` never enumerates Σ × {0,1}^k.  Pattern bit i is 1 when
+counter i is non-zero (the thesis's Z(c)_i).  Both walk guard trees with an explicit stack, so
+a formula of any length or depth is evaluated without recursion.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from typing import TypeVar
 
 import numpy as np
 
 from cra_lang.lang import ir
 from cra_lang.lang.alphabet import Alphabet
+from cra_lang.lang.bdd import BDD, FALSE, TRUE
 
 MAX_COUNTERS = 16
+# The compiled machine's tables ([state, label, pattern] for the next state, the k counter
+# increments, the reward id and the rule id, all int64, plus the lowering's coverage mask)
+# are built only when they fit this budget; past it `cra check` reports a located error.
+TABLE_BUDGET_BYTES = 256 * 1024 * 1024
+
+T = TypeVar("T")
+
+
+def table_bytes(n_states: int, n_labels: int, n_counters: int) -> int:
+    """Bytes of the tables `lower` allocates for a machine of this shape."""
+    cells = n_states * n_labels * (1 << n_counters)
+    return cells * (8 * (3 + n_counters) + 1)
+
+
+def fold_guard(g: ir.Guard, leaf: Callable[[ir.Guard], T], neg: Callable[[T], T],
+               conj: Callable[[T, T], T], disj: Callable[[T, T], T]) -> T:
+    """Evaluate a guard tree bottom-up with an explicit stack (no recursion limit)."""
+    stack: list[tuple[ir.Guard, bool]] = [(g, False)]
+    out: list[T] = []
+    while stack:
+        node, expanded = stack.pop()
+        if isinstance(node, (ir.GConst, ir.GProp, ir.GZero)):
+            out.append(leaf(node))
+        elif not expanded:
+            stack.append((node, True))
+            children = (node.arg,) if isinstance(node, ir.GNot) else node.args
+            stack.extend((c, False) for c in reversed(children))
+        elif isinstance(node, ir.GNot):
+            out.append(neg(out.pop()))
+        else:
+            n = len(node.args)
+            parts = out[len(out) - n:]
+            del out[len(out) - n:]
+            op = conj if isinstance(node, ir.GAnd) else disj
+            acc = parts[0]
+            for p in parts[1:]:
+                acc = op(acc, p)
+            out.append(acc)
+    return out[0]
+
+
+def guard_atoms(g: ir.Guard | None) -> Iterable[ir.Guard]:
+    """The propositions, zero tests and constants of a guard, without recursion."""
+    stack = [g] if g is not None else []
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ir.GNot):
+            stack.append(node.arg)
+        elif isinstance(node, (ir.GAnd, ir.GOr)):
+            stack.extend(reversed(node.args))
+        else:
+            yield node
 
 
 def pattern_bits(k: int) -> np.ndarray:
@@ -22,46 +80,180 @@ def pattern_bits(k: int) -> np.ndarray:
     return ((pats >> np.arange(k, dtype=np.int64)[None, :]) & 1).astype(bool)
 
 
+def describe_input(alphabet: Alphabet, counters: tuple[str, ...], label: int,
+                   pattern: int) -> str:
+    """Witness text: 'label {A, B} with n != 0, m == 0'."""
+    props = alphabet.label(label)
+    ordered = [p for p in alphabet.propositions if p in props]
+    text = "label {" + ", ".join(ordered) + "}"
+    if counters:
+        tests = [f"{c} {'!=' if pattern >> i & 1 else '=='} 0" for i, c in enumerate(counters)]
+        text += " with " + ", ".join(tests)
+    return text
+
+
 class GuardSpace:
-    """The input space (Σ × {0,1}^k) of one spec, and guard evaluation over it."""
+    """The dense input space (Σ × {0,1}^k) of one spec, for filling tables within budget."""
 
     def __init__(self, alphabet: Alphabet, counters: tuple[str, ...]):
         self.alphabet = alphabet
         self.counters = counters
         self.prop_index = {p: i for i, p in enumerate(alphabet.propositions)}
         self.counter_index = {c: i for i, c in enumerate(counters)}
-        self.label_bits = alphabet.bits()  # [L, P]
         self.zero_bits = pattern_bits(len(counters))  # [Z, k]
-        self.shape = (self.label_bits.shape[0], self.zero_bits.shape[0])
+        self.shape = (alphabet.size, self.zero_bits.shape[0])
+        self._labels = np.arange(alphabet.size, dtype=np.int64)
+
+    def prop_column(self, name: str) -> np.ndarray:
+        """Boolean [L, 1]: labels in which the proposition holds (no [L, P] matrix)."""
+        i = self.prop_index[name]
+        if self.alphabet.exclusive:
+            return (self._labels == i + 1)[:, None]
+        return ((self._labels >> i) & 1).astype(bool)[:, None]
 
     def eval(self, g: ir.Guard | None) -> np.ndarray:
         """Boolean [L, Z]; `None` (otherwise) is evaluated as true."""
         if g is None:
             return np.ones(self.shape, dtype=bool)
-        return np.broadcast_to(self._eval(g), self.shape)
+        m = fold_guard(g, self._leaf, np.logical_not, np.logical_and, np.logical_or)
+        return np.broadcast_to(m, self.shape)
 
-    def _eval(self, g: ir.Guard) -> np.ndarray:
+    def _leaf(self, g: ir.Guard) -> np.ndarray:
         if isinstance(g, ir.GConst):
             return np.full((1, 1), g.value)
         if isinstance(g, ir.GProp):
-            return self.label_bits[:, self.prop_index[g.name]][:, None]
-        if isinstance(g, ir.GZero):
-            nonzero = self.zero_bits[:, self.counter_index[g.counter]][None, :]
-            return ~nonzero if g.is_zero else nonzero
-        if isinstance(g, ir.GNot):
-            return ~self._eval(g.arg)
-        parts = [self._eval(a) for a in g.args]
-        if isinstance(g, ir.GAnd):
-            return np.logical_and.reduce(np.broadcast_arrays(*parts))
-        return np.logical_or.reduce(np.broadcast_arrays(*parts))
+            return self.prop_column(g.name)
+        nonzero = self.zero_bits[:, self.counter_index[g.counter]][None, :]  # type: ignore[union-attr]
+        return ~nonzero if g.is_zero else nonzero  # type: ignore[union-attr]
 
     def describe(self, label: int, pattern: int) -> str:
-        """Witness text: 'label {A, B} with n != 0, m == 0'."""
-        props = self.alphabet.label(label)
-        ordered = [p for p in self.alphabet.propositions if p in props]
-        text = "label {" + ", ".join(ordered) + "}"
-        if self.counters:
-            tests = [f"{c} {'!=' if pattern >> i & 1 else '=='} 0"
-                     for i, c in enumerate(self.counters)]
-            text += " with " + ", ".join(tests)
-        return text
+        return describe_input(self.alphabet, self.counters, label, pattern)
+
+
+class SymbolicSpace:
+    """BDD variables for one spec's inputs; `state(guards)` gives the space one state reads.
+
+    Levels are ordered so that the smallest BDD model is the smallest (label, pattern) pair in
+    the order the dense matrices use (label index first, then pattern): label bits most
+    significant first, then counter bits from the last counter to the first.  With
+    `exclusive` propositions a state's guards only tell apart the propositions they mention,
+    so a label is coded as its class among those (0 = none of them: ∅ and every other label).
+    """
+
+    def __init__(self, alphabet: Alphabet, counters: tuple[str, ...]):
+        self.alphabet = alphabet
+        self.counters = counters
+        n, k = len(alphabet.propositions), len(counters)
+        self.label_levels = n.bit_length() if alphabet.exclusive else n
+        self.bdd = BDD(self.label_levels + k)
+        self.prop_index = {p: i for i, p in enumerate(alphabet.propositions)}
+        self.counter_index = {c: i for i, c in enumerate(counters)}
+        self._cubes: dict[int, int] = {}
+        self._domains: dict[int, int] = {}
+
+    def code_cube(self, code: int) -> int:
+        """Exclusive labels: the BDD of 'the label's class is `code`' (cached)."""
+        u = self._cubes.get(code)
+        if u is None:
+            lb = self.label_levels
+            u = self._cubes[code] = self.bdd.cube(
+                {lv: bool(code >> (lb - 1 - lv) & 1) for lv in range(lb)})
+        return u
+
+    def code_at_most(self, m: int) -> int:
+        """Exclusive labels: the BDD of 'class <= m', the classes of a state with m names."""
+        r = self._domains.get(m)
+        if r is None:
+            lb, r = self.label_levels, TRUE
+            for lv in range(lb - 1, -1, -1):
+                one = m >> (lb - 1 - lv) & 1  # m's bit: x's 0 here is below m, x's 1 above
+                r = self.bdd.node(lv, TRUE, r) if one else self.bdd.node(lv, r, FALSE)
+            self._domains[m] = r
+        return r
+
+    def counter_level(self, counter: str) -> int:
+        return self.label_levels + len(self.counters) - 1 - self.counter_index[counter]
+
+    def state(self, guards: Iterable[ir.Guard]) -> StateSpace:
+        guards = list(guards)
+        mentioned: set[int] = set()
+        if self.alphabet.exclusive:
+            for g in guards:
+                mentioned.update(self.prop_index[a.name] for a in guard_atoms(g)
+                                 if isinstance(a, ir.GProp))
+        return StateSpace(self, sorted(mentioned))
+
+
+class StateSpace:
+    """The inputs one state reads, as BDDs: guards, emptiness, witness and exact counts."""
+
+    def __init__(self, space: SymbolicSpace, mentioned: list[int]):
+        self.space = space
+        self.bdd = space.bdd
+        alphabet = space.alphabet
+        self.n_props = len(alphabet.propositions)
+        self.k = len(space.counters)
+        self.total = alphabet.size << self.k
+        self.mentioned = mentioned  # exclusive only: class j >= 1 is proposition mentioned[j-1]
+        self.class_of = {p: j + 1 for j, p in enumerate(mentioned)}
+        if alphabet.exclusive:
+            self.domain = space.code_at_most(len(mentioned))
+            self.none_class = space.code_cube(0)
+        else:
+            self.domain = TRUE
+            self.none_class = FALSE
+
+    def guard(self, g: ir.Guard | None) -> int:
+        """The inputs (within the domain) on which the guard holds; None (otherwise) is true."""
+        if g is None:
+            return self.domain
+        b = self.bdd
+        u = fold_guard(g, self._leaf, b.neg, b.conj, b.disj)
+        return b.conj(u, self.domain)
+
+    def _leaf(self, g: ir.Guard) -> int:
+        if isinstance(g, ir.GConst):
+            return TRUE if g.value else FALSE
+        if isinstance(g, ir.GProp):
+            i = self.space.prop_index[g.name]
+            if self.space.alphabet.exclusive:
+                return self.space.code_cube(self.class_of[i])
+            return self.bdd.var(self.n_props - 1 - i)
+        level = self.space.counter_level(g.counter)  # type: ignore[union-attr]
+        return self.bdd.var(level, not g.is_zero)  # type: ignore[union-attr]
+
+    def complement(self, u: int) -> int:
+        return self.bdd.conj(self.bdd.neg(u), self.domain)
+
+    def is_full(self, u: int) -> bool:
+        return self.complement(u) == FALSE
+
+    def when_zero(self, u: int, counter: str) -> int:
+        """u restricted to the inputs where `counter` == 0."""
+        return self.bdd.conj(u, self.bdd.var(self.space.counter_level(counter), False))
+
+    def count(self, u: int) -> int:
+        """Inputs (label, pattern) of Σ × {0,1}^k in u, each label of the ∅ class counted."""
+        b = self.bdd
+        if not self.space.alphabet.exclusive:
+            return b.count(u)
+        none = b.conj(u, self.none_class)
+        named = b.count(u) - b.count(none)
+        return named + (self.n_props - len(self.mentioned) + 1) * b.count(none)
+
+    def witness(self, u: int) -> tuple[int, int] | None:
+        """The smallest (label index, pattern) in u, as the dense matrices' argwhere gives it."""
+        bits = self.bdd.smallest(u)
+        if bits is None:
+            return None
+        lb = self.space.label_levels
+        code = sum(1 << (lb - 1 - lv) for lv in range(lb) if bits[lv])
+        if self.space.alphabet.exclusive:
+            label = 0 if code == 0 else self.mentioned[code - 1] + 1
+        else:
+            label = code  # level 0 is the last proposition, the label's top bit
+        pattern = sum(1 << i for i in range(self.k) if bits[lb + self.k - 1 - i])
+        return label, pattern
+
+    def describe(self, label: int, pattern: int) -> str:
+        return describe_input(self.space.alphabet, self.space.counters, label, pattern)
