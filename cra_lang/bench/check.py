@@ -1,0 +1,147 @@
+"""Check-time scaling: `cra check` wall time on generated specs that stress the checker.
+
+Three families, each the shape that broke an earlier checker (issue 10, items 3-4):
+
+* chain N: N states in a line, two rules each (a quadratic membership test made 16k states
+  take 114 s);
+* props x counters P x K: P non-exclusive propositions and K counters, every state mixing
+  propositions and zero tests (dense enumeration of Σ × {0,1}^k needed 2^(P+K) cells per guard);
+* disjuncts D: a reward machine with one D-disjunct formula, imported with `cra import-rm`.
+
+Every figure is the median wall time of `python -m cra_lang.cli check FILE` in a subprocess
+(start-up and parsing included), over `--repeat` runs.  `main(argv)` prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+CHAINS = (2000, 4000, 8000, 16000, 20000)
+GRID = ((4, 4), (8, 8), (12, 12), (16, 16))
+DISJUNCTS = (300, 1000, 3000)
+LETTERS = "abcdefghijklmnop"
+
+
+def chain_spec(n: int) -> str:
+    """N states s0..s{N-1}; `A` moves on, anything else stays; the last one accepts."""
+    lines = ["machine chain", "horizon 100", "propositions A, B exclusive",
+             "states " + ", ".join(f"s{i}" for i in range(n)), "start s0", "accept done"]
+    for i in range(n):
+        nxt = f"s{i + 1}" if i + 1 < n else "done"
+        lines += [f"s{i} -> {nxt} on A", f"s{i} -> s{i} otherwise"]
+    return "\n".join(lines) + "\n"
+
+
+def grid_spec(p: int, k: int) -> str:
+    """P non-exclusive propositions, K counters: state i counts p_i, spends c_i, moves on."""
+    props = [f"p{j}" for j in range(p)]
+    counters = [f"c{j}" for j in range(k)]
+    n = max(k, 1)
+    lines = ["machine grid", "horizon 100", "propositions " + ", ".join(props)]
+    if counters:
+        lines.append("counters " + ", ".join(counters))
+    lines += ["states " + ", ".join(f"s{i}" for i in range(n)), "start s0", "accept done"]
+    for i in range(n):
+        nxt = f"s{i + 1}" if i + 1 < n else "done"
+        a, b = props[i % p], props[(i + 1) % p]
+        trig = f"({a} or {b})"
+        if counters:
+            c = counters[i]
+            lines += [f"s{i} -> s{i} on {trig} and {c} != 0 do {c} -= 1",
+                      f"s{i} -> {nxt} on {trig} and {c} == 0 reward 1",
+                      f"s{i} -> s{i} on not {trig} do {c} += 1"]
+        else:
+            lines += [f"s{i} -> {nxt} on {trig} reward 1", f"s{i} -> s{i} on not {trig}"]
+    return "\n".join(lines) + "\n"
+
+
+def rm_text(disjuncts: int, seed: int = 0) -> str:
+    """A reward_machines file whose first transition has `disjuncts` distinct DNF disjuncts."""
+    rng = random.Random(seed)
+    terms: set[str] = set()
+    while len(terms) < disjuncts:
+        letters = rng.sample(LETTERS, rng.randint(3, 6))
+        terms.add("&".join(x if rng.random() < 0.6 else f"!{x}" for x in sorted(letters)))
+    formula = "|".join(sorted(terms))
+    return (f"0 # initial state\n[2] # terminal state\n"
+            f"(0,1,'{formula}',ConstantRewardFunction(0))\n"
+            f"(0,0,'!a',ConstantRewardFunction(0))\n"
+            f"(1,2,'p',ConstantRewardFunction(1))\n"
+            f"(1,1,'!p',ConstantRewardFunction(0))\n")
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cra_lang.cli", *args], capture_output=True,
+                          text=True, check=False)
+
+
+def time_check(path: Path, repeat: int) -> tuple[float, str]:
+    """Median wall seconds of `cra check PATH` and the first line of its verdict."""
+    times, verdict = [], ""
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = _cli("check", str(path))
+        times.append(time.perf_counter() - t0)
+        text = (res.stdout + res.stderr).strip().splitlines()
+        verdict = f"exit {res.returncode}: " + (text[0] if text else "")
+    return statistics.median(times), verdict
+
+
+def _cases(tmp: Path, families: set[str]) -> list[tuple[str, Path]]:
+    out: list[tuple[str, Path]] = []
+    if "chain" in families:
+        for n in CHAINS:
+            p = tmp / f"chain{n}.cra"
+            p.write_text(chain_spec(n), encoding="utf-8")
+            out.append((f"chain {n:,} states", p))
+    if "grid" in families:
+        for pp, k in GRID:
+            p = tmp / f"grid{pp}x{k}.cra"
+            p.write_text(grid_spec(pp, k), encoding="utf-8")
+            out.append((f"{pp} propositions x {k} counters", p))
+    if "disjuncts" in families:
+        for d in DISJUNCTS:
+            rm, p = tmp / f"rm{d}.txt", tmp / f"rm{d}.cra"
+            rm.write_text(rm_text(d), encoding="utf-8")
+            res = _cli("import-rm", str(rm), "-o", str(p))
+            if res.returncode != 0:
+                print(f"import-rm of {d} disjuncts failed: {res.stderr.strip()[:300]}",
+                      file=sys.stderr)
+                continue
+            out.append((f"imported RM, {d:,} disjuncts", p))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="cra bench check", description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=3, help="runs per case (median reported)")
+    ap.add_argument("--only", default="chain,grid,disjuncts",
+                    help="comma-separated families: chain, grid, disjuncts")
+    args = ap.parse_args(argv)
+    if args.repeat < 1:
+        print("error: --repeat must be at least 1", file=sys.stderr)
+        return 2
+    families = {f.strip() for f in args.only.split(",") if f.strip()}
+    if not families <= {"chain", "grid", "disjuncts"}:
+        print(f"error: --only {args.only!r}: use chain, grid, disjuncts", file=sys.stderr)
+        return 2
+    with tempfile.TemporaryDirectory() as d:
+        cases = _cases(Path(d), families)
+        print(f"| spec | `cra check` median of {args.repeat} (s) | verdict |")
+        print("|---|---:|---|")
+        for name, path in cases:
+            secs, verdict = time_check(path, args.repeat)
+            verdict = verdict.replace(str(path), path.name).replace("|", "\\|")
+            print(f"| {name} | {secs:.2f} | {verdict[:140]} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
