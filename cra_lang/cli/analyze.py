@@ -26,7 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="write the configuration graph (Definition 5): .dot or .graphml")
     p.add_argument("--max-states", type=int, default=None,
                    help="materialise the emulating RM only up to this many states "
-                   "(default 2,000,000); beyond it only the closed forms are reported")
+                   "(default 2,000,000); beyond it only the closed forms are reported. It "
+                   "bounds the work too: when the closed-form bound on configurations exceeds "
+                   "it, the search stops after max(1000, N/2000) breadth-first layers")
     p.add_argument("--no-code", action="store_true",
                    help="skip emitting and measuring Python code (radon cyclomatic complexity)")
 
@@ -34,6 +36,29 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _err(msg: str, code: int = 1) -> int:
     print(f"error: {msg}", file=sys.stderr)
     return code
+
+
+class _Progress:
+    """A one-line progress report on stderr for long searches, at most twice a second."""
+
+    def __init__(self, horizon: int):
+        import time
+
+        self.horizon, self.clock = horizon, time.monotonic
+        self.start = self.last = self.clock()
+        self.shown = False
+
+    def __call__(self, depth: int, total: int) -> None:
+        now = self.clock()
+        if now - self.last < 0.5 or now - self.start < 1.0:
+            return
+        self.last, self.shown = now, True
+        print(f"\ranalyze: depth {depth:,} of {self.horizon:,}, {total:,} configurations",
+              end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.shown:
+            print("\r\033[K", end="", file=sys.stderr, flush=True)
 
 
 def _write(path: str, text: str) -> None:
@@ -62,10 +87,14 @@ def run(args: argparse.Namespace) -> int:
     max_states = args.max_states if args.max_states is not None else DEFAULT_MAX_STATES
     if max_states <= 0:
         return _err("--max-states must be positive", 2)
+    progress = _Progress(horizon) if sys.stderr.isatty() else None
     try:
-        info, rm = analyze(m, horizon, max_states, code=not args.no_code)
+        info, rm = analyze(m, horizon, max_states, code=not args.no_code, progress=progress)
     except AnalysisError as err:
         return _err(str(err), 2 if "horizon" in str(err) else 1)
+    finally:
+        if progress is not None:
+            progress.close()
     written: list[str] = []
     try:
         if args.emulate_rm:
@@ -142,8 +171,9 @@ def _print(info: dict) -> None:
     print(f"{info['spec']}: horizon {info['horizon']}, Γ = {info['gamma_bound']:,}, "
           f"reachable configurations {_fmt(info['reachable_configurations'])}")
     if not r["materialised"]:
-        print(f"  emulating RM not materialised: more than {r['max_states']:,} states "
-              f"(--max-states); closed forms only")
+        why = r.get("not_materialised_reason") or (f"more than {r['max_states']:,} states "
+                                                   f"(--max-states)")
+        print(f"  emulating RM not materialised: {why}; closed forms only")
     print(f"  {'':<14}{'states':>14}{'transitions':>16}{'rules':>10}{'McCabe':>10}"
           f"{'cyclomatic':>12}")
     print(f"  {'CRA':<14}{_fmt(c['states']):>14}{_fmt(c['transitions']):>16}"

@@ -8,6 +8,7 @@ and computes the exact set reachable within H steps by breadth-first search over
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,6 +38,30 @@ def gamma_bound(machine: Machine, horizon: int) -> int:
         raise ValueError(f"horizon {horizon} makes the counter bound Γ = {gamma} overflow "
                          f"64-bit counters")
     return gamma
+
+
+def reachable_bound(machine: Machine, horizon: int) -> int:
+    """A closed-form upper bound on the configurations reachable within `horizon` steps.
+
+    The smaller of two counts, each exact arithmetic on Python ints: the box |U ∪ F| ·
+    Π_i (H·(inc_i + dec_i) + 1), counter i moving at most inc_i up or dec_i down per step
+    (Theorem 6's |U ∪ F|(Γ+1)^k assumes counters never go below 0; the box does not), and the
+    branching count Σ_{d<=H} |Σ|^d of label sequences.  It decides before any search whether
+    materialising can exceed a state budget.
+    """
+    box = machine.num_states
+    if machine.num_counters:
+        d = machine.delta.reshape(-1, machine.num_counters)
+        inc = np.maximum(d, 0).max(axis=0) if d.size else np.zeros(machine.num_counters)
+        dec = np.maximum(-d, 0).max(axis=0) if d.size else np.zeros(machine.num_counters)
+        for i in range(machine.num_counters):
+            box *= horizon * (int(inc[i]) + int(dec[i])) + 1
+    n_l = machine.num_labels
+    if n_l <= 1:
+        return min(box, horizon + 1)
+    if horizon * (n_l.bit_length() - 1) > 4 * box.bit_length() + 64:
+        return box  # |Σ|^H is far beyond the box; do not build the huge number
+    return min(box, (n_l ** (horizon + 1) - 1) // (n_l - 1))
 
 
 class ConfigurationIndex:
@@ -175,14 +200,17 @@ DENSE_VISITED_LIMIT = 1 << 27  # cells of the visited bitmap (128 MiB of bools)
 
 
 def reachable(machine: Machine, horizon: int, labels: np.ndarray | None = None,
-              max_configs: int = 5_000_000) -> Reachable:
+              max_configs: int = 5_000_000, max_layers: int | None = None,
+              progress: Callable[[int, int], None] | None = None) -> Reachable:
     """Exact configurations reachable within `horizon` steps when any label may occur.
 
     Each BFS layer is one `step_batch` over (frontier × labels), without rewards (so reward
     terms need no features).  Terminal configurations are included but not expanded.  When the
     box of counter values within ±Γ is small enough, visited configurations are a dense bitmap
     (one gather per layer); otherwise the growing sorted index.  Stops early (complete=False)
-    past `max_configs`.
+    past `max_configs`, or at depth `max_layers` with configurations still to expand (a layer
+    costs a fixed overhead however thin it is, so long horizons need this bound too).
+    `progress(depth, total)` is called after every layer.
     """
     if horizon < 0:
         raise ValueError("the horizon must be non-negative")
@@ -217,6 +245,9 @@ def reachable(machine: Machine, horizon: int, labels: np.ndarray | None = None,
         f_states, f_counters = f_states[live], f_counters[live]
         if f_states.size == 0:
             break
+        if max_layers is not None and d > max_layers:
+            complete = False
+            break
         n_lab = labels.size
         s = np.repeat(f_states, n_lab)
         c = np.repeat(f_counters, n_lab, axis=0)
@@ -241,6 +272,8 @@ def reachable(machine: Machine, horizon: int, labels: np.ndarray | None = None,
         counters_l.append(f_counters)
         depth_l.append(np.full(f_states.shape[0], d, dtype=np.int64))
         total += f_states.shape[0]
+        if progress is not None:
+            progress(d, total)
         if total > max_configs:
             complete = False
             break
