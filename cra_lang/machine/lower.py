@@ -16,7 +16,11 @@ from cra_lang.machine.machine import Machine, Rule
 
 
 def lower(spec: ir.Spec) -> Machine:
-    """Compile a spec; refuses (CraError) a spec with errors, since tables would be ambiguous."""
+    """Compile a spec; refuses (CraError) a spec with errors, since tables would be ambiguous.
+
+    The tables are allocated only within `TABLE_BUDGET_BYTES`: `check` reports a spec whose
+    tables would not fit as a located `table-budget` error, so it is refused here too.
+    """
     errors = [d for d in check(spec) if d.severity == "error"]
     if errors:
         raise CraError(errors)
