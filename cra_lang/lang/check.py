@@ -233,9 +233,9 @@ class _Checker:
                      space: SymbolicSpace) -> list[ir.Transition]:
         """Determinism, completeness and dead rules of one state; returns its live rules.
 
-        Decided on BDDs over the inputs the state's guards distinguish; an overlap is searched
-        pair by pair only when a rule meets the union of the earlier ones, so a deterministic
-        state costs one BDD operation per rule.
+        Decided on BDDs over the inputs the state's guards distinguish; overlaps are searched
+        pair by pair only in a state where some input is covered twice, and only for a rule
+        that meets the union of the earlier ones.
         """
         spec = self.spec
         view = space.state(t.guard for t in rules if t.guard is not None)
@@ -243,7 +243,9 @@ class _Checker:
         explicit = [(t, view.guard(t.guard)) for t in rules if t.guard is not None]
         default = next((t for t in rules if t.guard is None), None)
         live: list[ir.Transition] = []
-        covered = FALSE
+        # the union and "covered twice" in a balanced tree: cheap when there is no overlap
+        covered, overlap = view.union_and_overlap([m for _, m in explicit])
+        earlier = FALSE
         for i, (t, m) in enumerate(explicit):
             if m == FALSE:
                 self.warning("this transition can never fire: its guard is unsatisfiable"
@@ -251,7 +253,7 @@ class _Checker:
                              t.loc, "dead-rule")
                 continue
             live.append(t)
-            if bdd.conj(m, covered) != FALSE:
+            if overlap != FALSE and bdd.conj(m, earlier) != FALSE:
                 for t2, m2 in explicit[:i]:
                     both = view.witness(bdd.conj(m, m2))
                     if both is not None:
@@ -260,7 +262,8 @@ class _Checker:
                             f"{t2.loc.line} can both fire from '{st.name}' on "
                             f"{view.describe(*both)}",
                             t.loc, "nondeterministic", [("the other transition", t2.loc)])
-            covered = bdd.disj(covered, m)
+            if overlap != FALSE:
+                earlier = bdd.disj(earlier, m)
             self._decrement_warning(t, m, view)
         if default is not None:
             if view.is_full(covered):

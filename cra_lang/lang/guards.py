@@ -222,6 +222,26 @@ class StateSpace:
         level = self.space.counter_level(g.counter)  # type: ignore[union-attr]
         return self.bdd.var(level, not g.is_zero)  # type: ignore[union-attr]
 
+    def union_and_overlap(self, masks: list[int]) -> tuple[int, int]:
+        """(inputs in some mask, inputs in at least two), merged as a balanced tree.
+
+        A running union of n guards costs O(n) operations on a BDD that grows with it; pairing
+        halves keeps each operand small, so a state with thousands of rules stays near-linear.
+        """
+        b = self.bdd
+        level = [(m, FALSE) for m in masks]
+        if not level:
+            return FALSE, FALSE
+        while len(level) > 1:
+            nxt = []
+            for j in range(0, len(level) - 1, 2):
+                (a1, t1), (a2, t2) = level[j], level[j + 1]
+                nxt.append((b.disj(a1, a2), b.disj(b.disj(t1, t2), b.conj(a1, a2))))
+            if len(level) % 2:
+                nxt.append(level[-1])
+            level = nxt
+        return level[0]
+
     def complement(self, u: int) -> int:
         return self.bdd.conj(self.bdd.neg(u), self.domain)
 
