@@ -8,8 +8,9 @@ Three families, each the shape that broke an earlier checker (issue 10, items 3-
   propositions and zero tests (dense enumeration of Σ × {0,1}^k needed 2^(P+K) cells per guard);
 * disjuncts D: a reward machine with one D-disjunct formula, imported with `cra import-rm`.
 
-Every figure is the median wall time of `python -m cra_lang.cli check FILE` in a subprocess
-(start-up and parsing included), over `--repeat` runs.  `main(argv)` prints a Markdown table.
+The first figure is the median wall time of `python -m cra_lang.cli check FILE` in a subprocess
+(start-up and parsing included), over `--repeat` runs; the next two split it in-process into
+parsing and `check()` (the static checks alone).  `main(argv)` prints a Markdown table.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import time
 from pathlib import Path
 
 CHAINS = (2000, 4000, 8000, 16000, 20000)
-GRID = ((4, 4), (8, 8), (12, 12), (16, 16))
+GRID = ((4, 4), (8, 8), (16, 2), (12, 12), (16, 16))
 DISJUNCTS = (300, 1000, 3000)
 LETTERS = "abcdefghijklmnop"
 
@@ -94,8 +95,26 @@ def time_check(path: Path, repeat: int) -> tuple[float, str]:
     return statistics.median(times), verdict
 
 
+def time_in_process(path: Path, repeat: int) -> tuple[float, float]:
+    """Median seconds of parsing and of `check` alone, in this process (no start-up)."""
+    from cra_lang.lang.check import check
+    from cra_lang.lang.parser import parse
+
+    text = path.read_text(encoding="utf-8")
+    parse_t, check_t = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        spec = parse(text, path.name)
+        t1 = time.perf_counter()
+        check(spec)
+        parse_t.append(t1 - t0)
+        check_t.append(time.perf_counter() - t1)
+    return statistics.median(parse_t), statistics.median(check_t)
+
+
 def _cases(tmp: Path, families: set[str]) -> list[tuple[str, Path]]:
-    out: list[tuple[str, Path]] = []
+    base = Path(__file__).resolve().parents[2] / "specs" / "letterworld" / "anbcn.cra"
+    out: list[tuple[str, Path]] = [("baseline: specs/letterworld/anbcn.cra", base)]
     if "chain" in families:
         for n in CHAINS:
             p = tmp / f"chain{n}.cra"
@@ -134,12 +153,18 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     with tempfile.TemporaryDirectory() as d:
         cases = _cases(Path(d), families)
-        print(f"| spec | `cra check` median of {args.repeat} (s) | verdict |")
-        print("|---|---:|---|")
+        print(f"| spec | `cra check`, median of {args.repeat} (s) | parse (s) | `check()` (s) "
+              f"| verdict |")
+        print("|---|---:|---:|---:|---|")
         for name, path in cases:
             secs, verdict = time_check(path, args.repeat)
+            try:
+                parse_s, check_s = (f"{x:.2f}" for x in time_in_process(path, args.repeat))
+            except RecursionError:
+                parse_s, check_s = "RecursionError", "-"
             verdict = verdict.replace(str(path), path.name).replace("|", "\\|")
-            print(f"| {name} | {secs:.2f} | {verdict[:140]} |", flush=True)
+            print(f"| {name} | {secs:.2f} | {parse_s} | {check_s} | {verdict[:120]} |",
+                  flush=True)
     return 0
 
 
