@@ -265,15 +265,15 @@ class _Checker:
             if overlap != FALSE:
                 earlier = bdd.disj(earlier, m)
             self._decrement_warning(t, m, view)
+        gap = view.complement(covered)  # the inputs no explicit rule matches
         if default is not None:
-            if view.is_full(covered):
+            if gap == FALSE:
                 self.warning(f"the 'otherwise' transition of '{st.name}' never fires: the "
                              f"other transitions cover every input", default.loc, "dead-rule")
             else:
                 live.append(default)
-                self._decrement_warning(default, view.complement(covered), view)
-        elif not view.is_full(covered):
-            gap = view.complement(covered)
+                self._decrement_warning(default, gap, view)
+        elif gap != FALSE:
             lab, pat = view.witness(gap)  # type: ignore[misc]
             self.error(
                 f"incomplete: no transition of '{st.name}' matches "

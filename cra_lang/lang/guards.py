@@ -146,6 +146,7 @@ class SymbolicSpace:
         n, k = len(alphabet.propositions), len(counters)
         self.label_levels = n.bit_length() if alphabet.exclusive else n
         self.bdd = BDD(self.label_levels + k)
+        self.total = alphabet.size << k  # |Σ × {0,1}^k|
         self.prop_index = {p: i for i, p in enumerate(alphabet.propositions)}
         self.counter_index = {c: i for i, c in enumerate(counters)}
         self._cubes: dict[int, int] = {}
@@ -193,7 +194,7 @@ class StateSpace:
         alphabet = space.alphabet
         self.n_props = len(alphabet.propositions)
         self.k = len(space.counters)
-        self.total = alphabet.size << self.k
+        self.total = space.total
         self.mentioned = mentioned  # exclusive only: class j >= 1 is proposition mentioned[j-1]
         self.class_of = {p: j + 1 for j, p in enumerate(mentioned)}
         if alphabet.exclusive:
@@ -244,9 +245,6 @@ class StateSpace:
 
     def complement(self, u: int) -> int:
         return self.bdd.conj(self.bdd.neg(u), self.domain)
-
-    def is_full(self, u: int) -> bool:
-        return self.complement(u) == FALSE
 
     def when_zero(self, u: int, counter: str) -> int:
         """u restricted to the inputs where `counter` == 0."""
