@@ -118,6 +118,29 @@ class GuardSpace:
         m = fold_guard(g, self._leaf, np.logical_not, np.logical_and, np.logical_or)
         return np.broadcast_to(m, self.shape)
 
+    def eval_exclusive(self, g: ir.Guard) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Exclusive alphabets: (labels, rows, rest) with the guard's value [Z] on every label.
+
+        `rows[i]` is the value on label `labels[i]`, one per proposition the guard mentions;
+        `rest` is the value on every other label (they all read as ∅ here).  Costs
+        O(|g| · |mentioned| · Z) instead of O(|g| · |Σ| · Z).
+        """
+        mentioned = sorted({self.prop_index[a.name] for a in guard_atoms(g)
+                            if isinstance(a, ir.GProp)})
+        where = {p: j + 1 for j, p in enumerate(mentioned)}
+        n_cls = len(mentioned) + 1
+
+        def leaf(a: ir.Guard) -> np.ndarray:
+            if isinstance(a, ir.GProp):
+                col = np.zeros((n_cls, 1), dtype=bool)
+                col[where[self.prop_index[a.name]]] = True
+                return col
+            return self._leaf(a)
+
+        m = fold_guard(g, leaf, np.logical_not, np.logical_and, np.logical_or)
+        m = np.broadcast_to(m, (n_cls, self.shape[1]))
+        return np.array(mentioned, dtype=np.int64) + 1, m[1:], m[0]
+
     def _leaf(self, g: ir.Guard) -> np.ndarray:
         if isinstance(g, ir.GConst):
             return np.full((1, 1), g.value)

@@ -14,6 +14,8 @@ from cra_lang.lang.rewards import ZERO, Reward
 from cra_lang.lang.terms import compile_reward
 from cra_lang.machine.machine import Machine, Rule
 
+SPARSE_LABELS = 4096  # exclusive alphabets from this size are filled label-sparsely
+
 
 def lower(spec: ir.Spec) -> Machine:
     """Compile a spec; refuses (CraError) a spec with errors, since tables would be ambiguous.
@@ -46,7 +48,7 @@ def lower(spec: ir.Spec) -> Machine:
                + [t for t in spec.transitions if t.guard is None])
     for t in ordered:
         u = sidx[t.source]
-        mask = space.eval(t.guard) & ~covered[u]
+        mask = _fresh_inputs(space, t.guard, covered[u])
         rew = compile_reward(t.reward, features)
         rid = reward_of.get(rew.text)
         if rid is None:
@@ -62,7 +64,7 @@ def lower(spec: ir.Spec) -> Machine:
         delta[u][mask] = vec
         reward_id[u][mask] = rid
         rule_id[u][mask] = r_index
-        covered[u] |= mask
+        covered[u][mask] = True
 
     return Machine(
         name=spec.name or _stem(spec.file),
@@ -81,6 +83,30 @@ def lower(spec: ir.Spec) -> Machine:
         horizon=spec.horizon,
         features={f.name: (f.dim, f.low, f.high) for f in spec.features},
     )
+
+
+def _fresh_inputs(space: GuardSpace, guard: ir.Guard | None,
+                  covered: np.ndarray) -> tuple[np.ndarray, np.ndarray] | np.ndarray:
+    """The cells [L, Z] of one state where `guard` holds and no earlier rule fired.
+
+    For exclusive alphabets the guard is evaluated only on the labels it mentions plus one
+    row for all the others (`GuardSpace.eval_exclusive`), and the cells come back as a pair
+    of index arrays, so a state with thousands of one-proposition rules over a large alphabet
+    costs O(rules × Z) plus one pass over Σ per rule that can fire on unmentioned labels.
+    Below SPARSE_LABELS labels the dense mask is cheaper (fewer numpy calls per rule).
+    """
+    if guard is None or not space.alphabet.exclusive or space.shape[0] < SPARSE_LABELS:
+        return space.eval(guard) & ~covered
+    labels, rows, rest = space.eval_exclusive(guard)
+    r, z = np.nonzero(rows & ~covered[labels])
+    cells_l, cells_z = [labels[r]], [z]
+    if rest.any():
+        others = np.ones(covered.shape[0], dtype=bool)
+        others[labels] = False
+        ol, oz = np.nonzero(others[:, None] & rest[None, :] & ~covered)
+        cells_l.append(ol)
+        cells_z.append(oz)
+    return np.concatenate(cells_l), np.concatenate(cells_z)
 
 
 def _stem(file: str) -> str:

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections import defaultdict
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -20,7 +21,10 @@ from cra_lang.lang.alphabet import Alphabet
 from cra_lang.lang.check import check
 from cra_lang.lang.guards import TABLE_BUDGET_BYTES, GuardSpace, pattern_bits, table_bytes
 from cra_lang.lang.parser import parse
+from cra_lang.machine import lower as lower_mod
 from cra_lang.machine.lower import lower
+
+SPARSE_DEFAULT = lower_mod.SPARSE_LABELS
 
 
 def _dense(g: ir.Guard, labels: np.ndarray, zero_bits: np.ndarray, props: dict, ctrs: dict):
@@ -275,3 +279,52 @@ def test_imported_many_disjunct_rm_checks(tmp_path):
     out = tmp_path / "rm.cra"
     assert main(["import-rm", str(rm), "-o", str(out)]) == 0
     assert main(["check", str(out)]) == 0
+
+
+def _dense_tables(spec: ir.Spec):
+    """The tables as lowering filled them before: one dense [L, Z] mask per rule."""
+    m = lower(spec)
+    space = GuardSpace(m.alphabet, m.counters)
+    sidx = {s: i for i, s in enumerate(m.states)}
+    ns = np.repeat(np.arange(m.num_states), m.next_state[0].size).reshape(m.next_state.shape)
+    covered = np.zeros(m.next_state.shape, dtype=bool)
+    ordered = ([t for t in spec.transitions if t.guard is not None]
+               + [t for t in spec.transitions if t.guard is None])
+    for t in ordered:
+        u = sidx[t.source]
+        mask = space.eval(t.guard) & ~covered[u]
+        ns[u][mask] = sidx[t.target]
+        covered[u] |= mask
+    return m, ns
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(specs())
+def test_lowering_matches_dense_fill(text: str):
+    spec = parse(text, "rnd.cra")
+    if any(d.severity == "error" for d in check(spec)):
+        return
+    lower_mod.SPARSE_LABELS = 1  # the label-sparse fill on every exclusive alphabet
+    try:
+        m, dense = _dense_tables(spec)
+    finally:
+        lower_mod.SPARSE_LABELS = SPARSE_DEFAULT
+    assert np.array_equal(m.next_state, dense)
+    # every cell of a non-terminal state is owned by exactly one rule
+    live = ~m.terminal
+    assert (m.rule_id[live] >= 0).all()
+
+
+@pytest.mark.parametrize("sparse_from", [1, 1 << 30])
+def test_lowering_a_hub_over_many_exclusive_propositions(monkeypatch, sparse_from):
+    monkeypatch.setattr(lower_mod, "SPARSE_LABELS", sparse_from)
+    n = 2000
+    text = ("machine hub\npropositions " + ", ".join(f"p{i}" for i in range(n)) +
+            " exclusive\ncounters c\nstates u\nstart u\naccept done\n" +
+            "".join(f"u -> done on p{i} and c == 0\n" for i in range(0, n, 2)) +
+            "u -> u on not p1 and c != 0 do c -= 1\nu -> u otherwise do c += 1\n")
+    spec = parse(text, "hub.cra")
+    assert not any(d.severity == "error" for d in check(spec))
+    m, dense = _dense_tables(spec)
+    assert np.array_equal(m.next_state, dense)
+    assert m.next_state[0, 1, 0] == 1 and m.next_state[0, 2, 0] == 0  # p0 / p1 with c == 0
