@@ -217,7 +217,9 @@ def reachable(machine: Machine, horizon: int, labels: np.ndarray | None = None,
     labels = np.arange(machine.num_labels) if labels is None else np.asarray(labels)
     k = machine.num_counters
     u0, c0 = machine.initial()
-    gamma = gamma_bound(machine, max(horizon, 1))
+    # counters move only within the layers actually searched: that bounds the visited box
+    depth_limit = horizon if max_layers is None else min(horizon, max_layers)
+    gamma = gamma_bound(machine, max(depth_limit, 1))
     base = 2 * gamma + 1
     cells = machine.num_states * base**k
     dense = cells <= DENSE_VISITED_LIMIT
