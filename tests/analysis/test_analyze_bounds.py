@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from cra_lang.analysis.summary import analyze, layer_budget
@@ -70,3 +71,14 @@ def test_cli_huge_horizon_is_quiet_on_a_pipe(capsys):
     out = capsys.readouterr()
     assert out.err == ""  # the progress line is for terminals only
     assert json.loads(out.out)["emulating_rm"]["materialised"] is False
+
+
+@pytest.mark.parametrize("spec", [ANBCN, MAIL], ids=["anbcn", "mail"])
+def test_layer_cap_finds_exactly_the_shorter_search(spec):
+    m = machine(spec)
+    capped = reachable(m, 10**9, max_layers=30)
+    short = reachable(m, 30)
+    assert not capped.complete
+    assert np.array_equal(capped.states, short.states)
+    assert np.array_equal(capped.counters, short.counters)
+    assert np.array_equal(capped.depth, short.depth)
