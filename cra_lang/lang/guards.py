@@ -199,6 +199,7 @@ class SymbolicSpace:
         return self.label_levels + len(self.counters) - 1 - self.counter_index[counter]
 
     def state(self, guards: Iterable[ir.Guard]) -> StateSpace:
+        """The space of one state, given its explicit guards (they fix its label classes)."""
         guards = list(guards)
         mentioned: set[int] = set()
         if self.alphabet.exclusive:
