@@ -114,7 +114,9 @@ def time_in_process(path: Path, repeat: int) -> tuple[float, float]:
 
 def _cases(tmp: Path, families: set[str]) -> list[tuple[str, Path]]:
     base = Path(__file__).resolve().parents[2] / "specs" / "letterworld" / "anbcn.cra"
-    out: list[tuple[str, Path]] = [("baseline: specs/letterworld/anbcn.cra", base)]
+    # start-up and a small spec, for scale (present in a source checkout)
+    out: list[tuple[str, Path]] = [("baseline: specs/letterworld/anbcn.cra", base)
+                                   ] if base.is_file() else []
     if "chain" in families:
         for n in CHAINS:
             p = tmp / f"chain{n}.cra"
