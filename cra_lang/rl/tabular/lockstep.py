@@ -1,0 +1,483 @@
+"""The lockstep tabular engine: S seeds of one algorithm in one process, as numpy batches.
+
+Covers the Q-learning family: QL, CQL, CRM and their +RS variants (ql+rs, cql+rs, crm+rs).
+HCRA and HRM (+RS) are not covered yet; `train_lockstep` says so for them.
+
+What runs per training step, for all S seeds at once:
+
+* ε-greedy over Q[seed, configuration, observation, :] (float64, as the single-seed learner),
+  ties broken uniformly; one vector env step (`cra_lang.envs.vector`);
+* the update Q[s, cfg, obs_s, a_s] for every (seed, source configuration) pair in one
+  fancy-indexed assignment.  A seed's pairs have distinct configurations and one (obs, action),
+  so no index repeats and no `np.add.at` is needed;
+* per-seed episode ends (machine terminal, env terminated or truncated) and resets.
+
+Configurations live in one union index shared by the seeds; what a seed learns from stays per
+seed: CQL/QL ("seen" sets) keep per-seed seen masks and a seed's counterfactual sources are the
+configurations *it* has been in; a configuration it has not seen keeps Q = q_init in its rows
+(they are never updated), which is exactly the q_init bootstrap of the single learner.  CRM
+ranges over the fixed reachable set of the emulating reward machine, for every seed.
+
+Results do not depend on batching: every random number is a counter-based hash of (seed,
+purpose, step) (`lockstep_tables.uniforms`), the env lanes own per-seed generators, and every
+array operation is elementwise per seed, so seed k's curve is the same alone or with others.
+They are *not* today's process-runner curves (other random streams), but learn alike.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from cra_lang.envs.vector import VectorLabelledEnv, make_vector_env
+from cra_lang.machine.configurations import ConfigurationIndex, reachable
+from cra_lang.machine.machine import Machine
+from cra_lang.rl.evaluation import area_under_curve, steps_to_solve
+from cra_lang.rl.presets import TabularHyper
+from cra_lang.rl.tabular.lockstep_tables import (
+    PURPOSE_ACT,
+    PURPOSE_EVAL,
+    Transitions,
+    label_table,
+    pick,
+    rowmax,
+    stream_keys,
+    subkeys,
+    uniforms,
+)
+
+# algo -> (counterfactual, emulating RM, shaping kind), as the registry defines them
+ALGORITHMS: dict[str, tuple[bool, bool, str | None]] = {
+    "ql": (False, False, None),
+    "cql": (True, False, None),
+    "crm": (True, True, None),
+    "ql+rs": (False, False, "automated"),
+    "cql+rs": (True, False, "rs-cra"),
+    "crm+rs": (True, True, "automated"),
+}
+EVAL_SEED_BASE = 1_000_000  # evaluation seeds as train_run: base + seed * episodes + i
+RANDOM_BLOCK = 1 << 18  # uniforms precomputed per block (elements), amortising numpy calls
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What one algorithm learns on, built once for all seeds."""
+
+    algo: str
+    task: Machine
+    machine: Machine  # the machine learned on (task, emulating RM or trap-state CRA)
+    potential: Any
+    counterfactual: bool
+    fixed: bool  # True: the reachable set (CRM); False: per-seed seen sets
+    horizon: int | None
+    hyper: TabularHyper
+
+
+def build_setup(config: Any, algo: str) -> Setup:
+    """The learning machine and potential of `algo`, exactly as the registry builds them."""
+    from cra_lang.api import compile as compile_spec
+    from cra_lang.api import load
+    from cra_lang.rl.shaping import emulating_machine, potential
+
+    if algo not in ALGORITHMS:
+        raise ValueError(f"the lockstep engine runs {', '.join(ALGORITHMS)}; {algo!r} needs "
+                         f"the process engine (HCRA/HRM are not batched yet)")
+    cf, emulating, shaping = ALGORITHMS[algo]
+    hyper = TabularHyper(**config.hypers[algo])
+    task = compile_spec(load(config.spec_text, file=config.spec_path))
+    machine = emulating_machine(task, hyper.rm_horizon or task.horizon) if emulating else task
+    pot = None
+    if shaping is not None:
+        machine, pot = potential(shaping, machine, hyper.shaping_gamma or hyper.gamma,
+                                 hyper.omega, hyper.trap_penalty,
+                                 hyper.rm_horizon or task.horizon)
+    return Setup(algo, task, machine, pot, cf, emulating, machine.horizon or task.horizon, hyper)
+
+
+def _initial_index(setup: Setup) -> tuple[ConfigurationIndex, int]:
+    """The union index and how many of its ids are counterfactual sources' candidates."""
+    m = setup.machine
+    if setup.fixed:
+        if setup.horizon is None:
+            raise ValueError(f"machine {m.name!r} declares no horizon for its reachable set")
+        reach = reachable(m, int(setup.horizon))
+        if not reach.complete:
+            raise ValueError("too many reachable configurations for the lockstep engine")
+        return ConfigurationIndex.from_arrays(m, reach.states, reach.counters), len(reach)
+    index = ConfigurationIndex(m)
+    u0, c0 = m.initial()
+    index.add(np.array([u0]), np.array([c0], dtype=np.int64).reshape(1, -1))
+    return index, -1
+
+
+def configuration_bound(setup: Setup, max_steps: int) -> int:
+    """An upper bound on the union index size: configurations within one episode + 1 step."""
+    m = setup.machine
+    depth = max_steps + 1 if max_steps > 0 else int(setup.horizon or 0) + 1
+    reach = reachable(m, depth, max_configs=2_000_000)
+    return len(reach) + 1
+
+
+def memory_bytes(config: Any, algo: str, n_seeds: int) -> int:
+    """Upper bound on the engine's memory for `n_seeds` seeds of `algo` (so callers can chunk).
+
+    Dominated by Q: seeds × configurations × observations × actions × 8 bytes (float64), with
+    the configuration count bounded by those reachable within one episode (plus one step).
+    """
+    setup = build_setup(config, algo)
+    env = make_vector_env(config.env_id, config.env_kwargs, 1)
+    n_cfg = configuration_bound(setup, env.max_steps)
+    per_cfg_seed = env.n_obs * env.n_actions * 8 + 1 + 16  # Q row, seen flag, a source pair
+    lanes = n_seeds * (1 + config.eval_episodes)
+    tables = n_cfg * setup.machine.num_labels * 17 * 2
+    return int(n_seeds * n_cfg * per_cfg_seed + tables + lanes * 64 + RANDOM_BLOCK * 32)
+
+
+def seeds_that_fit(config: Any, algo: str, budget_bytes: int) -> int:
+    """The largest number of seeds whose `memory_bytes` stays within `budget_bytes` (>= 0)."""
+    one = memory_bytes(config, algo, 1)
+    fixed = memory_bytes(config, algo, 0)
+    per = max(one - fixed, 1)
+    return max(0, int((budget_bytes - fixed) // per))
+
+
+class LockstepQ:
+    """QL / CQL / CRM (+RS) for S seeds at once; see the module docstring."""
+
+    def __init__(self, setup: Setup, seeds: Sequence[int], env: VectorLabelledEnv,
+                 total_steps: int):
+        h = setup.hyper
+        self.setup, self.seeds = setup, np.asarray(list(seeds), dtype=np.int64)
+        self.S, self.O, self.A = len(self.seeds), env.n_obs, env.n_actions
+        self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
+        self.eps = (float(h.eps_start), float(h.eps_end), int(h.eps_decay_fraction * total_steps))
+        sg = h.gamma if h.shaping_gamma is None else h.shaping_gamma
+        self.index, self.n_fixed = _initial_index(setup)
+        self.trans = Transitions(setup.machine, self.index, setup.potential, sg)
+        self.labels = label_table(setup.machine, env.propositions)
+        self.cap = 0
+        self.q = np.empty(0)
+        self.seen = np.zeros((self.S, 0), dtype=bool)
+        self._grow()
+        u0, c0 = setup.machine.initial()
+        self.init_id = int(self.index.lookup(np.array([u0]),
+                                             np.array([c0], dtype=np.int64).reshape(1, -1))[0])
+        self.cur = np.full(self.S, self.init_id, dtype=np.int64)
+        self.flux = np.zeros(self.S)
+        self.updates = np.zeros(self.S, dtype=np.int64)
+        self._init_pairs()
+        self._keys = stream_keys(self.seeds, PURPOSE_ACT)
+        self._block_start, self._block = 0, np.empty((self.S, 0, 2))
+        self._ar_s = np.arange(self.S, dtype=np.int64)
+
+    # ------------------------------------------------------------------ storage
+    def _grow(self) -> None:
+        """Make Q (and the seen masks) cover every id of the union index (capacity doubling)."""
+        n = len(self.index)
+        if n <= self.cap:
+            return
+        cap = max(n, 2 * self.cap, 8)
+        q = np.full((self.S, cap, self.O, self.A), self.q_init, dtype=np.float64)
+        seen = np.zeros((self.S, cap), dtype=bool)
+        if self.cap:
+            q[:, : self.cap] = self.q
+            seen[:, : self.cap] = self.seen
+        self.q, self.qf, self.qa = q, q.reshape(-1), q.reshape(-1, self.A)
+        self.seen, self.cap = seen, cap
+        self._pair_rows = None
+
+    def _init_pairs(self) -> None:
+        """Counterfactual sources: (seed, configuration) pairs, per seed in first-seen order."""
+        live = ~self.trans.is_terminal
+        if self.setup.fixed:
+            ids = np.flatnonzero(live[: self.n_fixed])
+            self.pair_seed = np.repeat(self._ar_s_init(), ids.size)
+            self.pair_cfg = np.tile(ids, self.S)
+        else:
+            self.seen[:, self.init_id] = True
+            ok = bool(live[self.init_id])
+            self.pair_seed = self._ar_s_init() if ok else np.empty(0, dtype=np.int64)
+            self.pair_cfg = np.full(self.pair_seed.size, self.init_id, dtype=np.int64)
+        self._pair_rows = None
+
+    def _ar_s_init(self) -> np.ndarray:
+        return np.arange(self.S, dtype=np.int64)
+
+    def _rows(self) -> np.ndarray:
+        """Flat row ids seed * capacity + configuration of the pairs (cached until a change)."""
+        if self._pair_rows is None:
+            self._pair_rows = self.pair_seed * self.cap + self.pair_cfg
+            self._pair_counts = np.bincount(self.pair_seed, minlength=self.S)
+        return self._pair_rows
+
+    def _pair_count(self) -> np.ndarray:
+        self._rows()
+        return self._pair_counts
+
+    # ------------------------------------------------------------------ acting
+    def epsilon(self, step: int) -> float:
+        start, end, decay = self.eps
+        if decay <= 0:
+            return start
+        return start + min(1.0, step / decay) * (end - start)
+
+    def _uniforms(self, t: int) -> np.ndarray:
+        """The two U[0,1) of step t for every seed: counter-based, keyed by (seed, t)."""
+        off = t - self._block_start
+        if off < 0 or off >= self._block.shape[1]:
+            n = max(1, RANDOM_BLOCK // (2 * self.S))
+            counters = np.arange(2 * t, 2 * (t + n), dtype=np.int64)
+            self._block = uniforms(self._keys, counters).reshape(self.S, n, 2)
+            self._block_start, off = t, 0
+        return self._block[:, off]
+
+    def act(self, obs: np.ndarray, t: int) -> np.ndarray:
+        """ε-greedy actions for step t (1-based, as the single learner's step count + 1)."""
+        u = self._uniforms(t)
+        rows = (self._ar_s * self.cap + self.cur) * self.O + obs
+        greedy = pick(np.take(self.qa, rows, axis=0), u[:, 1])
+        explore = u[:, 0] < self.epsilon(t - 1)
+        return np.where(explore, (u[:, 1] * self.A).astype(np.int64), greedy)
+
+    # ------------------------------------------------------------------ learning
+    def learn(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,
+              label_masks: np.ndarray, terminated: np.ndarray) -> np.ndarray:
+        """One step for every seed; returns whether each seed's machine is now terminal."""
+        lab = self.labels[label_masks]
+        nxt, rew, term = self.trans.lookup(self.cur, lab)
+        self._grow()
+        if not self.setup.fixed:  # seen now, so a source already in this step (as today)
+            self._see(nxt)
+        if self.setup.counterfactual:
+            ps, pc = self.pair_seed, self.pair_cfg
+            nid, rew_p, term_p = self.trans.lookup(pc, lab[ps])
+            self._grow()
+        elif self.setup.fixed:  # outside the fixed set: no update (as the single learner)
+            ps = np.flatnonzero(self.cur < self.n_fixed)
+            pc, nid, rew_p, term_p = self.cur[ps], nxt[ps], rew[ps], term[ps]
+        else:
+            ps, pc, nid, rew_p, term_p = self._ar_s, self.cur, nxt, rew, term
+        self._update(ps, pc, nid, rew_p, term_p, obs, actions, next_obs, terminated)
+        self.cur = nxt
+        return self.trans.is_terminal[nxt]
+
+    def _update(self, ps, pc, nid, rew, term, obs, actions, next_obs, terminated) -> None:
+        C, n_obs, A = self.cap, self.O, self.A
+        boot = rowmax(np.take(self.qa, (ps * C + nid) * n_obs + next_obs[ps], axis=0))
+        stop = term | terminated[ps]
+        target = rew + self.gamma * np.where(stop, 0.0, boot)
+        rows = self._rows() if ps is self.pair_seed else ps * C + pc
+        idx = (rows * n_obs + obs[ps]) * A + actions[ps]
+        cur = self.qf[idx]
+        self.qf[idx] = cur + self.lr * (target - cur)
+        self.flux += np.bincount(ps, weights=rew, minlength=self.S)
+        if ps is self.pair_seed:
+            self.updates += self._pair_count()
+        else:
+            self.updates += np.bincount(ps, minlength=self.S)
+
+    def _see(self, ids: np.ndarray) -> None:
+        """Mark each seed's new configuration seen; live ones become counterfactual sources."""
+        self.trans._sync()
+        fresh = np.flatnonzero(~self.seen[self._ar_s, ids])
+        if fresh.size == 0:
+            return
+        self.seen[fresh, ids[fresh]] = True
+        if self.setup.counterfactual:
+            src = fresh[~self.trans.is_terminal[ids[fresh]]]
+            if src.size:
+                self.pair_seed = np.concatenate([self.pair_seed, src])
+                self.pair_cfg = np.concatenate([self.pair_cfg, ids[src]])
+                self._pair_rows = None
+
+    def begin(self, mask: np.ndarray) -> None:
+        self.cur[mask] = self.init_id
+
+    def configurations(self) -> np.ndarray:
+        """Per seed: configurations in its set (seen ones, or the whole fixed set)."""
+        if self.setup.fixed:
+            return np.full(self.S, self.n_fixed, dtype=np.int64)
+        return self.seen.sum(axis=1)
+
+    # ------------------------------------------------------------------ greedy evaluation
+    def greedy(self, lane_seed: np.ndarray, cfg: np.ndarray, obs: np.ndarray,
+               u: np.ndarray) -> np.ndarray:
+        rows = (lane_seed * self.cap + cfg) * self.O + obs
+        return pick(np.take(self.qa, rows, axis=0), u)
+
+
+class TaskTracker:
+    """The task machine's configurations (success, return), batched, for any lane set."""
+
+    def __init__(self, task: Machine, propositions: Sequence[str]):
+        self.task = task
+        self.index = ConfigurationIndex(task)
+        u0, c0 = task.initial()
+        self.init_id = int(self.index.add(np.array([u0]),
+                                          np.array([c0], dtype=np.int64).reshape(1, -1))[0])
+        self.trans = Transitions(task, self.index)
+        self.labels = label_table(task, propositions)
+
+    def step(self, ids: np.ndarray, label_masks: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(next ids, rewards, terminal, accepting) of one step of the given lanes."""
+        nid, r, term = self.trans.lookup(ids, self.labels[label_masks])
+        self.trans._sync()
+        return nid, r, term, self.task.accepting[self.index.states[nid]]
+
+
+def _evaluate(agent: LockstepQ, tracker: TaskTracker, env: VectorLabelledEnv,
+              eval_seeds: np.ndarray, episodes: int, t: int) -> dict[str, np.ndarray]:
+    """Greedy episodes for every seed on its evaluation seeds, all lanes batched."""
+    S, n = agent.S, env.num_envs
+    lane_seed = np.repeat(np.arange(S, dtype=np.int64), episodes)
+    keys = subkeys(subkeys(stream_keys(agent.seeds, PURPOSE_EVAL), t)[lane_seed],
+                   np.tile(np.arange(episodes), S))
+    obs = env.reset(seeds=eval_seeds)
+    cfg = np.full(n, agent.init_id, dtype=np.int64)
+    tcfg = np.full(n, tracker.init_id, dtype=np.int64)
+    ret, length = np.zeros(n), np.zeros(n, dtype=np.int64)
+    ok, active = np.zeros(n, dtype=bool), np.ones(n, dtype=bool)
+    j = 0
+    while active.any():
+        lanes = np.flatnonzero(active)
+        u = uniforms(keys[lanes], np.array([j]))[:, 0]
+        actions = np.zeros(n, dtype=np.int64)
+        actions[lanes] = agent.greedy(lane_seed[lanes], cfg[lanes], obs[lanes], u)
+        obs, masks, term, trunc = env.step(actions, mask=active)
+        j += 1
+        tn, r, tterm, acc = tracker.step(tcfg[lanes], masks[lanes])
+        tcfg[lanes] = tn
+        ret[lanes] += r
+        length[lanes] += 1
+        nxt, _, _ = agent.trans.lookup(cfg[lanes], agent.labels[masks[lanes]])
+        agent._grow()
+        cfg[lanes] = nxt
+        fin = tterm | term[lanes] | trunc[lanes]
+        ok[lanes[fin]] = acc[fin]
+        active[lanes[fin]] = False
+    okm = ok.reshape(S, episodes)
+    lens = length.reshape(S, episodes).astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        succ_len = np.where(okm.any(1), (lens * okm).sum(1) / okm.sum(1), np.nan)
+    return {"success": okm.mean(1), "ret": ret.reshape(S, episodes).mean(1),
+            "length": lens.mean(1), "success_length": succ_len}
+
+
+class _Curves:
+    """Per-seed learning curves in `cra_lang.experiments.run.train_run`'s layout."""
+
+    KEYS = ("steps", "success", "eval_return", "eval_length", "eval_success_length",
+            "train_return", "train_success", "episodes", "wall", "flux")
+
+    def __init__(self, S: int):
+        self.S = S
+        self.data = [{k: [] for k in self.KEYS} for _ in range(S)]
+        self.ret_sum, self.succ_sum = np.zeros(S), np.zeros(S)
+        self.count, self.episodes = np.zeros(S, dtype=np.int64), np.zeros(S, dtype=np.int64)
+        self.last_flux, self.last_step = np.zeros(S), 0
+
+    def episode_ends(self, done: np.ndarray, returns: np.ndarray, success: np.ndarray) -> None:
+        self.ret_sum[done] += returns[done]
+        self.succ_sum[done] += success[done]
+        self.count[done] += 1
+        self.episodes[done] += 1
+
+    def record(self, t: int, res: dict[str, np.ndarray], flux: np.ndarray, wall: float) -> None:
+        span = max(t - self.last_step, 1)
+        fl = (flux - self.last_flux) / span
+        for s, c in enumerate(self.data):
+            n = int(self.count[s])
+            sl = float(res["success_length"][s])
+            c["steps"].append(t)
+            c["success"].append(float(res["success"][s]))
+            c["eval_return"].append(float(res["ret"][s]))
+            c["eval_length"].append(float(res["length"][s]))
+            c["eval_success_length"].append(None if np.isnan(sl) else sl)
+            c["train_return"].append(float(self.ret_sum[s] / n) if n else None)
+            c["train_success"].append(float(self.succ_sum[s] / n) if n else None)
+            c["episodes"].append(int(self.episodes[s]))
+            c["wall"].append(wall)
+            c["flux"].append(float(fl[s]))
+        self.last_flux, self.last_step = flux.copy(), t
+        self.ret_sum[:], self.succ_sum[:], self.count[:] = 0.0, 0.0, 0
+
+
+def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
+                   progress: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
+    """Train `algo` for every seed in lockstep; one curve dict per seed (train_run's layout).
+
+    `config` is a `cra_lang.experiments.run.ExperimentConfig` (read: spec_text, spec_path,
+    env_id, env_kwargs, hypers[algo], steps, eval_every, eval_episodes).  `progress(t)` is
+    called after each evaluation with the step every seed has reached.
+    """
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        return []
+    setup = build_setup(config, algo)
+    S, E = len(seeds), int(config.eval_episodes)
+    env = make_vector_env(config.env_id, config.env_kwargs, S)
+    eval_env = make_vector_env(config.env_id, config.env_kwargs, S * E)
+    agent = LockstepQ(setup, seeds, env, config.steps)
+    tracker = TaskTracker(setup.task, env.propositions)
+    eval_seeds = np.array([EVAL_SEED_BASE + s * E + i for s in seeds for i in range(E)])
+    curves = _Curves(S)
+    start = time.perf_counter()
+
+    def record(t: int) -> None:
+        res = _evaluate(agent, tracker, eval_env, eval_seeds, E, t)
+        curves.record(t, res, agent.flux, time.perf_counter() - start)
+        if progress is not None and t > 0:
+            progress(t)
+
+    record(0)
+    obs = env.reset(seeds=seeds)
+    tcfg = np.full(S, tracker.init_id, dtype=np.int64)
+    ep_ret = np.zeros(S)
+    for t in range(1, config.steps + 1):
+        actions = agent.act(obs, t)
+        nxt, masks, term, trunc = env.step(actions)
+        m_done = agent.learn(obs, actions, nxt, masks, term)
+        tcfg, r, _, acc = tracker.step(tcfg, masks)
+        ep_ret += r
+        done = m_done | term | trunc
+        if done.any():
+            curves.episode_ends(done, ep_ret, acc)
+            nxt = np.where(done, env.reset(mask=done), nxt)
+            agent.begin(done)
+            tcfg[done] = tracker.init_id
+            ep_ret[done] = 0.0
+        obs = nxt
+        if t % config.eval_every == 0 or t == config.steps:
+            record(t)
+    wall = time.perf_counter() - start
+    return _finish(config, algo, seeds, agent, curves, wall)
+
+
+def _finish(config: Any, algo: str, seeds: list[int], agent: LockstepQ, curves: _Curves,
+            wall: float) -> list[dict[str, Any]]:
+    n_cfg = agent.configurations()
+    out = []
+    for s, seed in enumerate(seeds):
+        c = curves.data[s]
+        out.append({
+            "algo": algo, "seed": seed, "complete": True, **c,
+            "steps_to_solve": steps_to_solve(c["steps"], c["success"]),
+            "final_success": c["success"][-1],
+            "auc": area_under_curve(c["steps"], c["success"]),
+            "wall_time": wall,  # of the whole batch: every seed ran for all of it
+            "steps_per_second": config.steps / wall if wall > 0 else None,
+            "agent": {"configurations": int(n_cfg[s]),
+                      "q_bytes": int(n_cfg[s]) * agent.O * agent.A * 8,
+                      "updates": int(agent.updates[s]), "engine": "lockstep",
+                      "batch": len(seeds)},
+        })
+    return out
+
+
+__all__ = ["ALGORITHMS", "LockstepQ", "Setup", "build_setup", "memory_bytes", "seeds_that_fit",
+           "train_lockstep"]

@@ -1,0 +1,177 @@
+"""Building blocks of the lockstep engine: counter-based random streams, label and transition
+tables over a union configuration index.
+
+Random numbers are a pure function of (seed, purpose, counter) — a SplitMix64 hash — so a seed
+draws the same numbers whether it runs alone or in a batch of a thousand: that is what makes the
+engine's results independent of batching by construction.  Transitions of a constant-reward
+machine depend only on (configuration, label), so they are computed once per pair with one
+`Machine.step_batch` over the misses and then read by a gather, whatever the batch.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.machine.machine import Machine
+
+GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+PURPOSE_ACT = 1  # ε-greedy: two uniforms per training step (explore?, action / tie-break)
+PURPOSE_EVAL = 2  # greedy evaluation: one uniform per evaluation step (tie-break)
+MAX_PROPOSITIONS = 20
+
+
+def mix64(z: np.ndarray) -> np.ndarray:
+    """The SplitMix64 finaliser (Steele et al. 2014): a bijective, well-mixing uint64 hash."""
+    z = np.asarray(z, dtype=np.uint64)
+    with np.errstate(over="ignore"):  # uint64 products wrap modulo 2^64 by design
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def stream_keys(seeds: Sequence[int] | np.ndarray, purpose: int) -> np.ndarray:
+    """One uint64 key per seed and purpose; streams of different seeds/purposes are unrelated."""
+    s = np.asarray(seeds, dtype=np.int64).astype(np.uint64)
+    with np.errstate(over="ignore"):
+        z = s + np.uint64(purpose) * GOLDEN
+    return mix64(mix64(z) ^ np.uint64(0xD1B54A32D192ED03))
+
+
+def subkeys(keys: np.ndarray, index: np.ndarray | int) -> np.ndarray:
+    """Keys of sub-streams (e.g. one per evaluation round, then one per episode)."""
+    idx = np.asarray(index, dtype=np.int64).astype(np.uint64)
+    with np.errstate(over="ignore"):
+        z = idx + GOLDEN
+    return mix64(keys ^ mix64(z))
+
+
+def uniforms(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:
+    """U[0, 1) draws, shape (len(keys), len(counters)): element (i, j) depends on keys[i],
+    counters[j] only (SplitMix64 with state key + (counter + 1) * golden)."""
+    k = np.asarray(keys, dtype=np.uint64)[:, None]
+    c = (np.asarray(counters, dtype=np.int64).astype(np.uint64) + np.uint64(1))[None, :]
+    with np.errstate(over="ignore"):
+        z = mix64(k + c * GOLDEN)
+    return (z >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
+
+
+def rowmax(values: np.ndarray) -> np.ndarray:
+    """max over the last axis of (N, A): a column loop, ~5x faster than .max(1) for small A."""
+    if values.shape[1] > 8:
+        return values.max(axis=1)
+    out = values[:, 0].copy()
+    for j in range(1, values.shape[1]):
+        np.maximum(out, values[:, j], out=out)
+    return out
+
+
+def pick(values: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Row-wise argmax of `values` (N, A), ties broken uniformly by `u` (N,) in [0, 1).
+
+    Of the n tied columns, the k-th (k = floor(u * n), in column order) is chosen.
+    """
+    best = rowmax(values)
+    ties = [values[:, j] == best for j in range(values.shape[1])]
+    n_ties = np.zeros(values.shape[0], dtype=np.int64)
+    for t in ties:
+        n_ties += t
+    k = (u * n_ties).astype(np.int64)
+    choice = np.zeros(values.shape[0], dtype=np.int64)
+    seen = np.zeros(values.shape[0], dtype=np.int64)
+    for j, t in enumerate(ties):
+        choice[t & (seen == k)] = j
+        seen += t
+    return choice
+
+
+def label_table(machine: Machine, propositions: Sequence[str]) -> np.ndarray:
+    """Environment label bitmask -> machine label index (-1 for sets the alphabet rejects).
+
+    Propositions the machine does not declare are dropped, as `LabelReader` does.
+    """
+    n = len(propositions)
+    if n > MAX_PROPOSITIONS:
+        raise ValueError(f"the lockstep engine handles at most {MAX_PROPOSITIONS} "
+                         f"propositions, the environment reports {n}")
+    known = set(machine.propositions)
+    table = np.full(1 << n, -1, dtype=np.int64)
+    for mask in range(1 << n):
+        props = frozenset(p for i, p in enumerate(propositions) if (mask >> i) & 1 and p in known)
+        # sets the alphabet rejects (two propositions of an exclusive one) never occur
+        with contextlib.suppress(KeyError, ValueError):
+            table[mask] = machine.label_index(props)
+    return table
+
+
+class Transitions:
+    """(configuration id, label) -> (next id, reward + shaping bonus, next state terminal).
+
+    Ids index `index`, which grows (successors are added) as the table fills; the table is
+    computed lazily, one `step_batch` over the missing pairs.  With a potential the stored
+    reward includes the bonus γ_s Φ(next) − Φ(current) (Φ of a terminal is 0).
+    """
+
+    def __init__(self, machine: Machine, index: ConfigurationIndex, potential: Any = None,
+                 shaping_gamma: float = 1.0):
+        if not machine.is_constant:
+            raise ValueError(f"machine {machine.name!r} has reward terms over features; the "
+                             f"lockstep engine handles constant rewards only (use the "
+                             f"process engine)")
+        self.machine, self.index = machine, index
+        self.potential, self.shaping_gamma = potential, float(shaping_gamma)
+        self.n_labels = machine.num_labels
+        self._cap = 0
+        self.next_id = np.empty(0, dtype=np.int64)
+        self.reward = np.empty(0, dtype=np.float64)
+        self.terminal = np.empty(0, dtype=bool)
+        self.is_terminal = np.empty(0, dtype=bool)  # per configuration id
+        self._sync()
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def _sync(self) -> None:
+        """Grow the per-pair and per-configuration arrays to cover every id of the index."""
+        n = len(self.index)
+        if n > self._cap:
+            cap = max(n, 2 * self._cap, 16)
+            L = self.n_labels
+            nid = np.full(cap * L, -1, dtype=np.int64)
+            rew = np.zeros(cap * L, dtype=np.float64)
+            term = np.zeros(cap * L, dtype=bool)
+            nid[: self._cap * L] = self.next_id
+            rew[: self._cap * L] = self.reward
+            term[: self._cap * L] = self.terminal
+            self.next_id, self.reward, self.terminal, self._cap = nid, rew, term, cap
+        if self.is_terminal.shape[0] != n:
+            self.is_terminal = self.machine.terminal[self.index.states]
+
+    def lookup(self, ids: np.ndarray, labels: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(next ids, rewards, next terminal) of reading `labels` from configurations `ids`."""
+        key = ids * self.n_labels + labels
+        nid = self.next_id[key]
+        if nid.size and nid.min() < 0:
+            self._fill(key[nid < 0])
+            nid = self.next_id[key]
+        return nid, self.reward[key], self.terminal[key]
+
+    def _fill(self, keys: np.ndarray) -> None:
+        keys = np.unique(keys)
+        cids, labels = np.divmod(keys, self.n_labels)
+        if labels.size and (labels < 0).any():
+            raise ValueError("a label the machine's alphabet rejects reached the engine")
+        states = self.index.states[cids]
+        counters = self.index.counters[cids]
+        ns, nc, r, term = self.machine.step_batch(states, counters, labels)
+        nid = self.index.add(ns, nc)
+        if self.potential is not None:
+            phi = self.potential.phi
+            r = r + self.shaping_gamma * np.where(term, 0.0, phi(ns, nc)) - phi(states, counters)
+        self._sync()
+        self.next_id[keys], self.reward[keys], self.terminal[keys] = nid, r, term

@@ -1,0 +1,216 @@
+"""The lockstep engine: batching independence, the single learner's update, learning budgets."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cra_lang.envs  # noqa: F401  (registers the ids)
+from cra_lang.api import compile as compile_spec
+from cra_lang.api import load
+from cra_lang.envs.vector import make_vector_env
+from cra_lang.experiments.run import ExperimentConfig
+from cra_lang.rl.presets import get_preset
+from cra_lang.rl.registry import get_algorithm
+from cra_lang.rl.tabular.lockstep import (
+    LockstepQ,
+    build_setup,
+    memory_bytes,
+    seeds_that_fit,
+    train_lockstep,
+)
+from cra_lang.rl.tabular.lockstep_tables import (
+    Transitions,
+    label_table,
+    pick,
+    stream_keys,
+    uniforms,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+SPEC = ROOT / "specs" / "letterworld" / "anbcn.cra"
+TIMING = ("wall", "wall_time", "steps_per_second")
+
+
+def config(algo: str, steps: int, eval_every: int = 1000, eval_episodes: int = 10,
+           **hyper) -> ExperimentConfig:
+    preset = get_preset("thesis-letterworld")
+    h = replace(preset.hyper(algo), **hyper).to_dict()
+    return ExperimentConfig(str(SPEC), SPEC.read_text(), "LetterWorld-v0", (algo,), preset.name,
+                            {algo: h}, steps, 1, eval_every=eval_every,
+                            eval_episodes=eval_episodes)
+
+
+def _strip(curve: dict) -> dict:
+    out = {k: v for k, v in curve.items() if k not in TIMING}
+    out["agent"] = {k: v for k, v in curve["agent"].items() if k != "batch"}
+    return out
+
+
+# ---------------------------------------------------------------- random streams and tables
+def test_uniforms_depend_only_on_seed_and_counter():
+    a = uniforms(stream_keys([0, 5, 9], 1), np.arange(100, 110))
+    b = uniforms(stream_keys([5], 1), np.arange(105, 110))
+    assert np.array_equal(a[1, 5:], b[0])
+    assert not np.array_equal(a[0], a[1])
+    assert not np.array_equal(uniforms(stream_keys([5], 2), np.arange(5)),
+                              uniforms(stream_keys([5], 1), np.arange(5)))
+    big = uniforms(stream_keys(np.arange(200), 1), np.arange(500)).ravel()
+    assert big.min() >= 0.0 and big.max() < 1.0
+    assert abs(big.mean() - 0.5) < 0.01 and abs(big.var() - 1 / 12) < 0.005
+
+
+def test_pick_is_argmax_with_uniform_ties():
+    vals = np.array([[0.0, 2.0, 1.0, 2.0], [3.0, 1.0, 1.0, 1.0]])
+    assert pick(vals, np.array([0.0, 0.9])).tolist() == [1, 0]
+    assert pick(vals, np.array([0.99, 0.5])).tolist() == [3, 0]
+    u = uniforms(stream_keys([1], 1), np.arange(40_000))[0]
+    counts = np.bincount(pick(np.zeros((u.size, 4)), u), minlength=4)
+    assert counts.min() > 9_500 and counts.max() < 10_500
+
+
+def test_transitions_and_labels_match_the_machine():
+    m = compile_spec(load(SPEC.read_text(), file=str(SPEC)))
+    from cra_lang.machine.configurations import ConfigurationIndex
+
+    index = ConfigurationIndex(m)
+    u0, c0 = m.initial()
+    index.add(np.array([u0]), np.array([c0]).reshape(1, -1))
+    trans = Transitions(m, index)
+    table = label_table(m, ("A", "B", "C"))
+    rng = np.random.default_rng(0)
+    ids = np.zeros(1, dtype=np.int64)
+    u, c = u0, c0
+    for _ in range(300):
+        mask = int(rng.choice([0, 1, 2, 4], p=[0.1, 0.6, 0.1, 0.2]))
+        props = frozenset(p for i, p in enumerate("ABC") if mask >> i & 1)
+        nid, r, term = trans.lookup(ids, np.array([table[mask]]))
+        u, c, r_ref = m.step(u, c, m.label_index(props))
+        assert (index.states[nid[0]], tuple(index.counters[nid[0]])) == (u, c)
+        assert r[0] == r_ref and term[0] == m.terminal[u]
+        ids = nid
+        if m.terminal[u]:
+            u, c, ids = u0, c0, np.zeros(1, dtype=np.int64)
+
+
+# ---------------------------------------------------------------- the single learner's update
+@pytest.mark.parametrize("algo", ["ql", "cql", "crm", "ql+rs", "cql+rs"])
+def test_same_transitions_give_the_single_learners_q(algo):
+    """Fed the same experience, one seed's Q equals the registry agent's, configuration by
+    configuration (the learning rule is the same; only the random streams differ)."""
+    cfg = config(algo, 2000, lr=0.5, q_init=0.5)  # q_init != 0: every update moves Q
+    setup = build_setup(cfg, algo)
+    venv = make_vector_env("LetterWorld-v0", {}, 1)
+    env = gym.make("LetterWorld-v0").unwrapped
+    hyper = get_preset("thesis-letterworld").hyper(algo)
+    hyper = replace(hyper, lr=0.5, q_init=0.5)
+    agent = get_algorithm(algo).factory(setup.task, env, hyper,
+                                        np.random.default_rng(0), cfg.steps)
+    engine = LockstepQ(setup, [3], venv, cfg.steps)
+    obs = venv.reset(seeds=[3])
+    o, _ = env.reset(seed=3)
+    agent.begin(o)
+    rng = np.random.default_rng(1)
+    for _ in range(cfg.steps):
+        a = int(rng.choice(4, p=[0.2, 0.2, 0.2, 0.4]))
+        nxt, masks, term, _ = venv.step(np.array([a]))
+        o2, _, te, tr, info = env.step(a)
+        done_ref = agent.learn(o, a, o2, info["labels"], None, te, tr)
+        done = engine.learn(obs, np.array([a]), nxt, masks, term)
+        assert bool(done[0]) == done_ref and nxt[0] == o2
+        if done_ref or te or tr:
+            obs = venv.reset(mask=np.array([True]))
+            o, _ = env.reset()
+            agent.begin(o)
+            engine.begin(np.array([True]))
+        else:
+            obs, o = nxt, o2
+    ref_index = agent.configs.index
+    ids = np.arange(len(engine.index))
+    ref_ids = ref_index.lookup(engine.index.states[ids], engine.index.counters[ids])
+    learned = 0
+    for cid, rid in zip(ids, ref_ids, strict=True):
+        mine = engine.q[0, cid]
+        ref = agent.q.data[rid] if rid >= 0 else np.full_like(mine, hyper.q_init)
+        np.testing.assert_allclose(mine, ref, rtol=0, atol=1e-12)
+        learned += int(np.any(mine != hyper.q_init))
+    assert learned >= 5
+    assert abs(engine.flux[0] - agent.flux) < 1e-9
+
+
+def test_a_seed_never_learns_from_configurations_it_has_not_seen():
+    cfg = config("cql", 1500, eval_every=1500, eval_episodes=2, lr=0.5, q_init=0.5)
+    setup = build_setup(cfg, "cql")
+    venv = make_vector_env("LetterWorld-v0", {}, 2)
+    engine = LockstepQ(setup, [0, 1], venv, cfg.steps)
+    obs = venv.reset(seeds=[0, 1])
+    rng = np.random.default_rng(2)
+    for _ in range(cfg.steps):  # seed 0 walks left a lot (sees many A's), seed 1 never does
+        a = np.array([rng.choice(4, p=[0.1, 0.1, 0.1, 0.7]), rng.choice([0, 1, 2])])
+        nxt, masks, term, trunc = venv.step(a)
+        done = engine.learn(obs, a, nxt, masks, term) | trunc
+        if done.any():
+            nxt = np.where(done, venv.reset(mask=done), nxt)
+            engine.begin(done)
+        obs = nxt
+    seen = engine.seen[:, : len(engine.index)]
+    assert seen[0].sum() > seen[1].sum()
+    only0 = np.flatnonzero(seen[0] & ~seen[1])
+    assert only0.size and np.all(engine.q[1, only0] == setup.hyper.q_init)
+    assert np.any(engine.q[0, only0] != setup.hyper.q_init)
+
+
+# ---------------------------------------------------------------- batching independence
+@pytest.mark.parametrize("algo", ["cql", "ql", "crm"])
+def test_results_do_not_depend_on_batching(algo):
+    cfg = config(algo, 2500, eval_every=500, eval_episodes=3)
+    together = train_lockstep(cfg, algo, range(8))
+    alone = train_lockstep(cfg, algo, [5])
+    assert [c["seed"] for c in together] == list(range(8))
+    assert _strip(together[5]) == _strip(alone[0])
+    assert _strip(together[4]) != _strip(together[5])
+    assert set(together[0]) == {
+        "algo", "seed", "complete", "steps", "success", "eval_return", "eval_length",
+        "eval_success_length", "train_return", "train_success", "episodes", "wall", "flux",
+        "steps_to_solve", "final_success", "auc", "wall_time", "steps_per_second", "agent"}
+
+
+# ---------------------------------------------------------------- learns as well as today
+@pytest.mark.parametrize(("algo", "steps"), [("cql", 5000), ("crm", 5000), ("ql", 20000)])
+def test_learns_anbcn_within_todays_budget(algo, steps):
+    curves = train_lockstep(config(algo, steps), algo, range(5))
+    solved = [c["steps_to_solve"] for c in curves if c["steps_to_solve"] is not None]
+    assert len(solved) >= 4, [c["steps_to_solve"] for c in curves]
+    assert all(c["final_success"] == 1.0 for c in curves if c["steps_to_solve"] is not None)
+
+
+# ---------------------------------------------------------------- memory and coverage
+def test_memory_is_known_before_starting():
+    cfg = config("cql", 1000)
+    zero, one, hundred = (memory_bytes(cfg, "cql", n) for n in (0, 1, 100))
+    assert hundred - zero == 100 * (one - zero) > 0  # linear in the seeds
+    assert one - zero >= 203 * 84 * 4 * 8  # Q over the ~203 configurations within 101 steps
+    fit = seeds_that_fit(cfg, "cql", hundred)
+    assert 100 <= fit <= 102
+    assert memory_bytes(cfg, "cql", fit + 1) > hundred
+    # the bound holds: the engine's Q for 3 seeds after a short run is within it
+    setup = build_setup(cfg, "cql")
+    engine = LockstepQ(setup, [0, 1, 2], make_vector_env("LetterWorld-v0", {}, 3), 100)
+    assert engine.q.nbytes < memory_bytes(cfg, "cql", 3)
+
+
+def test_algorithms_outside_the_engine_are_refused_clearly():
+    with pytest.raises(ValueError, match="process engine"):
+        train_lockstep(config("hcra", 100), "hcra", [0])
+
+
+def test_progress_and_empty_seed_list():
+    seen = []
+    cfg = config("ql", 600, eval_every=200, eval_episodes=1)
+    train_lockstep(cfg, "ql", [0, 1], progress=seen.append)
+    assert seen == [200, 400, 600]
+    assert train_lockstep(cfg, "ql", []) == []
