@@ -56,6 +56,7 @@ from cra_lang.envs.officeworld import (
 )
 
 Seeds = Sequence[int | None] | np.ndarray | None
+BLOCK = 32  # episode parameters drawn ahead per lane
 
 
 def label_mask(labels: frozenset[str], propositions: Sequence[str]) -> int:
@@ -94,9 +95,15 @@ class VectorLabelledEnv:
         self._gens: list[np.random.Generator | None] = [None] * self.num_envs
         self._pending: list[int | None] = [None] * self.num_envs  # seed of a lazy generator
         self._first_draw: dict[int, int] = {}
+        probe, _ = seeding.np_random(0)
+        self._blockable = self._draw_block(probe, 1) is not None
+        self._buf = np.zeros((self.num_envs, BLOCK if self._blockable else 0), dtype=np.int64)
+        self._ptr = np.full(self.num_envs, BLOCK, dtype=np.int64)  # BLOCK: block used up
         self.obs = np.zeros(self.num_envs, dtype=np.int64)
         self.task = np.full(self.num_envs, -1, dtype=np.int64)
         self.t = np.zeros(self.num_envs, dtype=np.int64)
+        self._false = np.zeros(self.num_envs, dtype=bool)  # `terminated`: never, shared
+        self._false.setflags(write=False)
 
     # -- per-lane random streams --------------------------------------------------------------
     def _draw(self, gen: np.random.Generator, options: dict[str, Any]) -> int:
@@ -113,10 +120,31 @@ class VectorLabelledEnv:
             self._gens[i], self._pending[i] = gen, None
         return gen
 
+    def _draw_block(self, gen: np.random.Generator, k: int) -> np.ndarray | None:
+        """The next k draws of `_draw(gen, {})` in one call, or None when that is not exact."""
+        return None
+
+    def _buffered(self, lanes: np.ndarray) -> np.ndarray:
+        """Next draws of the given lanes from their pre-drawn blocks (refilled as they run out).
+
+        Exact: `gen.integers(lo, hi, size=k)` yields the same values as k scalar calls (the
+        bit generator buffers its 32-bit halves itself), and nothing else draws from a lane's
+        generator, so drawing ahead does not change the stream.
+        """
+        for i in lanes[self._ptr[lanes] >= BLOCK].tolist():
+            self._buf[i] = self._draw_block(self._lane_generator(i), BLOCK)
+            self._ptr[i] = 0
+        out = self._buf[lanes, self._ptr[lanes]]
+        self._ptr[lanes] += 1
+        return out
+
     def _task_for(self, i: int, seed: int | None, options: dict[str, Any]) -> int:
         if seed is None:
+            if not options and self._blockable:
+                return int(self._buffered(np.array([i]))[0])
             return self._draw(self._lane_generator(i), options)
         seed = int(seed)
+        self._ptr[i] = BLOCK  # a new stream: nothing pre-drawn from it yet
         if options:  # options may change what is drawn: draw for real, no cache
             self._gens[i], self._pending[i] = seeding.np_random(seed)[0], None
             return self._draw(self._gens[i], options)
@@ -136,8 +164,11 @@ class VectorLabelledEnv:
         if seeds is not None and len(seeds) != self.num_envs:
             raise ValueError(f"need one seed per lane ({self.num_envs}), got {len(seeds)}")
         options = options or {}
-        task = np.array([self._task_for(int(i), None if seeds is None else seeds[i], options)
-                         for i in lanes.tolist()], dtype=np.int64)
+        if seeds is None and not options and self._blockable:
+            task = self._buffered(lanes)
+        else:
+            task = np.array([self._task_for(int(i), None if seeds is None else seeds[i],
+                                            options) for i in lanes.tolist()], dtype=np.int64)
         self.task[lanes] = task
         self.t[lanes] = 0
         self._reset_lanes(lanes, task)
@@ -147,17 +178,19 @@ class VectorLabelledEnv:
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Step the lanes in `mask` (all when None): (obs, label masks, terminated, truncated)."""
         actions = np.asarray(actions, dtype=np.int64)
-        lanes = None if mask is None else np.flatnonzero(mask)
-        labels = self._step(actions if lanes is None else actions[lanes], lanes)
-        sel = slice(None) if lanes is None else lanes
-        self.t[sel] += 1
+        if mask is None:  # the training path: every lane, no copies beyond the observation
+            labels = self._step(actions, None)
+            self.t += 1
+            trunc = self.t >= self.max_steps if self.max_steps > 0 else self._false
+            return self.obs.copy(), labels, self._false, trunc
+        lanes = np.flatnonzero(mask)
         out_labels = np.zeros(self.num_envs, dtype=np.int64)
-        out_labels[sel] = labels
-        truncated = self.t >= self.max_steps if self.max_steps > 0 else \
-            np.zeros(self.num_envs, dtype=bool)
-        if lanes is not None:
-            truncated = truncated & np.asarray(mask, dtype=bool)
-        return self.obs.copy(), out_labels, np.zeros(self.num_envs, dtype=bool), truncated
+        out_labels[lanes] = self._step(actions[lanes], lanes)
+        self.t[lanes] += 1
+        truncated = np.zeros(self.num_envs, dtype=bool)
+        if self.max_steps > 0:
+            truncated[lanes] = self.t[lanes] >= self.max_steps
+        return self.obs.copy(), out_labels, self._false, truncated
 
     def _reset_lanes(self, lanes: np.ndarray, task: np.ndarray) -> None:
         raise NotImplementedError
@@ -178,7 +211,12 @@ def _grid_moves(width: int, height: int) -> np.ndarray:
 
 
 class VectorLetterWorld(VectorLabelledEnv):
-    """`LetterWorld` over a batch: lane state is (cell, A's observed, N, steps)."""
+    """`LetterWorld` over a batch.
+
+    Lane state: ``code = cell * 2 + (A replaced)`` and ``left`` (A observations left before the
+    replacement).  One table maps (code, action) to the next cell's code (before this step's
+    replacement) and the letter observed, so a step is a handful of gathers.
+    """
 
     single_class: type[LetterWorld] = LetterWorld
 
@@ -186,24 +224,31 @@ class VectorLetterWorld(VectorLabelledEnv):
         env = self.single_class(**kwargs)
         super().__init__(env, num_envs)
         w = env.width
-        self.width = w
-        self.moves = _grid_moves(w, env.height)
+        moves = _grid_moves(w, env.height)
         cells = w * env.height
-        self.a_cell = env.a_cell[1] * w + env.a_cell[0]
-        self.b_cell = env.b_cell[1] * w + env.b_cell[0]
-        self.c_cell = env.c_cell[1] * w + env.c_cell[0]
+        a_cell = env.a_cell[1] * w + env.a_cell[0]
+        b_cell = env.b_cell[1] * w + env.b_cell[0]
+        c_cell = env.c_cell[1] * w + env.c_cell[0]
         self.start = env.start[1] * w + env.start[0]
         # letter shown by each cell before / after A is replaced
-        self.letter_before = np.zeros(cells, dtype=np.int64)
-        self.letter_after = np.zeros(cells, dtype=np.int64)
-        self.letter_before[self.a_cell] = LETTER_A
-        self.letter_after[self.b_cell] = LETTER_B
-        self.letter_before[self.c_cell] = self.letter_after[self.c_cell] = LETTER_C
-        # label bitmask of each letter over propositions ("A", "B", "C")
+        shown = np.zeros((cells, 2), dtype=np.int64)
+        shown[a_cell, 0] = LETTER_A
+        shown[b_cell, 1] = LETTER_B
+        shown[c_cell, :] = LETTER_C
+        codes = np.arange(cells * 2)
+        cell, replaced = codes // 2, codes % 2
+        nxt = moves[cell]  # (codes, 4)
+        letter = np.where(nxt != cell[:, None], shown[nxt, replaced[:, None]], NONE)
+        self.table = ((nxt * 2 + replaced[:, None]) * 4 + letter).reshape(-1)
+        self.obs_of = self._observation(cell, replaced.astype(bool), shown)
         self.letter_mask = np.array([0, 1 << 0, 1 << 1, 1 << 2], dtype=np.int64)
-        self.pos = np.full(self.num_envs, self.start, dtype=np.int64)
-        self.seen_a = np.zeros(self.num_envs, dtype=np.int64)
-        self.n = np.ones(self.num_envs, dtype=np.int64)
+        self.code = np.full(self.num_envs, self.start * 2, dtype=np.int64)
+        self.left = np.ones(self.num_envs, dtype=np.int64)
+
+    def _observation(self, cell: np.ndarray, replaced: np.ndarray,
+                     shown: np.ndarray) -> np.ndarray:
+        """Observation of each code: cell * 4 + the letter the agent's own cell shows."""
+        return cell * 4 + shown[cell, replaced.astype(np.int64)]
 
     def _draw(self, gen: np.random.Generator, options: dict[str, Any]) -> int:
         env = self.template
@@ -217,27 +262,33 @@ class VectorLetterWorld(VectorLabelledEnv):
             raise ValueError(f"N must be at least 1, got {n}")
         return n
 
-    def _obs_of(self, pos: np.ndarray, replaced: np.ndarray) -> np.ndarray:
-        letter = np.where(replaced, self.letter_after[pos], self.letter_before[pos])
-        return pos * 4 + letter
+    def _draw_block(self, gen: np.random.Generator, k: int) -> np.ndarray | None:
+        env = self.template
+        if env.n_sampler is not None:
+            return None  # an arbitrary callable: draw it episode by episode
+        return gen.integers(env.n_min, env.n_max + 1, size=k).astype(np.int64)
 
     def _reset_lanes(self, lanes: np.ndarray, task: np.ndarray) -> None:
-        self.pos[lanes] = self.start
-        self.seen_a[lanes] = 0
-        self.n[lanes] = task
-        self.obs[lanes] = self._obs_of(self.pos[lanes], np.zeros(lanes.size, dtype=bool))
+        self.code[lanes] = self.start * 2
+        self.left[lanes] = task
+        self.obs[lanes] = self.obs_of[self.start * 2]
 
     def _step(self, actions: np.ndarray, lanes: np.ndarray | None) -> np.ndarray:
-        sel = slice(None) if lanes is None else lanes
-        pos, seen, n = self.pos[sel], self.seen_a[sel], self.n[sel]
-        nxt = self.moves[pos, actions]
-        moved = nxt != pos
-        replaced = seen >= n
-        letter = np.where(replaced, self.letter_after[nxt], self.letter_before[nxt])
-        letter = np.where(moved, letter, NONE)
-        seen = seen + (letter == LETTER_A)
-        self.pos[sel], self.seen_a[sel] = nxt, seen
-        self.obs[sel] = self._obs_of(nxt, seen >= n)
+        if lanes is None:
+            code, left = self.code, self.left
+        else:
+            code, left = self.code[lanes], self.left[lanes]
+        packed = self.table[code * 4 + actions]
+        letter = packed & 3
+        is_a = letter == LETTER_A
+        left = left - is_a
+        code = (packed >> 2) + (is_a & (left == 0))  # the N-th A turns into B now
+        if lanes is None:
+            self.code, self.left = code, left
+            self.obs = self.obs_of[code]
+        else:
+            self.code[lanes], self.left[lanes] = code, left
+            self.obs[lanes] = self.obs_of[code]
         return self.letter_mask[letter]
 
 
@@ -246,8 +297,9 @@ class VectorLetterWorldMarkov(VectorLetterWorld):
 
     single_class = _SingleLetterWorldMarkov
 
-    def _obs_of(self, pos: np.ndarray, replaced: np.ndarray) -> np.ndarray:
-        return pos * 2 + replaced.astype(np.int64)
+    def _observation(self, cell: np.ndarray, replaced: np.ndarray,
+                     shown: np.ndarray) -> np.ndarray:
+        return cell * 2 + replaced.astype(np.int64)
 
 
 class VectorOfficeWorld(VectorLabelledEnv):
@@ -304,6 +356,10 @@ class VectorOfficeWorldMail(VectorOfficeWorld):
                 raise ValueError(f"mail must lie in [0, {env.mail_max}], got {mail}")
             return mail
         return int(gen.integers(env.mail_min, env.mail_max + 1))
+
+    def _draw_block(self, gen: np.random.Generator, k: int) -> np.ndarray | None:
+        env = self.template
+        return gen.integers(env.mail_min, env.mail_max + 1, size=k).astype(np.int64)
 
     def _reset_lanes(self, lanes: np.ndarray, task: np.ndarray) -> None:
         self.pos[lanes] = self.start

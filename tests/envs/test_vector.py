@@ -152,3 +152,22 @@ def test_label_mask_round_trip():
     props = ("a", "b", "c")
     assert label_mask(frozenset({"a", "c"}), props) == 0b101
     assert mask_labels(0b101, props) == frozenset({"a", "c"})
+
+
+def test_an_n_sampler_is_drawn_episode_by_episode():
+    """A callable sampler cannot be drawn ahead; its lanes still follow the single env."""
+    def sampler(gen):
+        return 1 + int(gen.random() < 0.5) + int(gen.random() < 0.25)
+
+    kwargs = {"n_sampler": sampler}
+    vec = VectorLetterWorld(2, **kwargs)
+    singles = _singles("LetterWorld-v0", kwargs, 2)
+    vec.reset(seeds=[8, 9])
+    draws = [[e.reset(seed=s)[1]["n"]] for e, s in zip(singles, [8, 9], strict=True)]
+    got = [[int(vec.task[0])], [int(vec.task[1])]]
+    for _ in range(30):
+        vec.reset()
+        for i, e in enumerate(singles):
+            draws[i].append(e.reset()[1]["n"])
+            got[i].append(int(vec.task[i]))
+    assert got == draws and len(set(got[0])) > 1

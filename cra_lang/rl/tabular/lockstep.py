@@ -262,7 +262,7 @@ class LockstepQ:
         else:
             ps, pc, nid, rew_p, term_p = self._ar_s, self.cur, nxt, rew, term
         self._update(ps, pc, nid, rew_p, term_p, obs, actions, next_obs, terminated)
-        self.cur = nxt
+        self.cur, self.last_reward = nxt, rew
         return self.trans.is_terminal[nxt]
 
     def _update(self, ps, pc, nid, rew, term, obs, actions, next_obs, terminated) -> None:
@@ -381,11 +381,12 @@ class _Curves:
         self.count, self.episodes = np.zeros(S, dtype=np.int64), np.zeros(S, dtype=np.int64)
         self.last_flux, self.last_step = np.zeros(S), 0
 
-    def episode_ends(self, done: np.ndarray, returns: np.ndarray, success: np.ndarray) -> None:
-        self.ret_sum[done] += returns[done]
-        self.succ_sum[done] += success[done]
-        self.count[done] += 1
-        self.episodes[done] += 1
+    def episode_ends(self, lanes: np.ndarray, returns: np.ndarray, success: np.ndarray) -> None:
+        """Episodes of `lanes` (distinct seed indices) ended with these returns and successes."""
+        self.ret_sum[lanes] += returns
+        self.succ_sum[lanes] += success
+        self.count[lanes] += 1
+        self.episodes[lanes] += 1
 
     def record(self, t: int, res: dict[str, np.ndarray], flux: np.ndarray, wall: float) -> None:
         span = max(t - self.last_step, 1)
@@ -436,21 +437,29 @@ def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
 
     record(0)
     obs = env.reset(seeds=seeds)
+    # the task machine is the learned one (QL, CQL): its rewards and configurations are shared
+    shared = setup.machine is setup.task and setup.potential is None
     tcfg = np.full(S, tracker.init_id, dtype=np.int64)
     ep_ret = np.zeros(S)
     for t in range(1, config.steps + 1):
         actions = agent.act(obs, t)
         nxt, masks, term, trunc = env.step(actions)
         m_done = agent.learn(obs, actions, nxt, masks, term)
-        tcfg, r, _, acc = tracker.step(tcfg, masks)
-        ep_ret += r
+        if shared:
+            ep_ret += agent.last_reward
+        else:
+            tcfg, r, _, _ = tracker.step(tcfg, masks)
+            ep_ret += r
         done = m_done | term | trunc
         if done.any():
-            curves.episode_ends(done, ep_ret, acc)
-            nxt = np.where(done, env.reset(mask=done), nxt)
-            agent.begin(done)
-            tcfg[done] = tracker.init_id
-            ep_ret[done] = 0.0
+            d = np.flatnonzero(done)
+            states = agent.index.states[agent.cur[d]] if shared else \
+                tracker.index.states[tcfg[d]]
+            curves.episode_ends(d, ep_ret[d], setup.task.accepting[states])
+            nxt[d] = env.reset(mask=done)[d]
+            agent.begin(d)
+            tcfg[d] = tracker.init_id
+            ep_ret[d] = 0.0
         obs = nxt
         if t % config.eval_every == 0 or t == config.steps:
             record(t)

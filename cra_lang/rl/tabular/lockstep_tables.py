@@ -70,23 +70,37 @@ def rowmax(values: np.ndarray) -> np.ndarray:
     return out
 
 
+def _tie_tables(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """For every tie bitmask over n columns: its popcount, and its k-th set column (flat)."""
+    masks = np.arange(1 << n)
+    cols = [[j for j in range(n) if (m >> j) & 1] for m in masks.tolist()]
+    pop = np.array([len(c) for c in cols], dtype=np.int64)
+    kth = np.zeros((1 << n, n), dtype=np.int64)
+    for m, c in enumerate(cols):
+        kth[m, : len(c)] = c
+    return pop, kth.reshape(-1)
+
+
+_TIES: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+
 def pick(values: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Row-wise argmax of `values` (N, A), ties broken uniformly by `u` (N,) in [0, 1).
 
-    Of the n tied columns, the k-th (k = floor(u * n), in column order) is chosen.
+    Of the n tied columns, the k-th (k = floor(u * n), in column order) is chosen; the tie set
+    is read as a bitmask and resolved through a small table.
     """
-    best = rowmax(values)
-    ties = [values[:, j] == best for j in range(values.shape[1])]
-    n_ties = np.zeros(values.shape[0], dtype=np.int64)
-    for t in ties:
-        n_ties += t
-    k = (u * n_ties).astype(np.int64)
-    choice = np.zeros(values.shape[0], dtype=np.int64)
-    seen = np.zeros(values.shape[0], dtype=np.int64)
-    for j, t in enumerate(ties):
-        choice[t & (seen == k)] = j
-        seen += t
-    return choice
+    n_cols = values.shape[1]
+    if n_cols > 10:
+        ties = values == values.max(axis=1, keepdims=True)
+        k = (u * ties.sum(axis=1)).astype(np.int64)
+        return np.argmax(np.cumsum(ties, axis=1) > k[:, None], axis=1)
+    if n_cols not in _TIES:
+        _TIES[n_cols] = (*_tie_tables(n_cols), 1 << np.arange(n_cols, dtype=np.int64))
+    pop, kth, pow2 = _TIES[n_cols]
+    bits = (values == rowmax(values)[:, None]) @ pow2
+    k = (u * pop[bits]).astype(np.int64)
+    return kth[bits * n_cols + k]
 
 
 def label_table(machine: Machine, propositions: Sequence[str]) -> np.ndarray:
