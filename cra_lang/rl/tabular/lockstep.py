@@ -187,7 +187,8 @@ class LockstepQ:
             q[:, : self.cap] = self.q
             seen[:, : self.cap] = self.seen
         self.q, self.qf, self.qa = q, q.reshape(-1), q.reshape(-1, self.A)
-        self.seen, self.cap = seen, cap
+        self.seen, self.seenf, self.cap = seen, seen.reshape(-1), cap
+        self._seed_rows = np.arange(self.S, dtype=np.int64) * cap  # seed -> first row
         self._pair_rows = None
 
     def _init_pairs(self) -> None:
@@ -208,15 +209,13 @@ class LockstepQ:
         return np.arange(self.S, dtype=np.int64)
 
     def _rows(self) -> np.ndarray:
-        """Flat row ids seed * capacity + configuration of the pairs (cached until a change)."""
+        """Flat Q offsets of the pairs' [seed, configuration] blocks (cached until a change)."""
         if self._pair_rows is None:
-            self._pair_rows = self.pair_seed * self.cap + self.pair_cfg
+            rows = self.pair_seed * self.cap + self.pair_cfg
+            self._pair_rows = rows * (self.O * self.A)
+            self._pair_seed_rows = self.pair_seed * (self.cap * self.O)
             self._pair_counts = np.bincount(self.pair_seed, minlength=self.S)
         return self._pair_rows
-
-    def _pair_count(self) -> np.ndarray:
-        self._rows()
-        return self._pair_counts
 
     # ------------------------------------------------------------------ acting
     def epsilon(self, step: int) -> float:
@@ -238,10 +237,13 @@ class LockstepQ:
     def act(self, obs: np.ndarray, t: int) -> np.ndarray:
         """ε-greedy actions for step t (1-based, as the single learner's step count + 1)."""
         u = self._uniforms(t)
-        rows = (self._ar_s * self.cap + self.cur) * self.O + obs
-        greedy = pick(np.take(self.qa, rows, axis=0), u[:, 1])
         explore = u[:, 0] < self.epsilon(t - 1)
-        return np.where(explore, (u[:, 1] * self.A).astype(np.int64), greedy)
+        random = (u[:, 1] * self.A).astype(np.int64)
+        if explore.all():  # nothing greedy to compute (often, early, for few seeds)
+            return random
+        rows = (self._seed_rows + self.cur) * self.O + obs
+        greedy = pick(self.qa.take(rows, axis=0), u[:, 1])
+        return np.where(explore, random, greedy)
 
     # ------------------------------------------------------------------ learning
     def learn(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,
@@ -257,7 +259,7 @@ class LockstepQ:
             nid, rew_p, term_p = self.trans.lookup(pc, lab[ps])
             self._grow()
         elif self.setup.fixed:  # outside the fixed set: no update (as the single learner)
-            ps = np.flatnonzero(self.cur < self.n_fixed)
+            ps = (self.cur < self.n_fixed).nonzero()[0]
             pc, nid, rew_p, term_p = self.cur[ps], nxt[ps], rew[ps], term[ps]
         else:
             ps, pc, nid, rew_p, term_p = self._ar_s, self.cur, nxt, rew, term
@@ -266,27 +268,33 @@ class LockstepQ:
         return self.trans.is_terminal[nxt]
 
     def _update(self, ps, pc, nid, rew, term, obs, actions, next_obs, terminated) -> None:
-        C, n_obs, A = self.cap, self.O, self.A
-        boot = rowmax(np.take(self.qa, (ps * C + nid) * n_obs + next_obs[ps], axis=0))
-        stop = term | terminated[ps]
+        """Q[s, c, obs_s, a_s] += lr (target - Q) for every pair (s, c) in (ps, pc) at once."""
+        n_obs, A = self.O, self.A
+        if ps is self.pair_seed:
+            offs, seed_rows = self._rows(), self._pair_seed_rows
+        else:
+            rows = self._seed_rows[ps] + pc
+            offs, seed_rows = rows * (n_obs * A), self._seed_rows[ps] * n_obs
+        boot = rowmax(self.qa.take(seed_rows + nid * n_obs + next_obs[ps], axis=0))
+        stop = (term | terminated[ps]) if terminated.any() else term
         target = rew + self.gamma * np.where(stop, 0.0, boot)
-        rows = self._rows() if ps is self.pair_seed else ps * C + pc
-        idx = (rows * n_obs + obs[ps]) * A + actions[ps]
+        idx = offs + (obs * A + actions)[ps]  # no index repeats: one pair per (seed, config)
         cur = self.qf[idx]
         self.qf[idx] = cur + self.lr * (target - cur)
         self.flux += np.bincount(ps, weights=rew, minlength=self.S)
         if ps is self.pair_seed:
-            self.updates += self._pair_count()
+            self.updates += self._pair_counts
         else:
             self.updates += np.bincount(ps, minlength=self.S)
 
     def _see(self, ids: np.ndarray) -> None:
         """Mark each seed's new configuration seen; live ones become counterfactual sources."""
         self.trans._sync()
-        fresh = np.flatnonzero(~self.seen[self._ar_s, ids])
+        flat = self._seed_rows + ids
+        fresh = (~self.seenf[flat]).nonzero()[0]
         if fresh.size == 0:
             return
-        self.seen[fresh, ids[fresh]] = True
+        self.seenf[flat[fresh]] = True
         if self.setup.counterfactual:
             src = fresh[~self.trans.is_terminal[ids[fresh]]]
             if src.size:

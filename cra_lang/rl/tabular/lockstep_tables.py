@@ -62,10 +62,10 @@ def uniforms(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:
 
 def rowmax(values: np.ndarray) -> np.ndarray:
     """max over the last axis of (N, A): a column loop, ~5x faster than .max(1) for small A."""
-    if values.shape[1] > 8:
+    if values.shape[1] > 8 or values.shape[1] < 2:
         return values.max(axis=1)
-    out = values[:, 0].copy()
-    for j in range(1, values.shape[1]):
+    out = np.maximum(values[:, 0], values[:, 1])
+    for j in range(2, values.shape[1]):
         np.maximum(out, values[:, j], out=out)
     return out
 
