@@ -426,9 +426,10 @@ BATCHED: dict[type, type[VectorLabelledEnv]] = {
 }
 
 
-def make_vector_env(env_id: str, env_kwargs: dict[str, Any] | None,
-                    num_envs: int) -> VectorLabelledEnv:
-    """`num_envs` lanes of `gym.make(env_id, **env_kwargs)`: batched when one exists."""
+def make_vector_env(env_id: str, env_kwargs: dict[str, Any] | None, num_envs: int, *,
+                    batched: bool = True) -> VectorLabelledEnv:
+    """`num_envs` lanes of `gym.make(env_id, **env_kwargs)`: batched when one exists (and
+    `batched`), else `GenericVectorEnv` over ordinary instances."""
     import gymnasium as gym
 
     import cra_lang.envs  # noqa: F401  (registers the ids)
@@ -439,9 +440,9 @@ def make_vector_env(env_id: str, env_kwargs: dict[str, Any] | None,
         return gym.make(env_id, **kwargs).unwrapped
 
     probe = make()
-    batched = BATCHED.get(type(probe))
-    if batched is not None:
-        return batched(num_envs, **kwargs)
+    cls = BATCHED.get(type(probe)) if batched else None
+    if cls is not None:
+        return cls(num_envs, **kwargs)
     if not isinstance(probe, LabelledEnv):
         raise ValueError(f"{env_id} is not a LabelledEnv (it reports no labels)")
     return GenericVectorEnv(make, num_envs)

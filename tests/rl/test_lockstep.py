@@ -23,6 +23,7 @@ from cra_lang.rl.tabular.lockstep import (
     seeds_that_fit,
     train_lockstep,
 )
+from cra_lang.rl.tabular.lockstep_hier import LockstepHierarchical
 from cra_lang.rl.tabular.lockstep_tables import (
     Transitions,
     label_table,
@@ -142,6 +143,85 @@ def test_same_transitions_give_the_single_learners_q(algo):
     assert abs(engine.flux[0] - agent.flux) < 1e-9
 
 
+def _drive(algo: str, steps: int, seed: int = 3, q_init: float = 0.5):
+    """Feed one seed of the engine and the registry agent the same random experience."""
+    cfg = config(algo, steps, lr=0.5, q_init=q_init)
+    setup = build_setup(cfg, algo)
+    venv = make_vector_env("LetterWorld-v0", {}, 1)
+    env = gym.make("LetterWorld-v0").unwrapped
+    hyper = replace(get_preset("thesis-letterworld").hyper(algo), lr=0.5, q_init=q_init)
+    agent = get_algorithm(algo).factory(setup.task, env, hyper, np.random.default_rng(0), steps)
+    engine = LockstepHierarchical(setup, [seed], venv, steps)
+    obs = venv.reset(seeds=[seed])
+    o, _ = env.reset(seed=seed)
+    agent.begin(o)
+    rng = np.random.default_rng(1)
+    for _ in range(steps):
+        a = int(rng.choice(4, p=[0.2, 0.2, 0.2, 0.4]))
+        _follow_option(engine, agent, o)
+        nxt, masks, term, trunc = venv.step(np.array([a]))
+        o2, _, te, tr, info = env.step(a)
+        done_ref = agent.learn(o, a, o2, info["labels"], None, te, tr)
+        done = engine.learn(obs, np.array([a]), nxt, masks, term, trunc)
+        assert bool(done[0]) == done_ref and nxt[0] == o2
+        if done_ref or te or tr:
+            obs = venv.reset(mask=np.array([True]))
+            o, _ = env.reset()
+            agent.begin(o)
+            engine.begin(np.array([0]))
+        else:
+            obs, o = nxt, o2
+    return engine, agent, hyper
+
+
+def _config_key(index, i):
+    return int(index.states[i]), tuple(index.counters[i].tolist())
+
+
+def _follow_option(engine, agent, obs: int) -> None:
+    """Let the registry agent choose the option (its own act) and make the engine run it too."""
+    was = agent.option
+    agent.act(obs)
+    if was >= 0 or agent.option < 0:
+        assert (engine.option[0] >= 0) == (agent.option >= 0)
+        return
+    rix = agent.configs.index
+    dst = _config_key(rix, agent.configs.opt_dst[agent.option])
+    cur = engine.cur[0]
+    opts = engine.opt_table[cur, : engine.n_opts[cur]]
+    match = [o for o in opts.tolist() if _config_key(engine.index, engine.opt_dst[o]) == dst]
+    assert len(match) == 1
+    engine.option[0], engine.opt_obs[0] = match[0], obs
+    engine.opt_ret[0], engine.opt_t[0] = 0.0, 0
+
+
+@pytest.mark.parametrize("algo", ["hcra", "hrm", "hcra+rs", "hrm+rs"])
+def test_same_transitions_give_the_single_learners_option_q(algo):
+    """Fed the same experience and option choices, one seed's option Q-tables (within options
+    and over options) equal the registry agent's."""
+    engine, agent, hyper = _drive(algo, 1500)
+    ix, rix = engine.index, agent.configs.index
+
+    def key(index, ids):
+        return [(int(index.states[i]), tuple(index.counters[i].tolist())) for i in ids]
+
+    ref = dict(zip(zip(key(rix, agent.configs.opt_src), key(rix, agent.configs.opt_dst),
+                       strict=True), range(agent.configs.num_options), strict=True))
+    mine = engine.pair_opt[engine.pair_seed == 0]
+    assert len(mine) == agent.configs.num_options > 3
+    moved = high = 0
+    for o in mine.tolist():
+        rid = ref[(key(ix, [engine.opt_src[o]])[0], key(ix, [engine.opt_dst[o]])[0])]
+        np.testing.assert_allclose(engine.q_opt[0, o], agent.q_opt.data[rid], rtol=0,
+                                   atol=1e-12)
+        np.testing.assert_allclose(engine.q_high[0, o], agent.q_high.data[rid], rtol=0,
+                                   atol=1e-12)
+        moved += int(np.any(engine.q_opt[0, o] != hyper.q_init))
+        high += int(np.any(engine.q_high[0, o] != hyper.q_init))
+    assert moved >= 3 and high >= 2
+    assert abs(engine.flux[0] - agent.flux) < 1e-9
+
+
 def test_a_seed_never_learns_from_configurations_it_has_not_seen():
     cfg = config("cql", 1500, eval_every=1500, eval_episodes=2, lr=0.5, q_init=0.5)
     setup = build_setup(cfg, "cql")
@@ -165,7 +245,7 @@ def test_a_seed_never_learns_from_configurations_it_has_not_seen():
 
 
 # ---------------------------------------------------------------- batching independence
-@pytest.mark.parametrize("algo", ["cql", "ql", "crm"])
+@pytest.mark.parametrize("algo", ["cql", "ql", "crm", "hcra", "hrm+rs"])
 def test_results_do_not_depend_on_batching(algo):
     cfg = config(algo, 2500, eval_every=500, eval_episodes=3)
     together = train_lockstep(cfg, algo, range(8))
@@ -205,7 +285,7 @@ def test_memory_is_known_before_starting():
 
 def test_algorithms_outside_the_engine_are_refused_clearly():
     with pytest.raises(ValueError, match="process engine"):
-        train_lockstep(config("hcra", 100), "hcra", [0])
+        train_lockstep(config("ql", 100), "dqn", [0])
 
 
 def test_progress_and_empty_seed_list():
@@ -214,3 +294,30 @@ def test_progress_and_empty_seed_list():
     train_lockstep(cfg, "ql", [0, 1], progress=seen.append)
     assert seen == [200, 400, 600]
     assert train_lockstep(cfg, "ql", []) == []
+
+
+# ---------------------------------------------------------------- other environments
+def office_config(spec: str, env_id: str, algo: str, steps: int, eval_every: int,
+                  eval_episodes: int) -> ExperimentConfig:
+    path = ROOT / "specs" / "officeworld" / spec
+    preset = get_preset("reward-machines")
+    return ExperimentConfig(str(path), path.read_text(), env_id, (algo,), preset.name,
+                            {algo: preset.hyper(algo).to_dict()}, steps, 1,
+                            eval_every=eval_every, eval_episodes=eval_episodes)
+
+
+def test_generic_env_fallback_gives_the_batched_envs_curves():
+    """OfficeWorldMail through ordinary gymnasium instances: the same curves, exactly."""
+    cfg = office_config("mail_coffee.cra", "OfficeWorldMail-v0", "cql", 1200, 400, 1)
+    fast = train_lockstep(cfg, "cql", [0, 1])
+    slow = train_lockstep(cfg, "cql", [0, 1], batched_env=False)
+    assert [_strip(c) for c in fast] == [_strip(c) for c in slow]
+    assert fast[0]["agent"]["configurations"] > 1
+
+
+def test_crm_rs_solves_officeworld_coffee():
+    """Task t1 (reward_machines preset): CRM+RS needs ~8,100 steps today."""
+    cfg = office_config("rm_t1_coffee.cra", "OfficeWorld-v0", "crm+rs", 14_000, 1000, 2)
+    curves = train_lockstep(cfg, "crm+rs", range(3))
+    solved = [c["steps_to_solve"] for c in curves]
+    assert sum(s is not None for s in solved) >= 2, solved

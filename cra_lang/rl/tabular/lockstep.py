@@ -1,7 +1,8 @@
 """The lockstep tabular engine: S seeds of one algorithm in one process, as numpy batches.
 
-Covers the Q-learning family: QL, CQL, CRM and their +RS variants (ql+rs, cql+rs, crm+rs).
-HCRA and HRM (+RS) are not covered yet; `train_lockstep` says so for them.
+Covers all ten tabular algorithms: the Q-learning family here (QL, CQL, CRM, ql+rs, cql+rs,
+crm+rs) and HCRA, HRM, hcra+rs, hrm+rs in `lockstep_hier` (the same loop, options instead of
+configurations).
 
 What runs per training step, for all S seeds at once:
 
@@ -41,6 +42,7 @@ from cra_lang.rl.presets import TabularHyper
 from cra_lang.rl.tabular.lockstep_tables import (
     PURPOSE_ACT,
     PURPOSE_EVAL,
+    RANDOM_BLOCK,
     Transitions,
     label_table,
     pick,
@@ -50,17 +52,20 @@ from cra_lang.rl.tabular.lockstep_tables import (
     uniforms,
 )
 
-# algo -> (counterfactual, emulating RM, shaping kind), as the registry defines them
-ALGORITHMS: dict[str, tuple[bool, bool, str | None]] = {
-    "ql": (False, False, None),
-    "cql": (True, False, None),
-    "crm": (True, True, None),
-    "ql+rs": (False, False, "automated"),
-    "cql+rs": (True, False, "rs-cra"),
-    "crm+rs": (True, True, "automated"),
+# algo -> (counterfactual, emulating RM, shaping kind, hierarchical), as the registry has them
+ALGORITHMS: dict[str, tuple[bool, bool, str | None, bool]] = {
+    "ql": (False, False, None, False),
+    "cql": (True, False, None, False),
+    "crm": (True, True, None, False),
+    "ql+rs": (False, False, "automated", False),
+    "cql+rs": (True, False, "rs-cra", False),
+    "crm+rs": (True, True, "automated", False),
+    "hcra": (True, False, None, True),
+    "hrm": (True, True, None, True),
+    "hcra+rs": (True, False, "rs-cra", True),
+    "hrm+rs": (True, True, "automated", True),
 }
 EVAL_SEED_BASE = 1_000_000  # evaluation seeds as train_run: base + seed * episodes + i
-RANDOM_BLOCK = 1 << 18  # uniforms precomputed per block (elements), amortising numpy calls
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,7 @@ class Setup:
     fixed: bool  # True: the reachable set (CRM); False: per-seed seen sets
     horizon: int | None
     hyper: TabularHyper
+    hierarchical: bool = False  # HCRA/HRM: options (lockstep_hier)
 
 
 def build_setup(config: Any, algo: str) -> Setup:
@@ -85,8 +91,8 @@ def build_setup(config: Any, algo: str) -> Setup:
 
     if algo not in ALGORITHMS:
         raise ValueError(f"the lockstep engine runs {', '.join(ALGORITHMS)}; {algo!r} needs "
-                         f"the process engine (HCRA/HRM are not batched yet)")
-    cf, emulating, shaping = ALGORITHMS[algo]
+                         f"the process engine")
+    cf, emulating, shaping, hier = ALGORITHMS[algo]
     hyper = TabularHyper(**config.hypers[algo])
     task = compile_spec(load(config.spec_text, file=config.spec_path))
     machine = emulating_machine(task, hyper.rm_horizon or task.horizon) if emulating else task
@@ -95,7 +101,8 @@ def build_setup(config: Any, algo: str) -> Setup:
         machine, pot = potential(shaping, machine, hyper.shaping_gamma or hyper.gamma,
                                  hyper.omega, hyper.trap_penalty,
                                  hyper.rm_horizon or task.horizon)
-    return Setup(algo, task, machine, pot, cf, emulating, machine.horizon or task.horizon, hyper)
+    return Setup(algo, task, machine, pot, cf, emulating and not hier,
+                 machine.horizon or task.horizon, hyper, hier)
 
 
 def _initial_index(setup: Setup) -> tuple[ConfigurationIndex, int]:
@@ -132,6 +139,8 @@ def memory_bytes(config: Any, algo: str, n_seeds: int) -> int:
     env = make_vector_env(config.env_id, config.env_kwargs, 1)
     n_cfg = configuration_bound(setup, env.max_steps)
     per_cfg_seed = env.n_obs * env.n_actions * 8 + 1 + 16  # Q row, seen flag, a source pair
+    if setup.hierarchical:  # up to one option per label, each with a low and a high row
+        per_cfg_seed = setup.machine.num_labels * (env.n_obs * (env.n_actions + 1) * 8 + 16) + 1
     lanes = n_seeds * (1 + config.eval_episodes)
     tables = n_cfg * setup.machine.num_labels * 17 * 2
     return int(n_seeds * n_cfg * per_cfg_seed + tables + lanes * 64 + RANDOM_BLOCK * 32)
@@ -247,7 +256,8 @@ class LockstepQ:
 
     # ------------------------------------------------------------------ learning
     def learn(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,
-              label_masks: np.ndarray, terminated: np.ndarray) -> np.ndarray:
+              label_masks: np.ndarray, terminated: np.ndarray,
+              truncated: np.ndarray | None = None) -> np.ndarray:
         """One step for every seed; returns whether each seed's machine is now terminal."""
         lab = self.labels[label_masks]
         nxt, rew, term = self.trans.lookup(self.cur, lab)
@@ -305,6 +315,10 @@ class LockstepQ:
     def begin(self, mask: np.ndarray) -> None:
         self.cur[mask] = self.init_id
 
+    def q_bytes(self) -> np.ndarray:
+        """Per seed: bytes of the Q rows of its configurations (as the single learner counts)."""
+        return self.configurations() * (self.O * self.A * 8)
+
     def configurations(self) -> np.ndarray:
         """Per seed: configurations in its set (seen ones, or the whole fixed set)."""
         if self.setup.fixed:
@@ -312,10 +326,28 @@ class LockstepQ:
         return self.seen.sum(axis=1)
 
     # ------------------------------------------------------------------ greedy evaluation
-    def greedy(self, lane_seed: np.ndarray, cfg: np.ndarray, obs: np.ndarray,
-               u: np.ndarray) -> np.ndarray:
-        rows = (lane_seed * self.cap + cfg) * self.O + obs
-        return pick(np.take(self.qa, rows, axis=0), u)
+    def greedy_policy(self, lane_seed: np.ndarray) -> GreedyLanes:
+        return GreedyLanes(self, lane_seed)
+
+
+class GreedyLanes:
+    """The greedy policies of a `LockstepQ`, one evaluation lane per (seed, episode)."""
+
+    def __init__(self, agent: LockstepQ, lane_seed: np.ndarray):
+        self.agent, self.lane_seed = agent, lane_seed
+        self.cfg = np.full(lane_seed.shape[0], agent.init_id, dtype=np.int64)
+
+    def act(self, lanes: np.ndarray, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Greedy actions of `lanes` (ties broken by u[:, 0]); Q is only read."""
+        a = self.agent
+        rows = (self.lane_seed[lanes] * a.cap + self.cfg[lanes]) * a.O + obs
+        return pick(a.qa.take(rows, axis=0), u[:, 0])
+
+    def advance(self, lanes: np.ndarray, label_masks: np.ndarray) -> None:
+        a = self.agent
+        nxt, _, _ = a.trans.lookup(self.cfg[lanes], a.labels[label_masks])
+        a._grow()
+        self.cfg[lanes] = nxt
 
 
 class TaskTracker:
@@ -338,7 +370,7 @@ class TaskTracker:
         return nid, r, term, self.task.accepting[self.index.states[nid]]
 
 
-def _evaluate(agent: LockstepQ, tracker: TaskTracker, env: VectorLabelledEnv,
+def _evaluate(agent: Any, tracker: TaskTracker, env: VectorLabelledEnv,
               eval_seeds: np.ndarray, episodes: int, t: int) -> dict[str, np.ndarray]:
     """Greedy episodes for every seed on its evaluation seeds, all lanes batched."""
     S, n = agent.S, env.num_envs
@@ -346,25 +378,23 @@ def _evaluate(agent: LockstepQ, tracker: TaskTracker, env: VectorLabelledEnv,
     keys = subkeys(subkeys(stream_keys(agent.seeds, PURPOSE_EVAL), t)[lane_seed],
                    np.tile(np.arange(episodes), S))
     obs = env.reset(seeds=eval_seeds)
-    cfg = np.full(n, agent.init_id, dtype=np.int64)
+    policy = agent.greedy_policy(lane_seed)
     tcfg = np.full(n, tracker.init_id, dtype=np.int64)
     ret, length = np.zeros(n), np.zeros(n, dtype=np.int64)
     ok, active = np.zeros(n, dtype=bool), np.ones(n, dtype=bool)
     j = 0
     while active.any():
         lanes = np.flatnonzero(active)
-        u = uniforms(keys[lanes], np.array([j]))[:, 0]
+        u = uniforms(keys[lanes], np.array([2 * j, 2 * j + 1]))
         actions = np.zeros(n, dtype=np.int64)
-        actions[lanes] = agent.greedy(lane_seed[lanes], cfg[lanes], obs[lanes], u)
+        actions[lanes] = policy.act(lanes, obs[lanes], u)
         obs, masks, term, trunc = env.step(actions, mask=active)
         j += 1
         tn, r, tterm, acc = tracker.step(tcfg[lanes], masks[lanes])
         tcfg[lanes] = tn
         ret[lanes] += r
         length[lanes] += 1
-        nxt, _, _ = agent.trans.lookup(cfg[lanes], agent.labels[masks[lanes]])
-        agent._grow()
-        cfg[lanes] = nxt
+        policy.advance(lanes, masks[lanes])
         fin = tterm | term[lanes] | trunc[lanes]
         ok[lanes[fin]] = acc[fin]
         active[lanes[fin]] = False
@@ -417,21 +447,29 @@ class _Curves:
 
 
 def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
-                   progress: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
+                   progress: Callable[[int], None] | None = None, *,
+                   batched_env: bool = True) -> list[dict[str, Any]]:
     """Train `algo` for every seed in lockstep; one curve dict per seed (train_run's layout).
 
     `config` is a `cra_lang.experiments.run.ExperimentConfig` (read: spec_text, spec_path,
     env_id, env_kwargs, hypers[algo], steps, eval_every, eval_episodes).  `progress(t)` is
-    called after each evaluation with the step every seed has reached.
+    called after each evaluation with the step every seed has reached.  `batched_env=False`
+    steps ordinary gymnasium environments (`GenericVectorEnv`) even where a batched one exists
+    (slower; the same results, which the tests check).
     """
     seeds = [int(s) for s in seeds]
     if not seeds:
         return []
     setup = build_setup(config, algo)
     S, E = len(seeds), int(config.eval_episodes)
-    env = make_vector_env(config.env_id, config.env_kwargs, S)
-    eval_env = make_vector_env(config.env_id, config.env_kwargs, S * E)
-    agent = LockstepQ(setup, seeds, env, config.steps)
+    env = make_vector_env(config.env_id, config.env_kwargs, S, batched=batched_env)
+    eval_env = make_vector_env(config.env_id, config.env_kwargs, S * E, batched=batched_env)
+    if setup.hierarchical:
+        from cra_lang.rl.tabular.lockstep_hier import LockstepHierarchical
+
+        agent: Any = LockstepHierarchical(setup, seeds, env, config.steps)
+    else:
+        agent = LockstepQ(setup, seeds, env, config.steps)
     tracker = TaskTracker(setup.task, env.propositions)
     eval_seeds = np.array([EVAL_SEED_BASE + s * E + i for s in seeds for i in range(E)])
     curves = _Curves(S)
@@ -452,7 +490,7 @@ def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
     for t in range(1, config.steps + 1):
         actions = agent.act(obs, t)
         nxt, masks, term, trunc = env.step(actions)
-        m_done = agent.learn(obs, actions, nxt, masks, term)
+        m_done = agent.learn(obs, actions, nxt, masks, term, trunc)
         if shared:
             ep_ret += agent.last_reward
         else:
@@ -475,9 +513,9 @@ def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
     return _finish(config, algo, seeds, agent, curves, wall)
 
 
-def _finish(config: Any, algo: str, seeds: list[int], agent: LockstepQ, curves: _Curves,
+def _finish(config: Any, algo: str, seeds: list[int], agent: Any, curves: _Curves,
             wall: float) -> list[dict[str, Any]]:
-    n_cfg = agent.configurations()
+    n_cfg, q_bytes = agent.configurations(), agent.q_bytes()
     out = []
     for s, seed in enumerate(seeds):
         c = curves.data[s]
@@ -489,7 +527,7 @@ def _finish(config: Any, algo: str, seeds: list[int], agent: LockstepQ, curves: 
             "wall_time": wall,  # of the whole batch: every seed ran for all of it
             "steps_per_second": config.steps / wall if wall > 0 else None,
             "agent": {"configurations": int(n_cfg[s]),
-                      "q_bytes": int(n_cfg[s]) * agent.O * agent.A * 8,
+                      "q_bytes": int(q_bytes[s]),
                       "updates": int(agent.updates[s]), "engine": "lockstep",
                       "batch": len(seeds)},
         })

@@ -23,6 +23,7 @@ GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 PURPOSE_ACT = 1  # ε-greedy: two uniforms per training step (explore?, action / tie-break)
 PURPOSE_EVAL = 2  # greedy evaluation: one uniform per evaluation step (tie-break)
 MAX_PROPOSITIONS = 20
+RANDOM_BLOCK = 1 << 18  # uniforms precomputed per block (elements), amortising numpy calls
 
 
 def mix64(z: np.ndarray) -> np.ndarray:

@@ -1,0 +1,286 @@
+"""HCRA / HRM (+RS) in lockstep: options between configurations for S seeds at once.
+
+The single-seed learner is `cra_lang.rl.tabular.hierarchical.HierarchicalQ` (Algorithm 5): one
+option per configuration change a label can cause from a configuration the agent has been in,
+every option updated counterfactually on every ground step (r_τ = r + r+ on reaching the
+option's target, r− on reaching another configuration), and SMDP Q-learning over options.
+
+Here options live in one union table (created when any seed first enters their source
+configuration; the options of a configuration are the same for every seed, ordered by the
+packed configuration key so that the order does not depend on which seeds share the batch),
+while each seed owns the (seed, option) pairs of the configurations *it* has entered: a seed
+never learns options it does not have.  Q tables are stacked [seed, option, obs, action] and
+[seed, option, obs] (float64).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.rl.tabular.lockstep_tables import (
+    PURPOSE_ACT,
+    RANDOM_BLOCK,
+    Transitions,
+    label_table,
+    pick,
+    rowmax,
+    stream_keys,
+    uniforms,
+)
+
+
+class LockstepHierarchical:
+    """HCRA / HRM (+RS) for S seeds at once; see the module docstring."""
+
+    def __init__(self, setup: Any, seeds, env: Any, total_steps: int):
+        h, m = setup.hyper, setup.machine
+        self.setup, self.seeds = setup, np.asarray(list(seeds), dtype=np.int64)
+        self.S, self.O, self.A, self.L = len(self.seeds), env.n_obs, env.n_actions, m.num_labels
+        self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
+        self.r_plus, self.r_minus = float(h.r_plus), float(h.r_minus)
+        self.eps = (float(h.eps_start), float(h.eps_end), int(h.eps_decay_fraction * total_steps))
+        self.sg = float(h.gamma if h.shaping_gamma is None else h.shaping_gamma)
+        self.index = ConfigurationIndex(m)
+        u0, c0 = m.initial()
+        self.init_id = int(self.index.add(np.array([u0]),
+                                          np.array([c0], dtype=np.int64).reshape(1, -1))[0])
+        self.trans = Transitions(m, self.index)  # raw rewards: options are not shaped
+        self.labels = label_table(m, env.propositions)
+        self.ccap, self.ocap = 0, 0
+        self.expanded = np.zeros((self.S, 0), dtype=bool)
+        self.expanded_union = np.zeros(0, dtype=bool)
+        self.opt_table = np.full((0, self.L), -1, dtype=np.int64)
+        self.n_opts = np.zeros(0, dtype=np.int64)
+        self.phi = np.zeros(0)
+        self.opt_src = np.empty(0, dtype=np.int64)
+        self.opt_dst = np.empty(0, dtype=np.int64)
+        self.q_opt = np.empty((self.S, 0, self.O, self.A))
+        self.q_high = np.empty((self.S, 0, self.O))
+        self.pair_seed = np.empty(0, dtype=np.int64)
+        self.pair_opt = np.empty(0, dtype=np.int64)
+        self._ar_s = np.arange(self.S, dtype=np.int64)
+        self.cur = np.full(self.S, self.init_id, dtype=np.int64)
+        self.option = np.full(self.S, -1, dtype=np.int64)
+        self.opt_obs = np.zeros(self.S, dtype=np.int64)
+        self.opt_ret = np.zeros(self.S)
+        self.opt_t = np.zeros(self.S, dtype=np.int64)
+        self.flux = np.zeros(self.S)
+        self.updates = np.zeros(self.S, dtype=np.int64)
+        self._sync()
+        self._observe(self._ar_s, self.cur)
+        self._keys = stream_keys(self.seeds, PURPOSE_ACT)
+        self._block_start, self._block = 0, np.empty((self.S, 0, 4))
+
+    # ------------------------------------------------------------------ storage
+    def _sync(self) -> None:
+        """Grow per-configuration and per-option arrays to the union index and option table."""
+        self.trans._sync()
+        n = len(self.index)
+        if n > self.ccap:
+            cap = max(n, 2 * self.ccap, 16)
+            grow = cap - self.ccap
+            self.expanded = np.concatenate([self.expanded, np.zeros((self.S, grow), bool)], 1)
+            self.expanded_union = np.concatenate([self.expanded_union, np.zeros(grow, bool)])
+            self.opt_table = np.concatenate([self.opt_table,
+                                             np.full((grow, self.L), -1, dtype=np.int64)])
+            self.n_opts = np.concatenate([self.n_opts, np.zeros(grow, dtype=np.int64)])
+            self.ccap = cap
+        if self.setup.potential is not None and self.phi.shape[0] != n:
+            self.phi = self.setup.potential.phi(self.index.states, self.index.counters)
+        n_opt = self.opt_src.shape[0]
+        if n_opt > self.ocap:
+            cap = max(n_opt, 2 * self.ocap, 16)
+            q_opt = np.full((self.S, cap, self.O, self.A), self.q_init)
+            q_high = np.full((self.S, cap, self.O), self.q_init)
+            q_opt[:, : self.ocap], q_high[:, : self.ocap] = self.q_opt, self.q_high
+            self.q_opt, self.q_high, self.ocap = q_opt, q_high, cap
+            self.qo_a, self.qo_f = q_opt.reshape(-1, self.A), q_opt.reshape(-1)
+            self.qh_f = q_high.reshape(-1)
+
+    def _expand_union(self, cids: np.ndarray) -> None:
+        """Create the options of configurations no seed had entered (one per distinct target)."""
+        m = self.setup.machine
+        for cid in np.unique(cids[~self.expanded_union[cids]]).tolist():
+            self.expanded_union[cid] = True
+            if m.terminal[self.index.states[cid]]:
+                continue
+            labels = np.arange(self.L)
+            ns, nc, _, _ = m.step_batch(np.full(self.L, self.index.states[cid]),
+                                        np.repeat(self.index.counters[cid:cid + 1], self.L, 0),
+                                        labels, with_rewards=False)
+            succ = np.unique(self.index.add(ns, nc))
+            succ = succ[succ != cid]
+            order = np.argsort(self.index.keys(self.index.states[succ],
+                                               self.index.counters[succ]), kind="stable")
+            succ = succ[order]
+            start = self.opt_src.shape[0]
+            self.opt_src = np.concatenate([self.opt_src, np.full(succ.shape, cid)])
+            self.opt_dst = np.concatenate([self.opt_dst, succ])
+            self._sync()
+            self.opt_table[cid, : succ.size] = np.arange(start, start + succ.size)
+            self.n_opts[cid] = succ.size
+        self._sync()
+
+    def _observe(self, seeds: np.ndarray, cids: np.ndarray) -> None:
+        """Seeds entered configurations: those new to a seed give it their options."""
+        self._sync()
+        fresh = (~self.expanded[seeds, cids]).nonzero()[0]
+        if fresh.size == 0:
+            return
+        s, c = seeds[fresh], cids[fresh]
+        self._expand_union(c)
+        self.expanded[s, c] = True
+        k = self.n_opts[c]
+        if k.sum():
+            cols = np.arange(self.L)
+            take = cols[None, :] < k[:, None]
+            self.pair_seed = np.concatenate([self.pair_seed, np.repeat(s, k)])
+            self.pair_opt = np.concatenate([self.pair_opt, self.opt_table[c][take]])
+            self._pair_counts = np.bincount(self.pair_seed, minlength=self.S)
+
+    # ------------------------------------------------------------------ acting
+    def epsilon(self, step: int) -> float:
+        start, end, decay = self.eps
+        return start if decay <= 0 else start + min(1.0, step / decay) * (end - start)
+
+    def _uniforms(self, t: int) -> np.ndarray:
+        """Four U[0,1) per seed for step t: option explore/choice, action explore/choice."""
+        off = t - self._block_start
+        if off < 0 or off >= self._block.shape[1]:
+            n = max(1, RANDOM_BLOCK // (4 * self.S))
+            counters = np.arange(4 * t, 4 * (t + n), dtype=np.int64)
+            self._block = uniforms(self._keys, counters).reshape(self.S, n, 4)
+            self._block_start, off = t, 0
+        return self._block[:, off]
+
+    def _option_values(self, seeds: np.ndarray, cids: np.ndarray, obs: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Q_high of the options of each (seed, configuration) at obs; -inf pads; option ids."""
+        opts = self.opt_table[cids]
+        flat = ((seeds * self.ocap)[:, None] + np.maximum(opts, 0)) * self.O + obs[:, None]
+        vals = self.qh_f[flat] if self.ocap else np.zeros(opts.shape)
+        return np.where(opts >= 0, vals, -np.inf), opts
+
+    def act(self, obs: np.ndarray, t: int) -> np.ndarray:
+        u = self._uniforms(t)
+        eps = self.epsilon(t - 1)
+        need = (self.option < 0).nonzero()[0]
+        if need.size:
+            c = self.cur[need]
+            k = self.n_opts[c]
+            vals, opts = self._option_values(need, c, obs[need])
+            greedy_k = pick(vals, u[need, 1]) if vals.shape[1] else np.zeros_like(k)
+            kk = np.where(u[need, 0] < eps, (u[need, 1] * k).astype(np.int64), greedy_k)
+            chosen = opts[np.arange(need.size), np.minimum(kk, self.L - 1)]
+            self.option[need] = np.where(k > 0, chosen, -1)
+            self.opt_obs[need], self.opt_ret[need], self.opt_t[need] = obs[need], 0.0, 0
+        has = self.option >= 0
+        random = (u[:, 3] * self.A).astype(np.int64)
+        if not has.any():
+            return random
+        rows = (self._ar_s * self.ocap + np.maximum(self.option, 0)) * self.O + obs
+        greedy = pick(self.qo_a.take(rows, axis=0), u[:, 3])
+        return np.where((u[:, 2] < eps) | ~has, random, greedy)
+
+    # ------------------------------------------------------------------ learning
+    def learn(self, obs, actions, next_obs, label_masks, terminated, truncated) -> np.ndarray:
+        """One step for every seed; returns whether each seed's machine is now terminal."""
+        lab = self.labels[label_masks]
+        nxt, r, term = self.trans.lookup(self.cur, lab)
+        self._observe(self._ar_s, nxt)  # entered now: its options learn from this step already
+        if self.pair_seed.size:
+            self._update_options(lab, obs, actions, next_obs, terminated)
+        r_high = r
+        if self.setup.potential is not None:
+            self._sync()
+            r_high = r + (self.sg * np.where(term, 0.0, self.phi[nxt]) - self.phi[self.cur])
+        self._update_high(nxt, term, r_high, next_obs, terminated, truncated)
+        self.cur, self.last_reward = nxt, r
+        return term
+
+    def _update_options(self, lab, obs, actions, next_obs, terminated) -> None:
+        ps, po = self.pair_seed, self.pair_opt
+        src, dst = self.opt_src[po], self.opt_dst[po]
+        nx, rb, _ = self.trans.lookup(src, lab[ps])
+        self._sync()
+        changed = nx != src
+        r_opt = rb + np.where(changed, np.where(nx == dst, self.r_plus, self.r_minus), 0.0)
+        cont = ~changed & ~terminated[ps]
+        base = (ps * self.ocap + po) * self.O
+        boot = np.where(cont, rowmax(self.qo_a.take(base + next_obs[ps], axis=0)), 0.0)
+        idx = (base + obs[ps]) * self.A + actions[ps]  # one (obs, action) per seed: no repeats
+        cur = self.qo_f[idx]
+        self.qo_f[idx] = cur + self.lr * (r_opt + self.gamma * boot - cur)
+        self.updates += self._pair_counts
+        self.flux += np.bincount(ps, weights=r_opt, minlength=self.S)
+
+    def _update_high(self, nxt, done, r_high, next_obs, terminated, truncated) -> None:
+        """SMDP Q-learning over options for the seeds whose running option ends now."""
+        rs = (self.option >= 0).nonzero()[0]
+        if rs.size == 0:
+            return
+        ret = self.opt_ret[rs] + self.gamma ** self.opt_t[rs] * r_high[rs]
+        ends = (nxt[rs] != self.cur[rs]) | done[rs] | terminated[rs] | truncated[rs]
+        go = rs[~ends]
+        self.opt_ret[go], self.opt_t[go] = ret[~ends], self.opt_t[go] + 1
+        e = rs[ends]
+        if e.size == 0:
+            return
+        opt, nobs = self.option[e], next_obs[e]
+        own = self.qh_f[(e * self.ocap + opt) * self.O + nobs]
+        vals, opts = self._option_values(e, nxt[e], nobs)
+        best = np.where((opts >= 0).any(1), rowmax(vals) if vals.shape[1] else 0.0, 0.0)
+        boot = np.where(done[e] | terminated[e], 0.0,
+                        np.where(nxt[e] == self.cur[e], own, best))
+        target = ret[ends] + self.gamma ** (self.opt_t[e] + 1) * boot
+        hi = (e * self.ocap + opt) * self.O + self.opt_obs[e]
+        cur = self.qh_f[hi]
+        self.qh_f[hi] = cur + self.lr * (target - cur)
+        self.option[e] = -1
+
+    def begin(self, lanes: np.ndarray) -> None:
+        self.cur[lanes] = self.init_id
+        self.option[lanes] = -1
+
+    def configurations(self) -> np.ndarray:
+        """Per seed: configurations it has entered (those that own its options)."""
+        return self.expanded.sum(axis=1)
+
+    def q_bytes(self) -> np.ndarray:
+        """Per seed: bytes of its options' rows of both tables."""
+        counts = np.bincount(self.pair_seed, minlength=self.S)
+        return counts * (self.O * self.A + self.O) * 8
+
+    def greedy_policy(self, lane_seed: np.ndarray) -> GreedyOptionLanes:
+        return GreedyOptionLanes(self, lane_seed)
+
+
+class GreedyOptionLanes:
+    """Greedy over a seed's options, then greedy within the running one, per evaluation lane."""
+
+    def __init__(self, agent: LockstepHierarchical, lane_seed: np.ndarray):
+        self.agent, self.lane_seed = agent, lane_seed
+        self.cfg = np.full(lane_seed.shape[0], agent.init_id, dtype=np.int64)
+        self.option = np.full(lane_seed.shape[0], -1, dtype=np.int64)
+
+    def act(self, lanes: np.ndarray, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
+        a = self.agent
+        s, c, opt = self.lane_seed[lanes], self.cfg[lanes], self.option[lanes]
+        need = ((opt < 0) & a.expanded[s, c] & (a.n_opts[c] > 0)).nonzero()[0]
+        if need.size:
+            vals, opts = a._option_values(s[need], c[need], obs[need])
+            opt[need] = opts[np.arange(need.size), pick(vals, u[need, 0])]
+            self.option[lanes] = opt
+        rows = (s * a.ocap + np.maximum(opt, 0)) * a.O + obs
+        greedy = pick(a.qo_a.take(rows, axis=0), u[:, 1]) if a.ocap else np.zeros_like(opt)
+        return np.where(opt < 0, (u[:, 1] * a.A).astype(np.int64), greedy)
+
+    def advance(self, lanes: np.ndarray, label_masks: np.ndarray) -> None:
+        a = self.agent
+        nxt, _, _ = a.trans.lookup(self.cfg[lanes], a.labels[label_masks])
+        a._sync()
+        self.option[lanes[nxt != self.cfg[lanes]]] = -1
+        self.cfg[lanes] = nxt
