@@ -321,3 +321,11 @@ def test_crm_rs_solves_officeworld_coffee():
     curves = train_lockstep(cfg, "crm+rs", range(3))
     solved = [c["steps_to_solve"] for c in curves]
     assert sum(s is not None for s in solved) >= 2, solved
+
+
+def test_hrm_solves_officeworld_coffee():
+    """Task t1 (reward_machines preset): HRM needs ~14,400 steps today."""
+    cfg = office_config("rm_t1_coffee.cra", "OfficeWorld-v0", "hrm", 16_000, 1000, 2)
+    curves = train_lockstep(cfg, "hrm", range(3))
+    solved = [c["steps_to_solve"] for c in curves]
+    assert sum(s is not None for s in solved) >= 2, solved
