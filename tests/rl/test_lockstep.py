@@ -281,6 +281,9 @@ def test_memory_is_known_before_starting():
     setup = build_setup(cfg, "cql")
     engine = LockstepQ(setup, [0, 1, 2], make_vector_env("LetterWorld-v0", {}, 3), 100)
     assert engine.q.nbytes < memory_bytes(cfg, "cql", 3)
+    # a caller that knows the union size from experience gets a tighter figure
+    assert memory_bytes(cfg, "cql", 100, configurations=40) < hundred / 4
+    assert memory_bytes(config("hcra", 1000), "hcra", 10) > memory_bytes(cfg, "cql", 10)
 
 
 def test_algorithms_outside_the_engine_are_refused_clearly():

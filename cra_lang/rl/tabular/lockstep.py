@@ -129,15 +129,20 @@ def configuration_bound(setup: Setup, max_steps: int) -> int:
     return len(reach) + 1
 
 
-def memory_bytes(config: Any, algo: str, n_seeds: int) -> int:
+def memory_bytes(config: Any, algo: str, n_seeds: int, configurations: int | None = None) -> int:
     """Upper bound on the engine's memory for `n_seeds` seeds of `algo` (so callers can chunk).
 
-    Dominated by Q: seeds × configurations × observations × actions × 8 bytes (float64), with
-    the configuration count bounded by those reachable within one episode (plus one step).
+    Dominated by Q: seeds × configurations × observations × actions × 8 bytes (float64; HCRA/HRM:
+    up to one option per label and configuration, each a row of both tables).  The union
+    configuration count is bounded by those reachable within one episode plus one step, or is
+    `configurations` when the caller knows better (e.g. from an earlier run's curves).  The
+    reachability bound is tight for LetterWorld (203 for anbcn) but very loose for counting
+    machines over long episodes (OfficeWorldMail: millions, where runs meet a few hundred).
     """
     setup = build_setup(config, algo)
     env = make_vector_env(config.env_id, config.env_kwargs, 1)
-    n_cfg = configuration_bound(setup, env.max_steps)
+    n_cfg = configuration_bound(setup, env.max_steps) if configurations is None else \
+        int(configurations) + 1
     per_cfg_seed = env.n_obs * env.n_actions * 8 + 1 + 16  # Q row, seen flag, a source pair
     if setup.hierarchical:  # up to one option per label, each with a low and a high row
         per_cfg_seed = setup.machine.num_labels * (env.n_obs * (env.n_actions + 1) * 8 + 16) + 1
@@ -146,10 +151,11 @@ def memory_bytes(config: Any, algo: str, n_seeds: int) -> int:
     return int(n_seeds * n_cfg * per_cfg_seed + tables + lanes * 64 + RANDOM_BLOCK * 32)
 
 
-def seeds_that_fit(config: Any, algo: str, budget_bytes: int) -> int:
+def seeds_that_fit(config: Any, algo: str, budget_bytes: int,
+                   configurations: int | None = None) -> int:
     """The largest number of seeds whose `memory_bytes` stays within `budget_bytes` (>= 0)."""
-    one = memory_bytes(config, algo, 1)
-    fixed = memory_bytes(config, algo, 0)
+    one = memory_bytes(config, algo, 1, configurations)
+    fixed = memory_bytes(config, algo, 0, configurations)
     per = max(one - fixed, 1)
     return max(0, int((budget_bytes - fixed) // per))
 
