@@ -305,7 +305,7 @@ class LockstepQ:
 
     def _see(self, ids: np.ndarray) -> None:
         """Mark each seed's new configuration seen; live ones become counterfactual sources."""
-        self.trans._sync()
+        self.trans.sync()
         flat = self._seed_rows + ids
         fresh = (~self.seenf[flat]).nonzero()[0]
         if fresh.size == 0:
@@ -372,7 +372,7 @@ class TaskTracker:
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(next ids, rewards, terminal, accepting) of one step of the given lanes."""
         nid, r, term = self.trans.lookup(ids, self.labels[label_masks])
-        self.trans._sync()
+        self.trans.sync()
         return nid, r, term, self.task.accepting[self.index.states[nid]]
 
 

@@ -77,7 +77,7 @@ class LockstepHierarchical:
     # ------------------------------------------------------------------ storage
     def _sync(self) -> None:
         """Grow per-configuration and per-option arrays to the union index and option table."""
-        self.trans._sync()
+        self.trans.sync()
         n = len(self.index)
         if n > self.ccap:
             cap = max(n, 2 * self.ccap, 16)

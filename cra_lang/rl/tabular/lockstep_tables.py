@@ -145,12 +145,12 @@ class Transitions:
         self.reward = np.empty(0, dtype=np.float64)
         self.terminal = np.empty(0, dtype=bool)
         self.is_terminal = np.empty(0, dtype=bool)  # per configuration id
-        self._sync()
+        self.sync()
 
     def __len__(self) -> int:
         return len(self.index)
 
-    def _sync(self) -> None:
+    def sync(self) -> None:
         """Grow the per-pair and per-configuration arrays to cover every id of the index."""
         n = len(self.index)
         if n > self._cap:
@@ -188,5 +188,5 @@ class Transitions:
         if self.potential is not None:
             phi = self.potential.phi
             r = r + self.shaping_gamma * np.where(term, 0.0, phi(ns, nc)) - phi(states, counters)
-        self._sync()
+        self.sync()
         self.next_id[keys], self.reward[keys], self.terminal[keys] = nid, r, term
