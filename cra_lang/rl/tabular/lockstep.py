@@ -22,7 +22,12 @@ ranges over the fixed reachable set of the emulating reward machine, for every s
 Results do not depend on batching: every random number is a counter-based hash of (seed,
 purpose, step) (`lockstep_tables.uniforms`), the env lanes own per-seed generators, and every
 array operation is elementwise per seed, so seed k's curve is the same alone or with others.
-They are *not* today's process-runner curves (other random streams), but learn alike.
+They are *not* today's process-runner curves (other random streams), but learn alike: fed
+the same experience, a seed's Q tables equal the single learner's (tests/rl/test_lockstep.py).
+
+Limits: machines with reward terms over features are refused (constant rewards only: their
+transitions are cached per (configuration, label)); Q stays float64 (float32 was not measured,
+so it is not offered); evaluation uses train_run's evaluation seeds (1,000,000 + seed × E + i).
 """
 
 from __future__ import annotations
