@@ -344,6 +344,8 @@ class LockstepQ:
 class GreedyLanes:
     """The greedy policies of a `LockstepQ`, one evaluation lane per (seed, episode)."""
 
+    draws = 1  # uniforms per lane and step: the tie-break
+
     def __init__(self, agent: LockstepQ, lane_seed: np.ndarray):
         self.agent, self.lane_seed = agent, lane_seed
         self.cfg = np.full(lane_seed.shape[0], agent.init_id, dtype=np.int64)
@@ -396,7 +398,8 @@ def _evaluate(agent: Any, tracker: TaskTracker, env: VectorLabelledEnv,
     j = 0
     while active.any():
         lanes = np.flatnonzero(active)
-        u = uniforms(keys[lanes], np.array([2 * j, 2 * j + 1]))
+        k = policy.draws
+        u = uniforms(keys[lanes], np.arange(k * j, k * (j + 1)))
         actions = np.zeros(n, dtype=np.int64)
         actions[lanes] = policy.act(lanes, obs[lanes], u)
         obs, masks, term, trunc = env.step(actions, mask=active)

@@ -261,6 +261,8 @@ class LockstepHierarchical:
 class GreedyOptionLanes:
     """Greedy over a seed's options, then greedy within the running one, per evaluation lane."""
 
+    draws = 2  # uniforms per lane and step: option tie-break, action tie-break / random action
+
     def __init__(self, agent: LockstepHierarchical, lane_seed: np.ndarray):
         self.agent, self.lane_seed = agent, lane_seed
         self.cfg = np.full(lane_seed.shape[0], agent.init_id, dtype=np.int64)
