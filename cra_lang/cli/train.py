@@ -64,6 +64,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="override a hyperparameter of every algorithm that has it (e.g. "
                         "lr=0.1; typed and range-checked, 'none' where allowed)")
+    p.add_argument("--engine", choices=["auto", "lockstep", "process"], default="auto",
+                   help="auto (default): tabular algorithms run many seeds in lockstep in one "
+                        "process (constant-reward specs), the rest one process per seed; "
+                        "lockstep/process force one")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
     p.add_argument("--ray-address", default=None, help="join this Ray cluster (HOST:PORT)")
@@ -230,7 +234,7 @@ def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
         eval_every=args.eval_every if args.eval_every is not None else first.eval_every,
         eval_episodes=(args.eval_episodes if args.eval_episodes is not None
                        else first.eval_episodes),
-        env_kwargs=env_kwargs, versions=versions(),
+        env_kwargs=env_kwargs, versions=versions(), engine=args.engine,
         created=datetime.now(timezone.utc).isoformat(timespec="seconds"))
 
 

@@ -1,5 +1,10 @@
 """Where runs execute: in this process, a local process pool, or a Ray cluster.
 
+The unit of work is (algorithm, seeds): one seed for the process engine, a chunk of seeds for
+the lockstep engine (`cra_lang.rl.tabular.lockstep`), one chunk per worker or Ray task, sized
+so that the engine's memory bound fits a share of this machine's memory.  Chunking does not
+change results: the engine's seed k is the same alone or in any batch.
+
 Local pool workers die with the `cra train` that started them: on Linux the kernel sends them
 SIGKILL when it dies (prctl PR_SET_PDEATHSIG), elsewhere (and as a fallback) a watchdog thread
 notices that the parent is gone within half a second; a worker also checks its parent just
@@ -15,14 +20,15 @@ import socket
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cra_lang.experiments.config import ExperimentConfig, ExperimentError
 from cra_lang.experiments.results import atomic_write_json, curve_path, pending_runs, prepare_out
-from cra_lang.experiments.run import train_run, validate
+from cra_lang.experiments.run import load_task, train_run, uses_lockstep, validate
 from cra_lang.experiments.summary import summarize
 from cra_lang.rl.registry import missing_extra
 
@@ -30,6 +36,22 @@ BACKENDS = ("local", "ray")
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 RAY_CONNECT_TIMEOUT_S = 3.0
 _WORKER: dict[str, Any] = {"queue": None, "parent": None}  # set in pool workers only
+MEMORY_SHARE = 0.5  # of physical memory, split between the workers, for lockstep chunks
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One piece of work: `seeds` of `algo`, in the lockstep engine or one seed per process."""
+
+    algo: str
+    seeds: tuple[int, ...]
+    lockstep: bool
+
+    @property
+    def label(self) -> str:
+        s = self.seeds
+        return f"{self.algo} seed {s[0]}" if len(s) == 1 else \
+            f"{self.algo} seeds {s[0]}-{s[-1]} (x{len(s)})"
 
 
 def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local",
@@ -44,50 +66,115 @@ def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local
     merged = prepare_out(config, out, resume)
     todo = pending_runs(config, out)  # this call's runs; the summary covers the directory
     if todo:
+        n_workers = max(1, workers or os.cpu_count() or 1)
+        units = plan_units(config, todo, n_workers)
         cfg = config.to_dict()
         if backend == "local":
-            run_local(cfg, out, todo, workers, show_progress, config.steps)
+            run_local(cfg, out, units, workers, show_progress, config.steps)
         else:
-            run_ray(cfg, out, todo, ray_address, show_progress, config.steps)
+            run_ray(cfg, out, units, ray_address, show_progress, config.steps)
     return summarize(merged, out)
 
 
-def run_and_save(config_dict: dict[str, Any], out: str, algo: str, seed: int) -> str:
-    """Worker entry point (picklable): train, then write the curve atomically."""
+def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
+               workers: int) -> list[Unit]:
+    """Group the pending (algo, seed) runs into units: lockstep chunks or single seeds."""
+    constant = load_task(config.spec_text, config.spec_path).is_constant
+    by_algo: dict[str, list[int]] = {}
+    for a, s in todo:
+        by_algo.setdefault(a, []).append(s)
+    units: list[Unit] = []
+    for algo, seeds in by_algo.items():
+        if not uses_lockstep(config, algo, constant):
+            units += [Unit(algo, (s,), False) for s in seeds]
+            continue
+        size = chunk_size(config, algo, -(-len(seeds) // workers), workers)
+        units += [Unit(algo, tuple(seeds[i:i + size]), True)
+                  for i in range(0, len(seeds), size)]
+    return units
+
+
+def chunk_size(config: ExperimentConfig, algo: str, wanted: int, workers: int) -> int:
+    """`wanted` seeds per chunk, fewer when the engine's memory bound would not fit a share."""
+    from cra_lang.rl.tabular.lockstep import memory_bytes, seeds_that_fit
+
+    budget = int(_physical_memory() * MEMORY_SHARE / max(workers, 1))
+    if memory_bytes(config, algo, wanted) <= budget:
+        return wanted
+    fit = seeds_that_fit(config, algo, budget)
+    gib = memory_bytes(config, algo, wanted) / 2**30
+    print(f"warning: {algo}: {wanted} seeds per chunk may need up to {gib:.1f} GiB (an upper "
+          f"bound), over the {budget / 2**30:.1f} GiB share per worker; running chunks of "
+          f"{max(fit, 1)}" + ("" if fit else " (Q tables grow with the configurations seen, "
+                               "so one seed is usually far below the bound)"), file=sys.stderr)
+    return max(fit, 1)
+
+
+def _physical_memory() -> int:
+    try:
+        return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return 8 * 2**30
+
+
+def run_unit(config: ExperimentConfig, unit: Unit,
+             progress: Callable[[int], None] | None) -> list[dict[str, Any]]:
+    """Train a unit: its seeds in lockstep, or its one seed in this process."""
+    if unit.lockstep:
+        from cra_lang.rl.tabular.lockstep import train_lockstep
+
+        return train_lockstep(config, unit.algo, unit.seeds, progress)
+    return [train_run(config, unit.algo, seed, progress) for seed in unit.seeds]
+
+
+def run_and_save(config_dict: dict[str, Any], out: str, unit: Unit) -> str:
+    """Worker entry point (picklable): train a unit, then write its curves atomically."""
     config = ExperimentConfig.from_dict(config_dict)
     queue = _WORKER["queue"]
-    progress = None if queue is None else (lambda t: queue.put((algo, seed, t)))
-    curve = train_run(config, algo, seed, progress)
+    progress = None if queue is None else (lambda t: queue.put((unit, t)))
+    curves = run_unit(config, unit, progress)
     _exit_if_orphaned()  # never write into a directory whose experiment was killed
-    atomic_write_json(curve_path(Path(out), algo, seed), curve)
-    return f"{algo}/{seed}"
+    for curve in curves:
+        atomic_write_json(curve_path(Path(out), unit.algo, curve["seed"]), curve)
+    return unit.label
 
 
 def _progress_bars(show: bool):
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), disable=not show, transient=False)
+                    TimeElapsedColumn(), TextColumn("{task.fields[rate]}"), disable=not show,
+                    transient=False)
+
+
+def _add_bars(bars: Any, units: list[Unit], steps: int) -> dict[Unit, Any]:
+    return {u: bars.add_task(u.label, total=steps, rate="") for u in units}
+
+
+def _advance(bars: Any, task: Any, unit: Unit, t: int) -> None:
+    """Move a unit's bar to step t, with the aggregate env steps/s over its seeds."""
+    elapsed = bars.tasks[task].elapsed or 0.0
+    rate = f"{len(unit.seeds) * t / elapsed:,.0f} steps/s" if elapsed > 0 else ""
+    bars.update(task, completed=t, rate=rate)
 
 
 # ------------------------------------------------------------------------ local
-def run_local(cfg: dict[str, Any], out: Path, todo: list[tuple[str, int]], workers: int | None,
+def run_local(cfg: dict[str, Any], out: Path, units: list[Unit], workers: int | None,
               show: bool, steps: int) -> None:
-    """Run `todo` here (one worker) or in a pool of spawned processes."""
-    workers = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+    """Run the units here (one worker) or in a pool of spawned processes."""
+    workers = max(1, min(workers or os.cpu_count() or 1, len(units)))
     with _progress_bars(show) as bars:
-        tasks = {(a, s): bars.add_task(f"{a} seed {s}", total=steps) for a, s in todo}
+        tasks = _add_bars(bars, units, steps)
         if workers == 1:
             config = ExperimentConfig.from_dict(cfg)
-            for a, s in todo:
-                curve = train_run(config, a, s,
-                                  lambda t, k=(a, s): bars.update(tasks[k], completed=t))
-                atomic_write_json(curve_path(out, a, s), curve)
+            for u in units:
+                for curve in run_unit(config, u, lambda t, u=u: _advance(bars, tasks[u], u, t)):
+                    atomic_write_json(curve_path(out, u.algo, curve["seed"]), curve)
             return
-        _run_pool(cfg, out, todo, workers, bars, tasks, steps)
+        _run_pool(cfg, out, units, workers, bars, tasks, steps)
 
 
-def _run_pool(cfg: dict[str, Any], out: Path, todo: list[tuple[str, int]], workers: int,
+def _run_pool(cfg: dict[str, Any], out: Path, units: list[Unit], workers: int,
               bars: Any, tasks: dict, steps: int) -> None:
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -99,13 +186,13 @@ def _run_pool(cfg: dict[str, Any], out: Path, todo: list[tuple[str, int]], worke
                                initargs=(queue, os.getpid()))
     try:
         with _sigterm_interrupts():
-            futures = {pool.submit(run_and_save, cfg, str(out), a, s): (a, s) for a, s in todo}
+            futures = {pool.submit(run_and_save, cfg, str(out), u): u for u in units}
             pending = set(futures)
             while pending:
                 done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
                 while not queue.empty():
-                    a, s, t = queue.get_nowait()
-                    bars.update(tasks[(a, s)], completed=t)
+                    u, t = queue.get_nowait()
+                    _advance(bars, tasks[u], u, t)
                 for f in done:
                     f.result()  # re-raise a worker's error
                     bars.update(tasks[futures[f]], completed=steps)
@@ -212,9 +299,9 @@ def _ray_endpoint(address: str) -> tuple[str, int] | None:
         raise ExperimentError(f"--ray-address {address!r} is not HOST:PORT") from None
 
 
-def run_ray(cfg: dict[str, Any], out: Path, todo: list[tuple[str, int]], address: str | None,
+def run_ray(cfg: dict[str, Any], out: Path, units: list[Unit], address: str | None,
             show: bool, steps: int) -> None:
-    """Each (algo, seed) as a Ray task (a local Ray with 2 CPUs unless `address`)."""
+    """Each unit as a Ray task (a local Ray with 2 CPUs unless `address`)."""
     import ray
 
     started = False
@@ -227,9 +314,9 @@ def run_ray(cfg: dict[str, Any], out: Path, todo: list[tuple[str, int]], address
     refs: dict = {}
     try:
         remote = ray.remote(run_and_save)
-        refs = {remote.remote(cfg, str(out.resolve()), a, s): (a, s) for a, s in todo}
+        refs = {remote.remote(cfg, str(out.resolve()), u): u for u in units}
         with _progress_bars(show) as bars:
-            tasks = {k: bars.add_task(f"{k[0]} seed {k[1]}", total=steps) for k in todo}
+            tasks = _add_bars(bars, units, steps)
             pending = list(refs)
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)

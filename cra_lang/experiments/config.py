@@ -39,6 +39,12 @@ class ExperimentConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     versions: dict[str, str] = field(default_factory=dict)
     created: str = ""
+    # "auto": tabular algorithms on constant-reward machines run in the lockstep engine (all
+    # seeds of a chunk in one process), everything else one process per seed; "lockstep"
+    # insists on the engine; "process" never uses it.  Part of the identity: the two engines
+    # draw different random streams, so their curves differ (configs written before the
+    # engine existed have no key and mean "process").
+    engine: str = "process"
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

@@ -76,6 +76,32 @@ def validate(config: ExperimentConfig) -> None:
                               f"use a deep algorithm ({', '.join(names(DEEP))})")
     _check_deep_hypers(config, deep)
     _check_tabular_builds(config, [specs[a] for a in tabular], env, task)
+    _check_engine(config, task)
+
+
+ENGINES = ("auto", "lockstep", "process")
+
+
+def uses_lockstep(config: ExperimentConfig, algo: str, constant_rewards: bool) -> bool:
+    """Whether `algo`'s seeds run in the lockstep engine under `config.engine`."""
+    from cra_lang.rl.tabular.lockstep import lockstep_variant
+
+    if config.engine == "process":
+        return False
+    return lockstep_variant(algo) is not None and constant_rewards
+
+
+def _check_engine(config: ExperimentConfig, task: Any) -> None:
+    if config.engine not in ENGINES:
+        raise ExperimentError(f"unknown engine {config.engine!r} ({', '.join(ENGINES)})")
+    if config.engine != "lockstep":
+        return
+    refused = [a for a in config.algos if not uses_lockstep(config, a, task.is_constant)]
+    if refused:
+        why = ("its reward terms read features" if not task.is_constant
+               else "they are not tabular algorithms")
+        raise ExperimentError(f"--engine lockstep cannot run {', '.join(refused)} ({why}); "
+                              f"use --engine process or auto")
 
 
 def _algorithms(algos: tuple[str, ...]) -> dict[str, AlgorithmSpec]:

@@ -48,7 +48,6 @@ def config(algo: str, steps: int, eval_every: int = 1000, eval_episodes: int = 1
 
 def _strip(curve: dict) -> dict:
     out = {k: v for k, v in curve.items() if k not in TIMING}
-    out["agent"] = {k: v for k, v in curve["agent"].items() if k != "batch"}
     return out
 
 
@@ -186,7 +185,7 @@ def _follow_option(engine, agent, obs: int) -> None:
         assert (engine.option[0] >= 0) == (agent.option >= 0)
         return
     rix = agent.configs.index
-    dst = _config_key(rix, agent.configs.opt_dst[agent.option])
+    dst = _config_key(rix, agent.configs.options.dst[agent.option])
     cur = engine.cur[0]
     opts = engine.opt_table[cur, : engine.n_opts[cur]]
     match = [o for o in opts.tolist() if _config_key(engine.index, engine.opt_dst[o]) == dst]
@@ -205,10 +204,10 @@ def test_same_transitions_give_the_single_learners_option_q(algo):
     def key(index, ids):
         return [(int(index.states[i]), tuple(index.counters[i].tolist())) for i in ids]
 
-    ref = dict(zip(zip(key(rix, agent.configs.opt_src), key(rix, agent.configs.opt_dst),
-                       strict=True), range(agent.configs.num_options), strict=True))
+    ref = dict(zip(zip(key(rix, agent.configs.options.src), key(rix, agent.configs.options.dst),
+                       strict=True), range(len(agent.configs.options)), strict=True))
     mine = engine.pair_opt[engine.pair_seed == 0]
-    assert len(mine) == agent.configs.num_options > 3
+    assert len(mine) == len(agent.configs.options) > 3
     moved = high = 0
     for o in mine.tolist():
         rid = ref[(key(ix, [engine.opt_src[o]])[0], key(ix, [engine.opt_dst[o]])[0])]

@@ -44,6 +44,7 @@ from cra_lang.machine.configurations import ConfigurationIndex, reachable
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.evaluation import area_under_curve, steps_to_solve
 from cra_lang.rl.presets import TabularHyper
+from cra_lang.rl.registry import ALGORITHMS, TABULAR, TabularVariant, names
 from cra_lang.rl.tabular.lockstep_tables import (
     PURPOSE_ACT,
     PURPOSE_EVAL,
@@ -57,19 +58,6 @@ from cra_lang.rl.tabular.lockstep_tables import (
     uniforms,
 )
 
-# algo -> (counterfactual, emulating RM, shaping kind, hierarchical), as the registry has them
-ALGORITHMS: dict[str, tuple[bool, bool, str | None, bool]] = {
-    "ql": (False, False, None, False),
-    "cql": (True, False, None, False),
-    "crm": (True, True, None, False),
-    "ql+rs": (False, False, "automated", False),
-    "cql+rs": (True, False, "rs-cra", False),
-    "crm+rs": (True, True, "automated", False),
-    "hcra": (True, False, None, True),
-    "hrm": (True, True, None, True),
-    "hcra+rs": (True, False, "rs-cra", True),
-    "hrm+rs": (True, True, "automated", True),
-}
 EVAL_SEED_BASE = 1_000_000  # evaluation seeds as train_run: base + seed * episodes + i
 
 
@@ -94,10 +82,12 @@ def build_setup(config: Any, algo: str) -> Setup:
     from cra_lang.api import load
     from cra_lang.rl.shaping import emulating_machine, potential
 
-    if algo not in ALGORITHMS:
-        raise ValueError(f"the lockstep engine runs {', '.join(ALGORITHMS)}; {algo!r} needs "
-                         f"the process engine")
-    cf, emulating, shaping, hier = ALGORITHMS[algo]
+    variant = lockstep_variant(algo)
+    if variant is None:
+        raise ValueError(f"the lockstep engine runs the tabular algorithms "
+                         f"({', '.join(names(TABULAR))}); {algo!r} needs the process engine")
+    cf, emulating, shaping, hier = (variant.counterfactual, variant.emulating, variant.shaping,
+                                    variant.hierarchical)
     hyper = TabularHyper(**config.hypers[algo])
     task = compile_spec(load(config.spec_text, file=config.spec_path))
     machine = emulating_machine(task, hyper.rm_horizon or task.horizon) if emulating else task
@@ -108,6 +98,14 @@ def build_setup(config: Any, algo: str) -> Setup:
                                  hyper.rm_horizon or task.horizon)
     return Setup(algo, task, machine, pot, cf, emulating and not hier,
                  machine.horizon or task.horizon, hyper, hier)
+
+
+def lockstep_variant(algo: str) -> TabularVariant | None:
+    """The registry's variant of `algo` when the engine runs it (a built-in tabular one)."""
+    spec = ALGORITHMS.get(algo)
+    if spec is None or spec.family != TABULAR or spec.builder is not None:
+        return None
+    return spec.variant
 
 
 def _initial_index(setup: Setup) -> tuple[ConfigurationIndex, int]:
@@ -542,11 +540,17 @@ def _finish(config: Any, algo: str, seeds: list[int], agent: Any, curves: _Curve
             "steps_per_second": config.steps / wall if wall > 0 else None,
             "agent": {"configurations": int(n_cfg[s]),
                       "q_bytes": int(q_bytes[s]),
-                      "updates": int(agent.updates[s]), "engine": "lockstep",
-                      "batch": len(seeds)},
+                      "updates": int(agent.updates[s]), "engine": "lockstep"},
         })
     return out
 
 
-__all__ = ["ALGORITHMS", "LockstepQ", "Setup", "build_setup", "memory_bytes", "seeds_that_fit",
-           "train_lockstep"]
+__all__ = [
+    "LockstepQ",
+    "Setup",
+    "build_setup",
+    "lockstep_variant",
+    "memory_bytes",
+    "seeds_that_fit",
+    "train_lockstep",
+]

@@ -1,0 +1,65 @@
+"""Units of work: lockstep chunks for tabular algorithms, whose results do not depend on
+how the seeds were chunked or scheduled (issue 11)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from cra_lang.experiments.backends import plan_units, run_experiment
+from cra_lang.experiments.config import ExperimentConfig, ExperimentError
+from cra_lang.rl.presets import get_preset
+
+ROOT = Path(__file__).resolve().parents[2]
+SPEC = ROOT / "specs" / "letterworld" / "anbcn.cra"
+TIMING = ("wall", "wall_time", "steps_per_second")
+
+
+def letterworld(algos=("cql",), seeds=4, steps=3000, engine="auto") -> ExperimentConfig:
+    preset = get_preset("thesis-letterworld")
+    return ExperimentConfig(str(SPEC), SPEC.read_text(), "LetterWorld-v0", tuple(algos),
+                            preset.name, {a: preset.hyper(a).to_dict() for a in algos}, steps,
+                            seeds, eval_every=1000, eval_episodes=3, engine=engine)
+
+
+def _curves(out: Path, algo: str) -> dict[int, dict]:
+    return {int(p.stem.split("_")[1]): {k: v for k, v in json.loads(p.read_text()).items()
+                                        if k not in TIMING}
+            for p in (out / algo).glob("seed_*.json")}
+
+
+def test_tabular_seeds_are_chunked_per_worker_and_deep_ones_are_not():
+    config = letterworld(("cql", "ql"), seeds=5)
+    todo = [(a, s) for a in config.algos for s in config.run_seeds()]
+    units = plan_units(config, todo, workers=2)
+    assert [(u.algo, u.seeds, u.lockstep) for u in units] == [
+        ("cql", (0, 1, 2), True), ("cql", (3, 4), True),
+        ("ql", (0, 1, 2), True), ("ql", (3, 4), True)]
+    process = plan_units(replace(config, engine="process"), todo, workers=2)
+    assert all(len(u.seeds) == 1 and not u.lockstep for u in process) and len(process) == 10
+
+
+@pytest.mark.slow
+def test_curves_do_not_depend_on_the_chunking(tmp_path):
+    config = letterworld(seeds=4)
+    run_experiment(config, tmp_path / "one", workers=1, show_progress=False)  # one chunk of 4
+    run_experiment(config, tmp_path / "two", workers=2, show_progress=False)  # two chunks of 2
+    alone = replace(config, seeds=1, base_seed=2)  # seed 2 by itself
+    run_experiment(alone, tmp_path / "alone", workers=1, show_progress=False)
+    one, two = _curves(tmp_path / "one", "cql"), _curves(tmp_path / "two", "cql")
+    assert sorted(one) == [0, 1, 2, 3] and one == two
+    assert _curves(tmp_path / "alone", "cql")[2] == one[2]
+    assert one[0]["agent"]["engine"] == "lockstep" and one[0]["final_success"] == 1.0
+
+
+def test_lockstep_refuses_what_it_cannot_run(tmp_path):
+    puck = ROOT / "specs" / "puckworld" / "t1t2t3_dense.cra"
+    config = replace(letterworld(engine="lockstep"), spec_path=str(puck),
+                     spec_text=puck.read_text(), env_id="PuckWorld-v0")
+    with pytest.raises(ExperimentError):
+        run_experiment(config, tmp_path / "x", show_progress=False)
+    with pytest.raises(ExperimentError, match="unknown engine"):
+        run_experiment(letterworld(engine="fast"), tmp_path / "y", show_progress=False)
