@@ -14,8 +14,8 @@ from pathlib import Path
 import networkx as nx
 
 PKG = Path(__file__).resolve().parent.parent / "cra_lang"
-RANK = {"lang": 0, "envs": 0, "grammars": 0, "machine": 1, "analysis": 2, "emit": 2, "rl": 3,
-        "experiments": 4, "bench": 5, "cli": 6}
+RANK = {"extras": 0, "lang": 0, "envs": 0, "grammars": 0, "machine": 1, "analysis": 2, "emit": 2,
+        "rl": 3, "experiments": 4, "bench": 5, "cli": 6}
 FACADE = {"cra_lang", "cra_lang.api"}
 FACADE_MAY_IMPORT = {"lang", "machine"}
 

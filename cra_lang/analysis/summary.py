@@ -24,7 +24,6 @@ from cra_lang.analysis.emulating_rm import (
     cra_transitions,
     materialise,
     states_formula,
-    structural,
     transitions_formula,
 )
 from cra_lang.machine.configurations import gamma_bound, reachable, reachable_bound
@@ -82,7 +81,7 @@ def bounded_emulate(m: Machine, horizon: int, max_states: int,
     """
     bound = reachable_bound(m, horizon)
     layers = None if bound <= max_states else layer_budget(max_states)
-    reach = reachable(structural(m), horizon, max_configs=max_states, max_layers=layers,
+    reach = reachable(m, horizon, max_configs=max_states, max_layers=layers,
                       progress=progress)
     if reach.complete and len(reach) <= max_states:
         return materialise(m, horizon, reach), bound, None

@@ -1,4 +1,7 @@
-"""`cra bench machine|env|cql|cdqn|emulating-rm`: performance benchmarks (cra_lang.bench).
+"""`cra bench machine|env|cql|cdqn|emulating-rm|check|lockstep`: benchmarks (cra_lang.bench).
+
+`check` (check-time scaling) and `lockstep` (the many-seed tabular engine) have their own flags,
+passed through to their module's `main`.
 
 Each benchmark checks that its two sides agree (or do equal work) before timing, and times in
 interleaved rounds reported by their median.  Only argparse is imported here; a benchmark, numpy
@@ -14,8 +17,8 @@ import json
 import sys
 from typing import Any
 
-from cra_lang.cli.extras import EXIT_USAGE, missing_extra
 from cra_lang.cli.progress import ProgressLine
+from cra_lang.extras import EXIT_USAGE, missing_extra
 
 HELP = "benchmark against pyrewardmachines (machine, env, cql, cdqn) and emulating-RM build"
 
@@ -30,6 +33,13 @@ BENCHMARKS: dict[str, tuple[str, str, list[tuple[tuple[str, ...], str]]]] = {
     "cdqn": ("cdqn", "CDQN on PuckWorld env steps/s vs pycrm's CounterfactualDQN",
              [(("torch", "stable_baselines3"), "deep"), (("pycrm",), "bench")]),
     "emulating-rm": ("emulating_rm", "emulating-RM materialisation rate and peak memory", []),
+}
+# benchmark -> (module, help, extras): these parse their own flags (`main(argv)`)
+PASS_THROUGH: dict[str, tuple[str, str, list[tuple[tuple[str, ...], str]]]] = {
+    "check": ("check", "cra check wall time on generated large specs (chains, props x "
+              "counters, imported RMs)", []),
+    "lockstep": ("lockstep", "many-seed lockstep engine vs one seed of the process runner",
+                 [(("gymnasium",), "rl")]),
 }
 DEFAULT_REPEATS = {"machine": 7, "env": 5, "cql": 3, "cdqn": 2, "emulating-rm": 5}
 
@@ -47,6 +57,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             p.add_argument("--seed", type=int, default=0,
                            help="seed of the recorded workload and the checks (default 0)")
         ADD[name](p)
+    for name, (_, text, _) in PASS_THROUGH.items():
+        p = sub.add_parser(name, help=text, add_help=False,
+                           description=f"{text}; its own flags go after --: "
+                                       f"cra bench {name} -- -h")
+        p.add_argument("rest", nargs=argparse.REMAINDER, help="the benchmark's own flags")
 
 
 def _machine_args(m: argparse.ArgumentParser) -> None:
@@ -139,7 +154,25 @@ def _usage_error(args: argparse.Namespace) -> str | None:
     return None
 
 
+def _run_pass_through(args: argparse.Namespace) -> int:
+    module_name, _, needs = PASS_THROUGH[args.bench]
+    missing = [m for modules, extra in needs
+               if (m := missing_extra(modules, extra, f"cra bench {args.bench}")) is not None]
+    missing = [f"error: {m}" for m in missing]
+    if missing:
+        print("\n".join(missing), file=sys.stderr)
+        return EXIT_USAGE
+    rest = [a for a in args.rest if a != "--"]
+    mod = importlib.import_module(f"cra_lang.bench.{module_name}")
+    try:
+        return int(mod.main(rest) or 0)
+    except SystemExit as exc:  # argparse inside the benchmark: its own usage message
+        return int(exc.code or 0)
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.bench in PASS_THROUGH:
+        return _run_pass_through(args)
     message = _usage_error(args)
     if message is not None:
         print(message, file=sys.stderr)
@@ -147,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
     module_name, _, needs = BENCHMARKS[args.bench]
     missing = [m for modules, extra in needs
                if (m := missing_extra(modules, extra, f"cra bench {args.bench}")) is not None]
+    missing = [f"error: {m}" for m in missing]
     if missing:  # every missing extra at once, one line each
         print("\n".join(missing), file=sys.stderr)
         return EXIT_USAGE

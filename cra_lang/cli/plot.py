@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cra_lang.cli.extras import EXIT_USAGE, require_extra
+from cra_lang.extras import EXIT_USAGE, require_extra
 
 HELP = "plot learning curves of a `cra train` output directory"
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from cra_lang.cli.extras import EXIT_USAGE, require_extra
 from cra_lang.cli.progress import ProgressLine
+from cra_lang.extras import EXIT_USAGE, require_extra
 
 HELP = "write a complexity report (markdown, JSON, plots) over a sweep of horizons"
 

@@ -134,7 +134,8 @@ def _env_kwargs(items: list[str]) -> dict[str, Any]:
 
 def _check_extras(algos: list[str], backend: str) -> None:
     """A missing optional dependency is named with its pip line (exit 1), never a traceback."""
-    from cra_lang.rl.registry import DEEP, get_algorithm, missing_extra
+    from cra_lang.extras import missing_extra
+    from cra_lang.rl.registry import DEEP, get_algorithm
 
     deep = [a for a in algos if get_algorithm(a).family == DEEP]
     checks = [("rl", "cra train")]
@@ -143,7 +144,7 @@ def _check_extras(algos: list[str], backend: str) -> None:
     if backend == "ray":
         checks.append(("ray", "--backend ray"))
     for extra, needed_by in checks:
-        if msg := missing_extra(extra, needed_by):
+        if msg := missing_extra(None, extra, needed_by):
             raise TrainError(msg, 1)
 
 

@@ -30,7 +30,7 @@ from cra_lang.experiments.config import ExperimentConfig, ExperimentError
 from cra_lang.experiments.results import atomic_write_json, curve_path, pending_runs, prepare_out
 from cra_lang.experiments.run import load_task, train_run, uses_lockstep, validate
 from cra_lang.experiments.summary import summarize
-from cra_lang.rl.registry import missing_extra
+from cra_lang.extras import missing_extra
 
 BACKENDS = ("local", "ray")
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -278,7 +278,7 @@ def ray_preflight(address: str | None) -> None:
                     f"cannot reach the Ray cluster at --ray-address {address} "
                     f"({err.strerror or err}); start it with `ray start --head` or leave "
                     f"--ray-address out to run Ray locally") from None
-    msg = missing_extra("ray", "--backend ray")
+    msg = missing_extra(None, "ray", "--backend ray")
     if msg:
         raise ExperimentError(msg)
 

@@ -17,12 +17,12 @@ import numpy as np
 from cra_lang.analysis.emulating_rm import TooLarge
 from cra_lang.experiments.config import ExperimentConfig, ExperimentError
 from cra_lang.experiments.results import CURVE_SERIES, curve_path, read_curve
+from cra_lang.extras import missing_extra
 from cra_lang.rl.registry import (
     DEEP,
     TABULAR,
     AlgorithmSpec,
     get_algorithm,
-    missing_extra,
     names,
 )
 
@@ -67,7 +67,7 @@ def validate(config: ExperimentConfig) -> None:
     tabular = [a for a in config.algos if specs[a].family == TABULAR]
     env = make_env(config.env_id, config.env_kwargs)
     task = load_task(config.spec_text, config.spec_path)
-    if deep and (msg := missing_extra("deep", ", ".join(deep))):
+    if deep and (msg := missing_extra(None, "deep", ", ".join(deep))):
         raise ExperimentError(msg)
     _check_propositions(config, env, task)
     if tabular and not hasattr(env.observation_space, "n"):

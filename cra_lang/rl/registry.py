@@ -129,30 +129,6 @@ def deep_trainer() -> Callable[..., Any]:
 
 
 # ------------------------------------------------------------------------ optional extras
-# extra -> (modules it provides, the install line); `missing_extra` names what to install.
-EXTRAS: dict[str, tuple[tuple[str, ...], str]] = {
-    "rl": (("gymnasium", "rich"), "pip install 'cra-lang[rl]'"),
-    "deep": (("torch", "stable_baselines3"),
-             "pip install torch==2.13.0 && pip install 'cra-lang[deep]'"),
-    "ray": (("ray",), "pip install 'cra-lang[ray]'"),
-}
-
-
-def missing_extra(extra: str, needed_by: str) -> str | None:
-    """None when `extra` is installed, else one line naming the missing modules and the fix."""
-    modules, install = EXTRAS[extra]
-    missing = []
-    for mod in modules:
-        try:
-            importlib.import_module(mod)
-        except ImportError:
-            missing.append(mod)
-    if not missing:
-        return None
-    return (f"{needed_by} needs the {extra} extra ({', '.join(missing)} not installed): "
-            f"{install}")
-
-
 # ------------------------------------------------------------------------ tabular builder
 def build_tabular(variant: TabularVariant, task: Machine, env: Any, hyper: TabularHyper,
                   rng: np.random.Generator, total_steps: int) -> Any:

@@ -75,12 +75,13 @@ def test_every_preset_covers_every_algorithm_of_its_family():
 
 
 def test_missing_extra_names_the_pip_line(monkeypatch):
+    from cra_lang.extras import missing_extra
+
     monkeypatch.setitem(__import__("sys").modules, "rich", None)
-    msg = registry.missing_extra("rl", "cra train")
+    msg = missing_extra(None, "rl", "cra train")
     assert msg is not None and "rich" in msg and "pip install 'cra-lang[rl]'" in msg
-    assert registry.missing_extra("rl", "cra train") is not None
     monkeypatch.undo()
-    assert registry.missing_extra("rl", "cra train") is None
+    assert missing_extra(None, "rl", "cra train") is None
 
 
 def test_importing_the_registry_imports_no_learner():

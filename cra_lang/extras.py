@@ -1,8 +1,9 @@
-"""Optional extras: a command that needs one names it with its pip line and exits 2.
+"""Optional extras: what each provides, and the one-line message naming its pip line.
 
 With only the base install, `import matplotlib` deep inside a command would surface as an
-internal error.  Each command instead calls `require_extra` first, which looks the modules up
-without importing them (cheap, and nothing heavy on the path of a command that fails here).
+internal error.  Each command (and the experiment validator) instead asks here first; modules
+are looked up without importing them (cheap, and nothing heavy on the path of a command that
+fails here).  This module imports nothing from the package, so every layer may use it.
 """
 
 from __future__ import annotations
@@ -12,6 +13,14 @@ import sys
 from collections.abc import Sequence
 
 EXIT_USAGE = 2
+# extra -> the top-level modules it provides (pyproject.toml's optional dependencies)
+MODULES: dict[str, tuple[str, ...]] = {
+    "rl": ("gymnasium", "rich"),
+    "analysis": ("matplotlib", "radon"),
+    "deep": ("torch", "stable_baselines3"),
+    "ray": ("ray",),
+    "bench": ("pycrm",),
+}
 # extras whose install line is more than `pip install 'cra-lang[extra]'`
 INSTALL = {"deep": "pip install torch==2.13.0 && pip install 'cra-lang[deep]'"}
 
@@ -29,12 +38,16 @@ def is_available(module: str) -> bool:
         return False
 
 
-def missing_extra(modules: Sequence[str], extra: str, command: str) -> str | None:
-    """The one-line message naming the missing modules and the pip line, or None if all there."""
-    missing = [m for m in modules if not is_available(m)]
+def missing_extra(modules: Sequence[str] | None, extra: str, command: str) -> str | None:
+    """The one-line message naming the missing modules and the pip line, or None if all there.
+
+    `modules` defaults to everything `extra` provides.
+    """
+    missing = [m for m in (MODULES[extra] if modules is None else modules)
+               if not is_available(m)]
     if not missing:
         return None
-    return (f"error: {command} needs the {extra} extra ({', '.join(missing)} not installed): "
+    return (f"{command} needs the {extra} extra ({', '.join(missing)} not installed): "
             f"{install_line(extra)}")
 
 
@@ -45,5 +58,5 @@ def require_extra(modules: Sequence[str], extra: str, command: str) -> bool:
     """
     message = missing_extra(modules, extra, command)
     if message is not None:
-        print(message, file=sys.stderr)
+        print(f"error: {message}", file=sys.stderr)
     return message is None

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from cra_lang.cli.extras import install_line, is_available, missing_extra, require_extra
+from cra_lang.extras import install_line, is_available, missing_extra, require_extra
 
 
 def test_present_modules_pass_quietly(capsys):
