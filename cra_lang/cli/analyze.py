@@ -79,7 +79,11 @@ def run(args: argparse.Namespace) -> int:
     from cra_lang.analysis.emulating_rm import DEFAULT_MAX_STATES
     from cra_lang.analysis.summary import AnalysisError, analyze
     from cra_lang.api import load_machine
+    from cra_lang.extras import EXIT_USAGE, require_extra
 
+    if not args.no_code and not require_extra(("radon",), "analysis",
+                                              "cra analyze (or pass --no-code)"):
+        return EXIT_USAGE
     m = load_machine(Path(args.file))
     horizon = args.horizon if args.horizon is not None else m.horizon
     if horizon is None:

@@ -42,3 +42,15 @@ def test_progress_line_only_on_a_terminal(monkeypatch, tmp_path, capsys):
     assert main([*argv, "--out", str(tmp_path / "b")]) == 0
     assert "\rcra report: horizon 5 (1/2)" in fake.getvalue()
     assert "horizon 10 (2/2)" in fake.getvalue()
+
+
+def test_analyze_names_the_analysis_extra_unless_no_code(monkeypatch, capsys):
+    from cra_lang.cli.main import main
+
+    from pathlib import Path
+
+    spec = str(Path(__file__).resolve().parents[2] / "specs" / "letterworld" / "anbcn.cra")
+    monkeypatch.setitem(__import__("sys").modules, "radon", None)
+    assert main(["analyze", spec, "--horizon", "5"]) == 2
+    assert "pip install 'cra-lang[analysis]'" in capsys.readouterr().err
+    assert main(["analyze", spec, "--horizon", "5", "--no-code"]) == 0
