@@ -45,9 +45,9 @@ def test_progress_line_only_on_a_terminal(monkeypatch, tmp_path, capsys):
 
 
 def test_analyze_names_the_analysis_extra_unless_no_code(monkeypatch, capsys):
-    from cra_lang.cli.main import main
-
     from pathlib import Path
+
+    from cra_lang.cli.main import main
 
     spec = str(Path(__file__).resolve().parents[2] / "specs" / "letterworld" / "anbcn.cra")
     monkeypatch.setitem(__import__("sys").modules, "radon", None)
