@@ -43,14 +43,14 @@ def build_ours(steps: int, settings: dict[str, Any]) -> tuple[Any, int]:
     """Our CDQN (β = 4) on PuckWorld-v0 and the counterfactuals it generates per step."""
     from cra_lang import load_machine
     from cra_lang.rl.deep.dqn import build_dqn
-    from cra_lang.rl.deep.variants import get_algo
     from cra_lang.rl.presets import deep_hyper
+    from cra_lang.rl.registry import deep_variant
 
     machine = load_machine(spec_path("specs/puckworld/t1t2t3_sparse.cra"))
     preset = deep_hyper("a3-sparse", beta=4, **{k: settings[k] for k in (
         "learning_rate", "learning_starts", "train_freq", "target_update_interval", "tau",
         "exploration_fraction", "exploration_final_eps")}, batch_size=32, gradient_steps=1)
-    model, gen_env = build_dqn(get_algo("cdqn"), machine, "PuckWorld-v0", preset, 0, steps)
+    model, gen_env = build_dqn(deep_variant("cdqn"), machine, "PuckWorld-v0", preset, 0, steps)
     return model, len(gen_env.configs.live_ids())
 
 

@@ -56,11 +56,30 @@ class TabularVariant:
 
 
 @dataclass(frozen=True)
+class DeepAlgo:
+    """What differs between the thesis's deep algorithms (all one SB3 DQN + the buffer).
+
+    `counterfactuals`: "none" (real transition only), "states" (every machine state at the real
+    counter values: CRM on the machine's states) or "configs" (every configuration of the
+    reachable set: CDQN).  `scale` multiplies batch and buffer by the number of non-terminal
+    machine states |U| (Algorithms 3, 4 line 1 and 15/20).  `beta` True uses the preset's β.
+    `hierarchical`: HCRA-DQN/HRM-DQN's option layer (Algorithm 6).
+    """
+
+    name: str
+    counterfactuals: str
+    scale: bool
+    beta: bool
+    shaping: bool = False
+    hierarchical: bool = False
+
+
+@dataclass(frozen=True)
 class AlgorithmSpec:
     name: str
     description: str
     family: str = TABULAR
-    variant: TabularVariant | None = None
+    variant: TabularVariant | DeepAlgo | None = None
     builder: Factory | None = None  # a custom tabular factory (`register`); else the variant's
 
     def factory(self, task: Machine, env: Any, hyper: TabularHyper, rng: np.random.Generator,
@@ -68,7 +87,7 @@ class AlgorithmSpec:
         """Build this tabular algorithm's agent for `task` in `env`."""
         if self.builder is not None:
             return self.builder(task, env, hyper, rng, total_steps)
-        if self.variant is None:
+        if not isinstance(self.variant, TabularVariant):
             raise TypeError(f"{self.name} is a {self.family} algorithm: the runner trains it "
                             f"with the family's trainer, not an agent factory")
         return build_tabular(self.variant, task, env, hyper, rng, total_steps)
@@ -158,6 +177,20 @@ def build_tabular(variant: TabularVariant, task: Machine, env: Any, hyper: Tabul
 
 
 # ------------------------------------------------------------------------ the table
+def _deep(name: str, description: str, counterfactuals: str, scale: bool, beta: bool,
+          **flags: bool) -> AlgorithmSpec:
+    return AlgorithmSpec(name, description, DEEP,
+                         DeepAlgo(name, counterfactuals, scale, beta, **flags))
+
+
+def deep_variant(name: str) -> DeepAlgo:
+    """The flags the deep trainer reads for `name` (ValueError for a non-deep name)."""
+    spec = ALGORITHMS.get(name)
+    if spec is None or not isinstance(spec.variant, DeepAlgo):
+        raise ValueError(f"unknown deep algorithm {name!r} (known: {', '.join(names(DEEP))})")
+    return spec.variant
+
+
 def _tab(name: str, description: str, hierarchical: bool, counterfactual: bool,
          emulating: bool, shaping: str | None) -> AlgorithmSpec:
     return AlgorithmSpec(name, description, TABULAR,
@@ -180,17 +213,19 @@ for _spec in (
          True, True, False, "rs-cra"),
     _tab("hrm+rs", "HRM with automated shaping of the policy over options",
          True, True, True, "automated"),
-    AlgorithmSpec("dqn", "DQN on the product MDP (baseline)", DEEP),
-    AlgorithmSpec("crm-dqn", "Algorithm 3: counterfactuals over machine states, batch and "
-                  "buffer × the number of states", DEEP),
-    AlgorithmSpec("cdqn", "Algorithm 4: counterfactuals over configurations, β gradient steps",
-                  DEEP),
-    AlgorithmSpec("crm-dqn+rs", "CRM-DQN on the RS-CRA shaped reward", DEEP),
-    AlgorithmSpec("cdqn+rs", "CDQN on the RS-CRA shaped reward (Section 6.4.2)", DEEP),
-    AlgorithmSpec("hcra-dqn", "Algorithm 6: options between configurations, one network per "
-                  "level", DEEP),
-    AlgorithmSpec("hrm-dqn", "HRM: options between machine states, CRM-style counterfactuals",
-                  DEEP),
+    _deep("dqn", "DQN on the product MDP (baseline)", "none", False, False),
+    _deep("crm-dqn", "Algorithm 3: counterfactuals over machine states, batch and buffer × the "
+          "number of states", "states", True, False),
+    _deep("cdqn", "Algorithm 4: counterfactuals over configurations, β gradient steps",
+          "configs", True, True),
+    _deep("crm-dqn+rs", "CRM-DQN on the RS-CRA shaped reward", "states", True, False,
+          shaping=True),
+    _deep("cdqn+rs", "CDQN on the RS-CRA shaped reward (Section 6.4.2)", "configs", True, True,
+          shaping=True),
+    _deep("hcra-dqn", "Algorithm 6: options between configurations, one network per level",
+          "configs", True, True, hierarchical=True),
+    _deep("hrm-dqn", "HRM: options between machine states, CRM-style counterfactuals", "states",
+          True, False, hierarchical=True),
     *(AlgorithmSpec(n, f"{d} (continuous actions; not implemented)", RESERVED_CONTINUOUS)
       for n, d in (("ddpg", "DDPG"), ("cddpg", "counterfactual DDPG"), ("td3", "TD3"),
                    ("sac", "SAC"))),

@@ -20,15 +20,15 @@ from cra_lang.rl.registry import (
 def test_every_entry_has_a_family_and_a_description():
     for name, spec in registry.ALGORITHMS.items():
         assert spec.name == name and spec.family in FAMILIES and spec.description
-        assert (spec.variant is not None) == (spec.family == TABULAR), name
+        assert (spec.variant is not None) == (spec.family != RESERVED_CONTINUOUS), name
 
 
-def test_the_deep_trainer_table_has_the_registry_deep_names():
-    pytest.importorskip("torch")
-    pytest.importorskip("stable_baselines3")
-    from cra_lang.rl.deep.variants import ALGORITHMS as DEEP_TABLE
-
-    assert list(DEEP_TABLE) == names(DEEP)
+def test_every_deep_algorithm_has_its_trainer_flags():
+    for name in names(DEEP):
+        flags = registry.deep_variant(name)
+        assert flags.name == name and flags.counterfactuals in ("none", "states", "configs")
+    with pytest.raises(ValueError, match="unknown deep algorithm"):
+        registry.deep_variant("cql")
 
 
 def test_tabular_variants_are_distinct():

@@ -3,7 +3,6 @@
 The only torch/SB3 importers in cra-lang: nothing the CLI loads at startup imports this package.
 One concept per module, imports in this order (no cycles):
 
-    variants      the 7 algorithms as flags (DeepAlgo, get_algo); no SB3 import
     buffer        the counterfactual replay buffer (any SB3 off-policy agent)
     env           product envs of a run (Products, Decoder, the info-sharing vec env)
     generators    counterfactual experience: StatesAt/StateGenerator (CRM), Shaped (+RS)

@@ -1,6 +1,6 @@
 """The non-hierarchical deep algorithms: one SB3 DQN + the counterfactual buffer.
 
-`build_dqn` makes the model of a `variants.DeepAlgo` without options: its buffer's generator
+`build_dqn` makes the model of a `registry.DeepAlgo` without options: its buffer's generator
 (`generators`), batch and buffer scaled by |U|, and β gradient steps (`dqn_kwargs`, shared
 with the hierarchical builder).
 """
@@ -13,9 +13,9 @@ from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.buffer import CounterfactualReplayBuffer
 from cra_lang.rl.deep.env import Products, vec_env
 from cra_lang.rl.deep.generators import make_generator, rows_per_step
-from cra_lang.rl.deep.variants import DeepAlgo
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.product import CRAEnv
+from cra_lang.rl.registry import DeepAlgo
 
 
 def num_live_states(machine: Machine) -> int:

@@ -1,4 +1,4 @@
-"""Counterfactual experience generators for the deep buffer, one per variant of `variants`.
+"""Counterfactual experience generators for the deep buffer, one per `registry.DeepAlgo` variant.
 
 A generator turns one real env step into replay rows (`buffer.Generator`): CDQN's is the product
 env's own `counterfactual_experience` (every reachable configuration), CRM-DQN's is
@@ -15,9 +15,9 @@ from cra_lang.machine.counterfactual import counterfactual_outcomes
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.buffer import Experience, Generator
 from cra_lang.rl.deep.env import Decoder
-from cra_lang.rl.deep.variants import DeepAlgo
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.product import CRAEnv
+from cra_lang.rl.registry import DeepAlgo
 from cra_lang.rl.shaping import potential
 
 

@@ -32,10 +32,10 @@ from cra_lang.rl.deep.dqn import dqn_kwargs
 from cra_lang.rl.deep.env import Decoder, Products, vec_env
 from cra_lang.rl.deep.evaluation import Evaluate, greedy_evaluator
 from cra_lang.rl.deep.generators import StatesAt
-from cra_lang.rl.deep.variants import DeepAlgo
 from cra_lang.rl.options import Options, configuration_options, option_reward, state_options
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.product import CRAEnv
+from cra_lang.rl.registry import DeepAlgo
 
 
 class OptionSpace(Options):

@@ -19,9 +19,9 @@ from cra_lang.rl.deep.dqn import build_dqn
 from cra_lang.rl.deep.env import make_product
 from cra_lang.rl.deep.evaluation import Evaluate, eval_callback, greedy_evaluator
 from cra_lang.rl.deep.hierarchical import build_hierarchical
-from cra_lang.rl.deep.variants import DeepAlgo, get_algo
 from cra_lang.rl.presets import DeepHyper, deep_hyper
 from cra_lang.rl.product import as_machine
+from cra_lang.rl.registry import DeepAlgo, deep_variant
 
 Record = list[tuple[int, float, float, float]]
 
@@ -110,7 +110,7 @@ def train_deep(algo: str, spec: str | Path | Machine, env_id: str, steps: int, s
     import torch
 
     torch.set_num_threads(threads)
-    a = get_algo(algo)
+    a = deep_variant(algo)
     p = deep_hyper(preset) if isinstance(preset, str) else preset
     machine = as_machine(spec)
     out = Path(out_dir) if out_dir is not None else None

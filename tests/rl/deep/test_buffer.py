@@ -143,12 +143,12 @@ def test_product_generator_rows_per_env_with_machine_terminal_flags():
     from cra_lang import load_machine
     from cra_lang.rl.deep.dqn import build_dqn
     from cra_lang.rl.deep.env import Decoder
-    from cra_lang.rl.deep.variants import get_algo
     from cra_lang.rl.presets import deep_hyper
+    from cra_lang.rl.registry import deep_variant
     from tests.rl.deep import toy
 
     machine = load_machine(toy.SPEC)
-    model, gen_env = build_dqn(get_algo("cdqn"), machine, toy.ENV_ID,
+    model, gen_env = build_dqn(deep_variant("cdqn"), machine, toy.ENV_ID,
                                deep_hyper("smoke", learning_starts=10_000), 0, 64, n_envs=2)
     buf = model.replay_buffer
     calls = []

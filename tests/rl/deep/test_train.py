@@ -9,8 +9,8 @@ pytest.importorskip("stable_baselines3")
 
 from cra_lang import load_machine
 from cra_lang.rl.deep.train import train_deep
-from cra_lang.rl.deep.variants import ALGORITHMS, get_algo
 from cra_lang.rl.presets import deep_hyper
+from cra_lang.rl.registry import DEEP, deep_variant, names
 from tests.rl.deep import toy
 
 STEPS = 1600
@@ -21,7 +21,7 @@ def machine():
     return load_machine(toy.SPEC)
 
 
-@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
+@pytest.mark.parametrize("algo", sorted(names(DEEP)))
 def test_learns_the_counting_task(algo, machine, tmp_path):
     curve = train_deep(algo, machine, toy.ENV_ID, STEPS, 0, tmp_path, deep_hyper("smoke"))
     assert curve.steps[0] == 0 and curve.steps[-1] >= STEPS
@@ -32,7 +32,7 @@ def test_learns_the_counting_task(algo, machine, tmp_path):
 
 
 def test_registry_parameters():
-    assert get_algo("cdqn").beta and not get_algo("crm-dqn").beta
-    assert get_algo("cdqn+rs").shaping and get_algo("hcra-dqn").hierarchical
+    assert deep_variant("cdqn").beta and not deep_variant("crm-dqn").beta
+    assert deep_variant("cdqn+rs").shaping and deep_variant("hcra-dqn").hierarchical
     with pytest.raises(ValueError, match="unknown deep algorithm"):
-        get_algo("ppo")
+        deep_variant("ppo")
