@@ -201,6 +201,32 @@ class SeenConfigurations(_CachedLive):
         return self._index.lookup(states, counters)
 
 
+KINDS = ("seen", "reachable", "reachable-or-seen")
+
+
+def configuration_set(machine: Machine, kind: str, horizon: int | None = None, *,
+                      add_successors: bool = True) -> ConfigurationSet:
+    """The counterfactual sources a learner ranges over, by name.
+
+    "seen": configurations as they are first visited (`add_successors` also records each
+    step's successors); "reachable": every configuration reachable within `horizon` (default:
+    the machine's); "reachable-or-seen": reachable when the machine has a horizon and the set
+    fits, else seen (the deep buffer's choice).
+    """
+    if kind == "seen":
+        return SeenConfigurations(machine, add_successors=add_successors)
+    if kind == "reachable":
+        return ReachableConfigurations(machine, horizon)
+    if kind == "reachable-or-seen":
+        if (machine.horizon if horizon is None else horizon) is None:
+            return SeenConfigurations(machine, add_successors=add_successors)
+        try:
+            return ReachableConfigurations(machine, horizon)
+        except ValueError:  # too many reachable configurations
+            return SeenConfigurations(machine, add_successors=add_successors)
+    raise ValueError(f"unknown configuration set {kind!r} ({', '.join(KINDS)})")
+
+
 @dataclass(frozen=True)
 class Outcomes:
     """What one ground transition does from each configuration of a set (arrays of length N).
@@ -259,5 +285,6 @@ __all__ = [
     "Outcomes",
     "ReachableConfigurations",
     "SeenConfigurations",
+    "configuration_set",
     "counterfactual_outcomes",
 ]

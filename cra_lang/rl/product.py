@@ -24,8 +24,7 @@ from gymnasium import spaces
 
 from cra_lang.machine.counterfactual import (
     ConfigurationSet,
-    ReachableConfigurations,
-    SeenConfigurations,
+    configuration_set,
     counterfactual_outcomes,
 )
 from cra_lang.machine.machine import Machine
@@ -92,18 +91,6 @@ def check_compatible(env: gym.Env, machine: Machine) -> None:
                       f"{len(machine.propositions) + 1} labels", stacklevel=3)
 
 
-def _make_configs(machine: Machine, configurations: str | ConfigurationSet,
-                  horizon: int | None) -> ConfigurationSet:
-    if not isinstance(configurations, str):
-        return configurations
-    if configurations == "seen":
-        return SeenConfigurations(machine)
-    if configurations == "reachable":
-        return ReachableConfigurations(machine, horizon)
-    raise ValueError(f"configurations must be 'seen', 'reachable' or a ConfigurationSet, "
-                     f"not {configurations!r}")
-
-
 class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """The AAMDP: ground env × machine configuration, rewarded and terminated by the machine.
 
@@ -130,7 +117,8 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.machine = machine
         self.counter_scale = counter_scale
         self.dict_obs = dict_obs
-        self.configs = _make_configs(machine, configurations, horizon)
+        self.configs = (configuration_set(machine, configurations, horizon)
+                        if isinstance(configurations, str) else configurations)
         self.labels = LabelReader(machine)
         self._terminal = machine.terminal.tolist()
         # reward terms read features: only then are they passed to the machine (and copied)

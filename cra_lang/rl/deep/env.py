@@ -14,23 +14,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from cra_lang.machine.counterfactual import (
-    ConfigurationSet,
-    ReachableConfigurations,
-    SeenConfigurations,
-)
+from cra_lang.machine.counterfactual import ConfigurationSet, configuration_set
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.product import CRAEnv
-
-
-def configuration_set(machine: Machine) -> ConfigurationSet:
-    """The reachable configurations within the horizon, else (too many) the growing seen set."""
-    if machine.horizon is None:
-        return SeenConfigurations(machine)
-    try:
-        return ReachableConfigurations(machine)
-    except ValueError:
-        return SeenConfigurations(machine)
 
 
 def counter_scale(configs: ConfigurationSet) -> float:
@@ -46,7 +32,7 @@ def make_product(env_id: str, machine: Machine, seed: int | None = None,
     import cra_lang.envs  # noqa: F401 - registers the environments
 
     ground = gym.make(env_id, **(env_kwargs or {}))
-    env = CRAEnv(ground, machine, configurations=configuration_set(machine),
+    env = CRAEnv(ground, machine, configurations=configuration_set(machine, "reachable-or-seen"),
                  counter_scale=scale)
     if seed is not None:
         env.reset(seed=seed)

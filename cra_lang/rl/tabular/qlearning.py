@@ -19,12 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cra_lang.machine.counterfactual import (
-    ConfigurationSet,
-    ReachableConfigurations,
-    SeenConfigurations,
-    counterfactual_outcomes,
-)
+from cra_lang.machine.counterfactual import configuration_set, counterfactual_outcomes
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.tabular.common import (
     ConfigurationLearner,
@@ -50,22 +45,15 @@ class QParams:
     shaping_gamma: float | None = None  # defaults to gamma
 
 
-def make_configurations(machine: Machine, kind: str, horizon: int | None) -> ConfigurationSet:
-    if kind == "seen":
-        # only configurations really visited are counterfactual sources (thesis footnote 1,
-        # Section 4.3.2); unseen successors bootstrap from the initial Q value
-        return SeenConfigurations(machine, add_successors=False)
-    if kind == "reachable":
-        return ReachableConfigurations(machine, horizon)
-    raise ValueError(f"unknown configuration set {kind!r} (seen, reachable)")
-
-
 class QLearning(ConfigurationLearner):
     """QL / CQL / CRM (+RS) over a `Machine`; see the module docstring."""
 
     def __init__(self, machine: Machine, n_obs: int, n_actions: int, params: QParams,
                  rng: np.random.Generator, potential: Potential | None = None):
-        configs = make_configurations(machine, params.configurations, params.horizon)
+        # only configurations really visited are counterfactual sources (thesis footnote 1,
+        # Section 4.3.2); unseen successors bootstrap from the initial Q value
+        configs = configuration_set(machine, params.configurations, params.horizon,
+                                    add_successors=False)
         self.setup_learner(machine, n_obs, n_actions, params, rng, potential, configs)
         self.q = GrowingTable((n_obs, n_actions), params.q_init, max(8, len(self.configs)))
         self.begin(0)

@@ -181,7 +181,7 @@ def test_continuous_agents_with_a_spec(algo_name):
     import stable_baselines3
 
     from cra_lang import load_machine
-    from cra_lang.rl.deep.env import configuration_set
+    from cra_lang.machine.counterfactual import configuration_set
     from cra_lang.rl.product import CRAEnv
     from tests.rl.deep import toy
 
@@ -189,7 +189,8 @@ def test_continuous_agents_with_a_spec(algo_name):
 
     def make():
         return CRAEnv(gym.make(toy.CONTINUOUS_ENV_ID), machine,
-                      configurations=configuration_set(machine), counter_scale=3.0)
+                      configurations=configuration_set(machine, "reachable-or-seen"),
+                      counter_scale=3.0)
 
     gen_env = make()
     venv = DummyVecEnv([make, make])
