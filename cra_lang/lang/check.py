@@ -7,6 +7,7 @@ resolved, so one typo does not cascade into noise.
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 
 import numpy as np
@@ -18,16 +19,11 @@ from cra_lang.lang.guards import MAX_COUNTERS, GuardSpace
 from cra_lang.lang.terms import TermError, compile_reward
 
 
-def _names_in_guard(g: ir.Guard | None):
+def _names_in_guard(g: ir.Guard | None) -> list[ir.GProp | ir.GZero]:
+    """The proposition and counter atoms of a guard, in source order (an iterative walk)."""
     if g is None:
-        return
-    if isinstance(g, (ir.GProp, ir.GZero)):
-        yield g
-    elif isinstance(g, ir.GNot):
-        yield from _names_in_guard(g.arg)
-    elif isinstance(g, (ir.GAnd, ir.GOr)):
-        for a in g.args:
-            yield from _names_in_guard(a)
+        return []
+    return [n for n in ir.walk(g) if isinstance(n, (ir.GProp, ir.GZero))]
 
 
 class _Checker:
@@ -278,6 +274,66 @@ class _Checker:
                            [(f"accepting state '{s.name}'", s.loc) for s in accepting])
 
 
+COUNTER_LIMIT = 1 << 62
+"""Counters are int64 (`Machine.initial_counters`, `Machine.delta`); the analysis keeps one bit
+of headroom (`configurations.INT64_SAFE`), so every counter value must stay below 2^62."""
+MAX_FEATURE_DIM = 1 << 16
+
+
+def number_ranges(spec: ir.Spec) -> list[Diagnostic]:
+    """Every integer fits what the machine stores, so a spec that checks also compiles.
+
+    Initial values, increments and the horizon must be below 2^62 in magnitude, and with a
+    horizon H so must the largest counter value reachable in an episode, Γ = max|c0| + H·max|δ|
+    (`configurations.gamma_bound`).  Feature ranges must be finite.
+    """
+    out: list[Diagnostic] = []
+
+    def too_big(what: str, value: int, loc: Location) -> None:
+        out.append(Diagnostic("error", f"{what} {value} is out of range: counters are 64-bit "
+                              f"integers and |value| must be below 2^62 = {COUNTER_LIMIT}", loc,
+                              code="number-range"))
+
+    for c in spec.counters:
+        if abs(c.initial) >= COUNTER_LIMIT:
+            too_big(f"the initial value of '{c.name}'", c.initial, c.loc)
+    for t in spec.transitions:
+        for u in t.updates:
+            if abs(u.amount) >= COUNTER_LIMIT:
+                too_big(f"the increment of '{u.counter}'", u.amount, u.loc)
+    hz = spec.setting("horizon")
+    if spec.horizon is not None and hz is not None:
+        if spec.horizon >= COUNTER_LIMIT:
+            out.append(Diagnostic("error", f"the horizon {spec.horizon} is out of range "
+                                  f"(below 2^62 = {COUNTER_LIMIT} steps)", hz.loc,
+                                  code="number-range"))
+        elif not out and spec.horizon > 0:
+            out.extend(_gamma_fits(spec, hz.loc))
+    for f in spec.features:
+        if not (math.isfinite(f.low) and math.isfinite(f.high)):
+            out.append(Diagnostic("error", f"the range of feature '{f.name}' must be finite",
+                                  f.loc, code="number-range"))
+        if f.dim is not None and f.dim > MAX_FEATURE_DIM:
+            out.append(Diagnostic("error", f"feature '{f.name}' has dimension {f.dim}; at most "
+                                  f"{MAX_FEATURE_DIM} are supported", f.loc,
+                                  code="number-range"))
+    return out
+
+
+def _gamma_fits(spec: ir.Spec, loc: Location) -> list[Diagnostic]:
+    """Γ = max|c0| + H·max|δ| < 2^62, else one error at the horizon."""
+    c0 = max((abs(c.initial) for c in spec.counters), default=0)
+    step = max((abs(u.amount) for t in spec.transitions for u in t.updates), default=0)
+    gamma = c0 + spec.horizon * step  # type: ignore[operator]
+    if gamma < COUNTER_LIMIT:
+        return []
+    return [Diagnostic(
+        "error", f"over the horizon of {spec.horizon} steps a counter could reach "
+        f"{c0} + {spec.horizon} x {step} = {gamma}, beyond the range of counters (below "
+        f"2^62 = {COUNTER_LIMIT}); "
+        f"lower the horizon or the increments", loc, code="number-range")]
+
+
 def _first(decls) -> dict:
     out: dict = {}
     for d in decls:
@@ -288,6 +344,7 @@ def _first(decls) -> dict:
 def check(spec: ir.Spec) -> list[Diagnostic]:
     """All diagnostics for a spec, errors first in source order, then warnings."""
     c = _Checker(spec)
+    c.diags.extend(number_ranges(spec))
     c.declarations()
     c.rules()
     c.semantics()

@@ -31,6 +31,15 @@ class Location:
 
 UNKNOWN = Location("<unknown>", 1, 1)
 
+WINDOW = 120
+"""Longest source excerpt shown under a diagnostic; a longer line is cut around the caret."""
+MAX_MESSAGE = 1000
+
+
+def clip(text: str, limit: int = 60) -> str:
+    """User text quoted inside a message, shortened with an ellipsis when long."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
 
 @dataclass(frozen=True)
 class Diagnostic:
@@ -41,6 +50,11 @@ class Diagnostic:
     location: Location
     notes: tuple[tuple[str, Location | None], ...] = field(default=())
     code: str = ""
+
+    def __post_init__(self) -> None:
+        # messages quote user text (a token, a name): a 5 MB token must not become 5 MB of output
+        if len(self.message) > MAX_MESSAGE:
+            object.__setattr__(self, "message", clip(self.message, MAX_MESSAGE))
 
     def to_json(self) -> dict[str, object]:
         return {
@@ -78,16 +92,22 @@ class CraError(Exception):
 
 
 def _source_line(source: str | None, line: int) -> str | None:
-    if source is None:
+    if source is None or line < 1:
         return None
-    lines = source.splitlines()
-    if 1 <= line <= len(lines):
-        return lines[line - 1].expandtabs(1)
-    return None
+    start = 0
+    for _ in range(line - 1):  # find the line without splitting a 5 MB file into a list
+        start = source.find("\n", start) + 1
+        if start == 0:
+            return None
+    end = source.find("\n", start)
+    text = source[start:] if end < 0 else source[start:end]
+    if end < 0 and not text and line > 1:
+        return None
+    return text.rstrip("\r").expandtabs(1)
 
 
-def _caret(loc: Location, text: str) -> str:
-    start = max(loc.column - 1, 0)
+def _caret(loc: Location, text: str, start: int | None = None) -> str:
+    start = max(loc.column - 1, 0) if start is None else start
     if loc.end_line == loc.line and loc.end_column and loc.end_column > loc.column:
         width = loc.end_column - loc.column
     else:
@@ -96,23 +116,36 @@ def _caret(loc: Location, text: str) -> str:
     return " " * start + "^" + "~" * (width - 1)
 
 
+def _excerpt(loc: Location, text: str) -> list[str]:
+    """The source line and its caret; a line longer than WINDOW is shown as a window around the
+    caret with '...' on the cut sides, so a 5 MB line does not flood the terminal."""
+    col = max(loc.column - 1, 0)
+    if len(text) <= WINDOW:
+        return [f"    {text}", f"    {_caret(loc, text)}"]
+    lo = max(0, min(col - WINDOW // 2, len(text) - WINDOW))
+    hi = lo + WINDOW
+    head = "..." if lo > 0 else ""
+    tail = "..." if hi < len(text) else ""
+    shown = head + text[lo:hi] + tail
+    caret = _caret(loc, text[lo:hi], col - lo + len(head))
+    return [f"    {shown}", f"    {caret[:len(shown)]}"]
+
+
 def render(diag: Diagnostic, sources: dict[str, str] | None = None) -> str:
     """Render like a compiler: location, severity, message, the source line and a caret."""
     sources = sources or {}
     out = [f"{diag.location}: {diag.severity}: {diag.message}"]
     text = _source_line(sources.get(diag.location.file), diag.location.line)
     if text is not None:
-        out.append(f"    {text}")
-        out.append(f"    {_caret(diag.location, text)}")
+        out.extend(_excerpt(diag.location, text))
     for msg, loc in diag.notes:
         if loc is None:
-            out.append(f"  note: {msg}")
+            out.append(f"  note: {clip(msg, MAX_MESSAGE)}")
             continue
-        out.append(f"{loc}: note: {msg}")
+        out.append(f"{loc}: note: {clip(msg, MAX_MESSAGE)}")
         note_text = _source_line(sources.get(loc.file), loc.line)
         if note_text is not None:
-            out.append(f"    {note_text}")
-            out.append(f"    {_caret(loc, note_text)}")
+            out.extend(_excerpt(loc, note_text))
     return "\n".join(out)
 
 

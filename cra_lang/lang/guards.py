@@ -38,9 +38,10 @@ class GuardSpace:
         """Boolean [L, Z]; `None` (otherwise) is evaluated as true."""
         if g is None:
             return np.ones(self.shape, dtype=bool)
-        return np.broadcast_to(self._eval(g), self.shape)
+        return np.broadcast_to(ir.fold(g, ir.children, self._node), self.shape)
 
-    def _eval(self, g: ir.Guard) -> np.ndarray:
+    def _node(self, g: ir.Guard, parts: list[np.ndarray]) -> np.ndarray:
+        """One node from its children's values (`ir.fold` walks the tree without recursion)."""
         if isinstance(g, ir.GConst):
             return np.full((1, 1), g.value)
         if isinstance(g, ir.GProp):
@@ -49,8 +50,7 @@ class GuardSpace:
             nonzero = self.zero_bits[:, self.counter_index[g.counter]][None, :]
             return ~nonzero if g.is_zero else nonzero
         if isinstance(g, ir.GNot):
-            return ~self._eval(g.arg)
-        parts = [self._eval(a) for a in g.args]
+            return ~parts[0]
         if isinstance(g, ir.GAnd):
             return np.logical_and.reduce(np.broadcast_arrays(*parts))
         return np.logical_or.reduce(np.broadcast_arrays(*parts))

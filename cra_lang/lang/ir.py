@@ -7,32 +7,86 @@ Lark or numpy.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, TypeVar
 
 from cra_lang.lang.diagnostics import Location
 
 # ---------------------------------------------------------------------------- guards
 
 
-@dataclass(frozen=True)
-class GConst:
+class _Tree:
+    """Structural `==` and `hash` for guard and term nodes, computed without recursion.
+
+    The generated dataclass methods recurse once per level and fail on a guard 1,000 deep;
+    these walk the two trees with an explicit stack instead.
+    """
+
+    __slots__ = ()
+
+    def _fields(self) -> tuple:
+        return tuple(getattr(self, f) for f in self.__dataclass_fields__)  # type: ignore[attr-defined]
+
+    def __eq__(self, other: object) -> bool:
+        stack = [(self, other)]
+        while stack:
+            a, b = stack.pop()
+            if a is b:
+                continue
+            if type(a) is not type(b):
+                return False
+            if not isinstance(a, _Tree):
+                if isinstance(a, tuple):
+                    if len(a) != len(b):  # type: ignore[arg-type]
+                        return False
+                    stack.extend(zip(a, b, strict=True))  # type: ignore[call-overload]
+                elif a != b:
+                    return False
+                continue
+            stack.extend(zip(a._fields(), b._fields(), strict=True))  # type: ignore[union-attr]
+        return True
+
+    def __hash__(self) -> int:
+        def own(n: _Tree) -> tuple:
+            return tuple(v for v in n._fields() if not _is_sub(v))
+
+        return fold(self, _sub_nodes, lambda n, hs: hash((type(n).__name__, own(n), *hs)))
+
+
+def _is_sub(v: object) -> bool:
+    return isinstance(v, _Tree) or (isinstance(v, tuple) and any(isinstance(x, _Tree) for x in v))
+
+
+def _sub_nodes(n: _Tree) -> tuple:
+    out: list = []
+    for v in n._fields():
+        if isinstance(v, _Tree):
+            out.append(v)
+        elif isinstance(v, tuple):
+            out.extend(x for x in v if isinstance(x, _Tree))
+    return tuple(out)
+
+
+
+@dataclass(frozen=True, eq=False)
+class GConst(_Tree):
     """`true` or `false`."""
 
     value: bool
     loc: Location
 
 
-@dataclass(frozen=True)
-class GProp:
+@dataclass(frozen=True, eq=False)
+class GProp(_Tree):
     """A proposition holds in the current label."""
 
     name: str
     loc: Location
 
 
-@dataclass(frozen=True)
-class GZero:
+@dataclass(frozen=True, eq=False)
+class GZero(_Tree):
     """A zero test: `n == 0` (is_zero=True) or `n != 0` (is_zero=False)."""
 
     counter: str
@@ -40,20 +94,20 @@ class GZero:
     loc: Location
 
 
-@dataclass(frozen=True)
-class GNot:
+@dataclass(frozen=True, eq=False)
+class GNot(_Tree):
     arg: Guard
     loc: Location
 
 
-@dataclass(frozen=True)
-class GAnd:
+@dataclass(frozen=True, eq=False)
+class GAnd(_Tree):
     args: tuple[Guard, ...]
     loc: Location
 
 
-@dataclass(frozen=True)
-class GOr:
+@dataclass(frozen=True, eq=False)
+class GOr(_Tree):
     args: tuple[Guard, ...]
     loc: Location
 
@@ -63,14 +117,14 @@ Guard = GConst | GProp | GZero | GNot | GAnd | GOr
 # ---------------------------------------------------------------------------- reward terms
 
 
-@dataclass(frozen=True)
-class TNum:
+@dataclass(frozen=True, eq=False)
+class TNum(_Tree):
     value: float
     loc: Location
 
 
-@dataclass(frozen=True)
-class TFeature:
+@dataclass(frozen=True, eq=False)
+class TFeature(_Tree):
     """A feature of (s, a, s'); `index` selects one component of a vector feature."""
 
     name: str
@@ -78,29 +132,102 @@ class TFeature:
     loc: Location
 
 
-@dataclass(frozen=True)
-class TUnary:
+@dataclass(frozen=True, eq=False)
+class TUnary(_Tree):
     op: Literal["neg"]
     arg: Term
     loc: Location
 
 
-@dataclass(frozen=True)
-class TBinary:
+@dataclass(frozen=True, eq=False)
+class TBinary(_Tree):
     op: Literal["+", "-", "*", "/", "^"]
     left: Term
     right: Term
     loc: Location
 
 
-@dataclass(frozen=True)
-class TCall:
+@dataclass(frozen=True, eq=False)
+class TNary(_Tree):
+    """A left-associative chain `args[0] ops[0] args[1] ops[1] ...` of one precedence level.
+
+    The parser writes `a + b - c` (and `a * b / c`) this way instead of nested `TBinary`s, so a
+    sum of 10,000 terms is one node, not a tree 10,000 deep.  `ops` are all of `+`/`-` or all
+    of `*`/`/`; `len(ops) == len(args) - 1`; evaluation goes left to right.
+    """
+
+    ops: tuple[Literal["+", "-", "*", "/"], ...]
+    args: tuple[Term, ...]
+    loc: Location
+
+
+@dataclass(frozen=True, eq=False)
+class TCall(_Tree):
     func: str
     args: tuple[Term, ...]
     loc: Location
 
 
-Term = TNum | TFeature | TUnary | TBinary | TCall
+Term = TNum | TFeature | TUnary | TBinary | TNary | TCall
+
+Node = Guard | Term
+
+
+def children(node: Node) -> tuple[Node, ...]:
+    """The sub-guards or sub-terms of a node (leaves have none)."""
+    if isinstance(node, (GNot, TUnary)):
+        return (node.arg,)
+    if isinstance(node, (GAnd, GOr, TNary, TCall)):
+        return node.args
+    if isinstance(node, TBinary):
+        return (node.left, node.right)
+    return ()
+
+
+N = TypeVar("N")
+R = TypeVar("R")
+
+
+def fold(root: N, kids: Callable[[N], Sequence[N]], combine: Callable[[N, list[R]], R],
+         enter: Callable[[N], None] | None = None) -> R:
+    """Bottom-up evaluation of a tree without recursion: `combine(node, results of its kids)`.
+
+    Guards and terms nest as deep as the user writes them (500 `not`s, 400 nested `abs(`), so
+    every walker of the IR (and of compiled reward trees) goes through this loop instead of
+    Python recursion.  `enter` is called on each node before its kids are visited.
+    """
+    results: list[R] = []
+    stack: list[tuple[N, bool]] = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        if done:
+            n = len(kids(node))
+            args = results[len(results) - n:] if n else []
+            if n:
+                del results[len(results) - n:]
+            results.append(combine(node, args))
+            continue
+        if enter is not None:
+            enter(node)
+        stack.append((node, True))
+        stack.extend((k, False) for k in reversed(kids(node)))
+    return results[0]
+
+
+def walk(root: Node) -> list[Node]:
+    """Every node of a guard or term, parents before children, without recursion."""
+    out: list[Node] = []
+    stack: list[Node] = [root]
+    while stack:
+        node = stack.pop()
+        out.append(node)
+        stack.extend(reversed(children(node)))
+    return out
+
+
+def depth(root: Node) -> int:
+    """Nesting depth of a guard or term (a leaf has depth 1)."""
+    return fold(root, children, lambda _n, ds: 1 + max(ds, default=0))
 
 # ---------------------------------------------------------------------------- declarations
 

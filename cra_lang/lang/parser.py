@@ -12,8 +12,9 @@ import functools
 from importlib import resources
 from pathlib import Path
 
-from lark import Lark, Token, Transformer, Tree, v_args
+from lark import Lark, Token, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.visitors import Transformer_NonRecursive
 
 from cra_lang.lang import ir
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
@@ -121,12 +122,30 @@ def syntax_diagnostic(err: UnexpectedInput, file: str, parser: Lark) -> Diagnost
     return Diagnostic("error", f"syntax error: {err}", loc, code="syntax")
 
 
+MAX_DIGITS = 40
+"""Longer integer literals are refused before conversion (Python refuses > 4,300 digits, and
+nothing the machine stores needs more than 19)."""
+
+
+def _int(file: str, tok: Token) -> int:
+    """An integer literal, or a located error for one with absurdly many digits."""
+    if len(tok.value.lstrip("+-")) > MAX_DIGITS:
+        raise _GrammarLevelError(Diagnostic(
+            "error", f"number out of range: an integer literal of {len(tok.value)} digits "
+            f"(at most {MAX_DIGITS})", _tok_loc(file, tok), code="number-range"))
+    return int(tok.value)
+
+
 def _tok_loc(file: str, tok: Token) -> Location:
     return Location(file, tok.line or 1, tok.column or 1, tok.end_line, tok.end_column)
 
 
-class _ToIR(Transformer):
-    """Parse tree -> IR nodes.  Declarations are collected and assembled into one `ir.Spec`."""
+class _ToIR(Transformer_NonRecursive):
+    """Parse tree -> IR nodes.  Declarations are collected and assembled into one `ir.Spec`.
+
+    Non-recursive (Lark's postfix transformer): a guard of 10,000 nested `not`s is transformed
+    in a loop, not in 10,000 Python frames.
+    """
 
     def __init__(self, file: str):
         super().__init__()
@@ -144,6 +163,7 @@ class _ToIR(Transformer):
 
     @v_args(meta=True)
     def horizon_decl(self, meta, c):
+        _int(self.file, c[0])
         return ("setting", ir.Setting("horizon", str(c[0]), self._loc(meta)))
 
     @v_args(meta=True)
@@ -162,7 +182,7 @@ class _ToIR(Transformer):
 
     def counter_decl(self, c):
         name = c[0]
-        initial = int(c[1]) if len(c) > 1 else 0
+        initial = _int(self.file, c[1]) if len(c) > 1 else 0
         return ir.CounterDecl(str(name), initial, _tok_loc(self.file, name))
 
     def features_decl(self, c):
@@ -171,7 +191,7 @@ class _ToIR(Transformer):
     def feature_decl(self, c):
         name = c[0]
         if len(c) == 4:
-            dim, low, high = int(c[1]), c[2], c[3]
+            dim, low, high = _int(self.file, c[1]), c[2], c[3]
         else:
             dim, low, high = None, c[1], c[2]
         return ir.FeatureDecl(str(name), dim, low, high, _tok_loc(self.file, name))
@@ -212,7 +232,7 @@ class _ToIR(Transformer):
 
     @v_args(meta=True)
     def assignment(self, meta, c):
-        amount = int(c[2])
+        amount = _int(self.file, c[2])
         if str(c[1]) == "-=":
             amount = -amount
         return ir.Update(str(c[0]), amount, self._loc(meta))
@@ -254,7 +274,7 @@ class _ToIR(Transformer):
     def g_test(self, meta, c):
         name, op, value = c
         loc = self._loc(meta)
-        if int(value) != 0:
+        if _int(self.file, value) != 0:
             # Counter machines only test for zero (Section 2.3.4); say so precisely.
             raise _GrammarLevelError(Diagnostic(
                 "error",
@@ -273,7 +293,7 @@ class _ToIR(Transformer):
 
     @v_args(meta=True)
     def t_component(self, meta, c):
-        return ir.TFeature(str(c[0]), int(c[1]), self._loc(meta))
+        return ir.TFeature(str(c[0]), _int(self.file, c[1]), self._loc(meta))
 
     @v_args(meta=True)
     def t_call(self, meta, c):
@@ -283,17 +303,31 @@ class _ToIR(Transformer):
     def t_neg(self, meta, c):
         return ir.TUnary("neg", c[0], self._loc(meta))
 
-    def _bin(op):  # a small factory used at class creation
-        @v_args(meta=True)
-        def f(self, meta, c):
-            return ir.TBinary(op, c[0], c[1], self._loc(meta))
-        return f
+    @v_args(meta=True)
+    def t_pow(self, meta, c):
+        return ir.TBinary("^", c[0], c[1], self._loc(meta))
 
-    t_add = _bin("+")
-    t_sub = _bin("-")
-    t_mul = _bin("*")
-    t_div = _bin("/")
-    t_pow = _bin("^")
+    def sum_op(self, c):
+        return str(c[0])
+
+    product_op = sum_op
+
+    @v_args(meta=True)
+    def t_sum(self, meta, c):
+        return self._chain(meta, c)
+
+    t_product = t_sum
+
+    def _chain(self, meta, c) -> ir.TNary:
+        """`a op b op c ...` as one flat node; a parenthesised chain of the same level on the
+        left (`(a - b) - c`) is spliced in, which keeps the left-to-right meaning."""
+        args: list[ir.Term] = list(c[0::2])
+        ops: list[str] = list(c[1::2])
+        first = args[0]
+        if isinstance(first, ir.TNary) and (first.ops[0] in "+-") == (ops[0] in "+-"):
+            args[:1] = first.args
+            ops[:0] = first.ops
+        return ir.TNary(tuple(ops), tuple(args), self._loc(meta))  # type: ignore[arg-type]
 
     # -- the whole file
     def start(self, items):
@@ -348,20 +382,44 @@ class _GrammarLevelError(Exception):
         self.diagnostic = diagnostic
 
 
+MAX_NESTING = 10_000
+"""Deepest guard or term accepted.  Every walker is iterative, so this is not a Python limit: it
+bounds the work and the size of the printed form (and what little stays recursive, `repr`)."""
+
+BOM = "\ufeff"
+
+
 def parse(text: str, file: str = "<string>") -> ir.Spec:
     """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics."""
+    if text.startswith(BOM):  # editors on Windows write one; it is not part of the text
+        text = text[len(BOM):]
     parser = lark_parser()
     try:
         tree: Tree = parser.parse(text)
     except UnexpectedInput as err:
         raise CraError([syntax_diagnostic(err, file, parser)], {file: text}) from None
     try:
-        return _ToIR(file).transform(tree)
+        spec = _ToIR(file).transform(tree)
     except Exception as err:  # lark wraps transformer errors in VisitError
         inner = getattr(err, "orig_exc", err)
         if isinstance(inner, _GrammarLevelError):
             raise CraError([inner.diagnostic], {file: text}) from None
         raise
+    too_deep = _too_deep(spec)
+    if too_deep:
+        raise CraError(too_deep, {file: text})
+    return spec
+
+
+def _too_deep(spec: ir.Spec) -> list[Diagnostic]:
+    """One located error per guard or reward nested deeper than `MAX_NESTING`."""
+    out = []
+    for t in spec.transitions:
+        for root in (t.guard, t.reward):
+            if root is not None and ir.depth(root) > MAX_NESTING:
+                out.append(Diagnostic("error", f"nesting too deep (limit {MAX_NESTING})",
+                                      root.loc, code="too-deep"))
+    return out
 
 
 def parse_file(path: str | Path) -> tuple[ir.Spec, str]:

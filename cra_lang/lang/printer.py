@@ -9,25 +9,35 @@ from __future__ import annotations
 from cra_lang.lang import ir
 
 _G_PREC = {ir.GOr: 1, ir.GAnd: 2, ir.GNot: 3}
+_ATOM = 100  # precedence of text that never needs parentheses
+
+# The printers fold the tree bottom-up (`ir.fold`, no recursion): each node becomes its text and
+# its precedence, and a parent wraps a child in parentheses when the child binds more loosely.
 
 
-def format_guard(g: ir.Guard | None, parent: int = 0) -> str:
-    if g is None:
-        return "otherwise"
+def _wrap(part: tuple[str, int], need: int) -> str:
+    text, prec = part
+    return f"({text})" if prec < need else text
+
+
+def _guard_text(g: ir.Guard, parts: list[tuple[str, int]]) -> tuple[str, int]:
     if isinstance(g, ir.GConst):
-        return "true" if g.value else "false"
+        return ("true" if g.value else "false"), _ATOM
     if isinstance(g, ir.GProp):
-        return g.name
+        return g.name, _ATOM
     if isinstance(g, ir.GZero):
-        return f"{g.counter} {'==' if g.is_zero else '!='} 0"
+        return f"{g.counter} {'==' if g.is_zero else '!='} 0", _ATOM
     prec = _G_PREC[type(g)]
     if isinstance(g, ir.GNot):
-        s = "not " + format_guard(g.arg, prec)
-    elif isinstance(g, ir.GAnd):
-        s = " and ".join(format_guard(a, prec) for a in g.args)
-    else:
-        s = " or ".join(format_guard(a, prec) for a in g.args)
-    return f"({s})" if prec < parent else s
+        return "not " + _wrap(parts[0], prec), prec
+    sep = " and " if isinstance(g, ir.GAnd) else " or "
+    return sep.join(_wrap(p, prec) for p in parts), prec
+
+
+def format_guard(g: ir.Guard | None) -> str:
+    if g is None:
+        return "otherwise"
+    return ir.fold(g, ir.children, _guard_text)[0]
 
 
 _T_PREC = {"+": 1, "-": 1, "*": 2, "/": 2, "neg": 3, "^": 4}
@@ -37,23 +47,30 @@ def _num(v: float) -> str:
     return str(int(v)) if float(v).is_integer() and abs(v) < 1e15 else repr(float(v))
 
 
-def format_term(t: ir.Term, parent: int = 0, right: bool = False) -> str:
+def _term_text(t: ir.Term, parts: list[tuple[str, int]]) -> tuple[str, int]:
     if isinstance(t, ir.TNum):
-        return _num(t.value)
+        return _num(t.value), _ATOM
     if isinstance(t, ir.TFeature):
-        return t.name if t.index is None else f"{t.name}[{t.index}]"
+        return (t.name if t.index is None else f"{t.name}[{t.index}]"), _ATOM
     if isinstance(t, ir.TCall):
-        return f"{t.func}({', '.join(format_term(a) for a in t.args)})"
+        return f"{t.func}({', '.join(p[0] for p in parts)})", _ATOM
     if isinstance(t, ir.TUnary):
         prec = _T_PREC["neg"]
-        s = "-" + format_term(t.arg, prec)
-    else:
-        prec = _T_PREC[t.op]
-        if t.op == "^":
-            s = f"{format_term(t.left, prec + 1)} ^ {format_term(t.right, prec, True)}"
-        else:
-            s = f"{format_term(t.left, prec)} {t.op} {format_term(t.right, prec + 1, True)}"
-    return f"({s})" if prec < parent else s
+        return "-" + _wrap(parts[0], prec), prec
+    if isinstance(t, ir.TNary):
+        prec = _T_PREC[t.ops[0]]
+        pieces = [_wrap(parts[0], prec)]
+        for op, part in zip(t.ops, parts[1:], strict=True):
+            pieces.append(f"{op} {_wrap(part, prec + 1)}")
+        return " ".join(pieces), prec
+    prec = _T_PREC[t.op]
+    if t.op == "^":
+        return f"{_wrap(parts[0], prec + 1)} ^ {_wrap(parts[1], prec)}", prec
+    return f"{_wrap(parts[0], prec)} {t.op} {_wrap(parts[1], prec + 1)}", prec
+
+
+def format_term(t: ir.Term) -> str:
+    return ir.fold(t, ir.children, _term_text)[0]
 
 
 def format_transition(t: ir.Transition, width: int = 0) -> str:

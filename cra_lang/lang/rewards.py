@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cra_lang.lang.ir import fold
+
 Features = Mapping[str, np.ndarray]
 
 
@@ -64,13 +66,22 @@ class Op(Node):
     vector: bool
 
     def __call__(self, f: Features) -> np.ndarray:
-        return self.fn(*(a(f) for a in self.args))
+        # bottom-up without recursion: a term may nest hundreds of calls deep (`abs(abs(...))`)
+        return fold(self, _kids, lambda n, vals: n.fn(*vals) if isinstance(n, Op) else n(f))
 
     def features(self) -> set[str]:
         out: set[str] = set()
-        for a in self.args:
-            out |= a.features()
+        stack: list[Node] = [self]
+        while stack:
+            n = stack.pop()
+            if isinstance(n, Feat):
+                out.add(n.name)
+            stack.extend(_kids(n))
         return out
+
+
+def _kids(n: Node) -> tuple[Node, ...]:
+    return n.args if isinstance(n, Op) else ()
 
 
 def _norm(v: np.ndarray) -> np.ndarray:

@@ -9,7 +9,10 @@ is attained or under-estimated consistently, and the checks need to know a term 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
+
+import numpy as np
 
 from cra_lang.lang import ir, rewards
 from cra_lang.lang.diagnostics import Diagnostic, did_you_mean
@@ -55,24 +58,64 @@ def _mul(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
     return min(prods), max(prods)
 
 
+def _pow(x: float, p: float) -> float:
+    """`x ** p` on Python floats, with overflow as infinity (the caller rejects it)."""
+    try:
+        return float(x**p)
+    except OverflowError:
+        return math.inf
+
+
 class _Compiler:
+    """IR term -> typed numpy tree, bottom-up through `ir.fold` (no recursion, any depth)."""
+
     def __init__(self, features: dict[str, ir.FeatureDecl]):
         self.features = features
 
     def run(self, t: ir.Term) -> _Typed:
+        with np.errstate(all="ignore"):  # overflow is caught below, by the finite-bounds check
+            return ir.fold(t, ir.children, self._node, self._enter)
+
+    def _enter(self, t: ir.Term) -> None:
+        """Checks that need no sub-terms, made before them so they are reported first."""
+        if isinstance(t, ir.TCall):
+            if t.func not in FUNCTIONS:
+                raise _err(f"unknown function '{t.func}'{did_you_mean(t.func, FUNCTIONS)}; "
+                           f"available: {', '.join(FUNCTIONS)}", t.loc, "unknown-function")
+            lo_n, hi_n = FUNCTIONS[t.func]
+            if not lo_n <= len(t.args) <= hi_n:
+                want = str(lo_n) if lo_n == hi_n else f"at least {lo_n}"
+                raise _err(f"'{t.func}' takes {want} argument(s), got {len(t.args)}", t.loc)
+
+    def _node(self, t: ir.Term, kids: list[_Typed]) -> _Typed:
+        typed = self._combine(t, kids)
+        if isinstance(t, ir.TNum) and not math.isfinite(t.value):
+            raise _err(f"number out of range: the largest finite number is "
+                       f"{sys.float_info.max:.6g}", t.loc, "number-range")
+        if not (math.isfinite(typed.low) and math.isfinite(typed.high)):
+            raise _err(f"number out of range: the value of '{format_term(t)}' can exceed the "
+                       f"largest finite float ({sys.float_info.max:.6g})", t.loc, "number-range")
+        return typed
+
+    def _combine(self, t: ir.Term, kids: list[_Typed]) -> _Typed:
         if isinstance(t, ir.TNum):
             return _Typed(rewards.Const(t.value), None, t.value, t.value)
         if isinstance(t, ir.TFeature):
             return self._feature(t)
         if isinstance(t, ir.TUnary):
-            a = self.run(t.arg)
+            a = kids[0]
             if isinstance(a.node, rewards.Const):
                 return _Typed(rewards.Const(-a.node.value), None, -a.high, -a.low)
             return _Typed(rewards.Op("neg", rewards.OPS["neg"], (a.node,), a.dim is not None),
                           a.dim, -a.high, -a.low)
         if isinstance(t, ir.TBinary):
-            return self._binary(t)
-        return self._call(t)
+            return self._binary(t.op, kids[0], kids[1], t.left, t.right, t.loc)
+        if isinstance(t, ir.TNary):
+            acc = kids[0]
+            for i, (op, b) in enumerate(zip(t.ops, kids[1:], strict=True)):
+                acc = self._binary(op, acc, b, t.args[i], t.args[i + 1], t.loc)
+            return acc
+        return self._call(t, kids)
 
     def _feature(self, t: ir.TFeature) -> _Typed:
         decl = self.features.get(t.name)
@@ -95,50 +138,44 @@ class _Compiler:
             raise _err(f"vector dimensions differ ({a.dim} and {b.dim})", loc)
         return a.dim if a.dim is not None else b.dim
 
-    def _binary(self, t: ir.TBinary) -> _Typed:
-        a, b = self.run(t.left), self.run(t.right)
-        dim = self._same_dim(a, b, t.loc)
+    def _binary(self, op: str, a: _Typed, b: _Typed, left: ir.Term, right: ir.Term,
+                loc) -> _Typed:
+        """`a op b` from typed operands; `left`/`right` are their IR, for messages."""
+        dim = self._same_dim(a, b, loc)
         ia, ib = (a.low, a.high), (b.low, b.high)
-        if t.op == "+":
+        if op == "+":
             lo, hi = a.low + b.low, a.high + b.high
-        elif t.op == "-":
+        elif op == "-":
             lo, hi = a.low - b.high, a.high - b.low
-        elif t.op == "*":
+        elif op == "*":
             lo, hi = _mul(ia, ib)
-        elif t.op == "/":
+        elif op == "/":
             if b.low <= 0 <= b.high:
-                raise _err(f"unbounded operation: the divisor '{format_term(t.right)}' can be 0 "
-                           f"(its range is [{b.low:g}, {b.high:g}])", t.right.loc, "unbounded")
+                raise _err(f"unbounded operation: the divisor '{format_term(right)}' can be 0 "
+                           f"(its range is [{b.low:g}, {b.high:g}])", right.loc, "unbounded")
             lo, hi = _mul(ia, (1 / b.high, 1 / b.low))
         else:  # ^
             if not isinstance(b.node, rewards.Const) or b.dim is not None:
-                raise _err("the exponent of '^' must be a constant number", t.right.loc)
+                raise _err("the exponent of '^' must be a constant number", right.loc)
             p = b.node.value
             if a.dim is not None:
-                raise _err("'^' applies to scalars only", t.loc)
+                raise _err("'^' applies to scalars only", loc)
             if not float(p).is_integer() and a.low < 0:
-                raise _err(f"unbounded operation: '{format_term(t.left)}' can be negative, so "
-                           f"a fractional power is undefined", t.left.loc, "unbounded")
+                raise _err(f"unbounded operation: '{format_term(left)}' can be negative, so "
+                           f"a fractional power is undefined", left.loc, "unbounded")
             if p < 0 and a.low <= 0 <= a.high:
-                raise _err(f"unbounded operation: '{format_term(t.left)}' can be 0, so a "
-                           f"negative power is unbounded", t.left.loc, "unbounded")
-            pts = [a.low**p, a.high**p] + ([0.0] if a.low < 0 < a.high else [])
+                raise _err(f"unbounded operation: '{format_term(left)}' can be 0, so a "
+                           f"negative power is unbounded", left.loc, "unbounded")
+            pts = [_pow(a.low, p), _pow(a.high, p)] + ([0.0] if a.low < 0 < a.high else [])
             lo, hi = min(pts), max(pts)
         if isinstance(a.node, rewards.Const) and isinstance(b.node, rewards.Const):
-            v = float(rewards.OPS[t.op](a.node.value, b.node.value))
+            v = float(rewards.OPS[op](a.node.value, b.node.value))
             return _Typed(rewards.Const(v), None, v, v)
-        node = rewards.Op(t.op, rewards.OPS[t.op], (a.node, b.node), dim is not None)
+        node = rewards.Op(op, rewards.OPS[op], (a.node, b.node), dim is not None)
         return _Typed(node, dim, lo, hi)
 
-    def _call(self, t: ir.TCall) -> _Typed:
-        if t.func not in FUNCTIONS:
-            raise _err(f"unknown function '{t.func}'{did_you_mean(t.func, FUNCTIONS)}; "
-                       f"available: {', '.join(FUNCTIONS)}", t.loc, "unknown-function")
-        lo_n, hi_n = FUNCTIONS[t.func]
-        if not lo_n <= len(t.args) <= hi_n:
-            want = str(lo_n) if lo_n == hi_n else f"at least {lo_n}"
-            raise _err(f"'{t.func}' takes {want} argument(s), got {len(t.args)}", t.loc)
-        args = [self.run(a) for a in t.args]
+    def _call(self, t: ir.TCall, args: list[_Typed]) -> _Typed:
+        """A function call from typed arguments (name and arity were checked on entry)."""
         fn = rewards.OPS[t.func]
         if t.func in ("norm", "dist"):
             if t.func == "dist":
@@ -175,6 +212,8 @@ class _Compiler:
         node = _chain(t.func, fn, [a.node for a in args])
         dim = args[0].dim if t.func == "abs" else None
         return _Typed(node, dim, lo, hi)
+
+
 
 
 def _fold(fn, values):
