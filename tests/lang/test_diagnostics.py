@@ -1,7 +1,7 @@
 """Golden tests: every malformed spec in tests/golden/diagnostics gives exactly its diagnostic.
 
 Regenerate the expected files after an intended change of wording with
-`python tests/test_diagnostics.py --update` and review the diff.
+`python tests/lang/test_diagnostics.py --update` and review the diff.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import pytest
 
 from cra_lang.cli.main import main
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = Path("tests/golden/diagnostics")
 CASES = sorted((ROOT / GOLDEN).glob("*.cra"))
 

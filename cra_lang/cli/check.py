@@ -1,0 +1,63 @@
+"""`cra check FILE...`: parse and statically check specs; exit 1 when any has an error.
+
+Imports only the language core (lark, numpy), so it starts fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from cra_lang.lang.diagnostics import CraError, Diagnostic, render_all
+
+HELP = "parse and statically check specs"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("files", nargs="+", metavar="FILE")
+    p.add_argument("--format", choices=["text", "json"], default="text")
+    p.add_argument("--werror", action="store_true", help="treat warnings as errors")
+
+
+def _diagnose(path: str):
+    """(spec or None, sources, diagnostics) of one file; a syntax error is a diagnostic too."""
+    from cra_lang.lang.check import check
+    from cra_lang.lang.parser import parse_file
+
+    try:
+        spec, text = parse_file(path)
+    except CraError as err:
+        return None, err.sources, list(err.diagnostics)
+    return spec, {spec.file: text}, check(spec)
+
+
+def _as_errors(diags: list[Diagnostic]) -> list[Diagnostic]:
+    return [d if d.severity != "warning" else
+            Diagnostic("error", d.message, d.location, d.notes, d.code) for d in diags]
+
+
+def run(args: argparse.Namespace) -> int:
+    results = []
+    failed = False
+    for path in args.files:
+        spec, sources, diags = _diagnose(path)
+        if args.werror:
+            diags = _as_errors(diags)
+        errors = [d for d in diags if d.severity == "error"]
+        failed = failed or bool(errors)
+        if args.format == "json":
+            results.append({"file": path, "ok": not errors,
+                            "diagnostics": [d.to_json() for d in diags]})
+            continue
+        if diags:
+            print(render_all(diags, sources), file=sys.stderr)
+        if not errors:
+            n_rules = len(spec.transitions) if spec else 0
+            n_states = len(spec.states) if spec else 0
+            warn = sum(d.severity == "warning" for d in diags)
+            extra = f", {warn} warning(s)" if warn else ""
+            print(f"{path}: ok ({n_states} states, {n_rules} transitions{extra})")
+    if args.format == "json":
+        print(json.dumps(results if len(results) != 1 else results[0], indent=2))
+    return 1 if failed else 0
