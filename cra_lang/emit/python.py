@@ -64,7 +64,8 @@ def term_to_python(m: Machine, text: str, used: set[str]) -> str:
             if nxt == "(":
                 if tok not in _FUNCS:
                     raise ValueError(f"unknown function {tok!r} in reward {text!r}")
-                used.add(_FUNCS[tok])
+                if _FUNCS[tok] in _HELPERS:  # abs, min, max are Python builtins
+                    used.add(_FUNCS[tok])
                 out.append(_FUNCS[tok])
             elif tok in m.features:
                 out.append(f"features[{tok!r}]")
