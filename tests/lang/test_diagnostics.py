@@ -67,3 +67,25 @@ if __name__ == "__main__" and "--update" in sys.argv:
     for case in CASES:
         case.with_suffix(".expected").write_text(run_check(GOLDEN / case.name), encoding="utf-8")
     print(f"updated {len(CASES)} golden files")
+
+
+def test_a_long_line_is_shown_as_a_window_around_the_caret():
+    from cra_lang.lang.diagnostics import WINDOW, Diagnostic, Location, render
+
+    line = "a" * 3_000_000 + "@" + "b" * 2_000_000
+    text = f"first\n{line}\nlast\n"
+    diag = Diagnostic("error", "bad", Location("f.cra", 2, 3_000_001, 2, 3_000_002))
+    out = render(diag, {"f.cra": text}).splitlines()
+    assert out[0] == "f.cra:2:3000001: error: bad"
+    assert out[1].startswith("    ...") and out[1].endswith("...")
+    assert len(out[1]) <= WINDOW + 10
+    assert out[2].index("^") == out[1].index("@")
+
+
+def test_a_short_line_is_shown_whole_and_a_huge_message_is_clipped():
+    from cra_lang.lang.diagnostics import MAX_MESSAGE, Diagnostic, Location, render
+
+    diag = Diagnostic("error", "unknown proposition '" + "Q" * 10**6 + "'",
+                      Location("f.cra", 1, 4, 1, 5))
+    assert len(diag.message) == MAX_MESSAGE and diag.message.endswith("...")
+    assert render(diag, {"f.cra": "on Q\n"}).splitlines()[1:] == ["    on Q", "       ^"]
