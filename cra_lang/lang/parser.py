@@ -390,17 +390,35 @@ def _too_deep(spec: ir.Spec) -> list[Diagnostic]:
     return out
 
 
+MAX_SPEC_BYTES = 64 << 20
+"""Largest spec file read (`cra check /dev/zero` must end)."""
+
+
+def read_spec(path: str | Path) -> str:
+    """The text of a spec file; CraError (one located line) when unreadable, too large or not
+    UTF-8."""
+    def fail(msg: str, line: int = 1, col: int = 1) -> CraError:
+        return CraError([Diagnostic("error", msg, Location(str(path), line, col), code="io")])
+
+    try:
+        with open(path, "rb") as f:
+            data = f.read(MAX_SPEC_BYTES + 1)
+    except OSError as err:
+        raise fail(f"cannot read spec: {err.strerror}") from None
+    if len(data) > MAX_SPEC_BYTES:
+        raise fail(f"spec is larger than {MAX_SPEC_BYTES >> 20} MiB")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        col = err.start - (data.rfind(b"\n", 0, err.start) + 1) + 1
+        raise fail(f"spec is not valid UTF-8 text (byte 0x{data[err.start]:02x})", line,
+                   col) from None
+
+
 def parse_file(path: str | Path) -> tuple[ir.Spec, str]:
     """Read and parse a file; returns the IR and the text (kept for rendering diagnostics)."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as err:
-        raise CraError([Diagnostic("error", f"cannot read spec: {err.strerror}",
-                                   Location(str(path), 1, 1), code="io")]) from None
-    except UnicodeDecodeError:
-        raise CraError([Diagnostic("error", "spec is not valid UTF-8 text",
-                                   Location(str(path), 1, 1), code="io")]) from None
+    text = read_spec(path)
     return parse(text, str(path)), text
 
 
