@@ -1,18 +1,18 @@
-"""Pieces every tabular learner shares: ε schedules, label reading, growing Q-tables, greedy.
+"""Pieces every tabular learner shares: ε schedules, growing Q-tables, greedy, configuration ids.
 
 Kept apart from the algorithms so that QL/CQL/CRM (`qlearning`) and HCRA/HRM (`hierarchical`)
-differ only in what they learn, not in how they read labels or explore.
+differ only in what they learn, not in how they read labels (`cra_lang.rl.labels`) or explore.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from cra_lang.machine.machine import Machine
+from cra_lang.rl.labels import LabelReader
 
 
 @dataclass(frozen=True)
@@ -31,27 +31,6 @@ class EpsilonSchedule:
             return self.start
         frac = min(1.0, step / self.decay_steps)
         return self.start + frac * (self.end - self.start)
-
-
-class LabelReader:
-    """Maps an environment's label (a frozenset of propositions) to a machine label index.
-
-    Propositions the machine does not declare are dropped (they cannot change its behaviour);
-    results are cached per distinct label set, which keeps the per-step cost a dict lookup.
-    """
-
-    def __init__(self, machine: Machine):
-        self.machine = machine
-        self._known = frozenset(machine.propositions)
-        self._cache: dict[frozenset[str], int] = {}
-
-    def __call__(self, labels: Iterable[str]) -> int:
-        key = labels if isinstance(labels, frozenset) else frozenset(labels)
-        idx = self._cache.get(key)
-        if idx is None:
-            idx = self.machine.label_index(key & self._known)
-            self._cache[key] = idx
-        return idx
 
 
 class GrowingTable:
@@ -97,11 +76,11 @@ class ConfigurationLearner:
     """What QL/CQL/CRM and HCRA/HRM share: labels, configuration ids, shaping γ, statistics.
 
     Configuration ids come from the learner's configuration set; a dict caches them per
-    (state, counters) so the per-step cost is one lookup, and `_grow` lets a learner extend its
-    tables when a new configuration appears.
+    (state, counters) so the per-step cost is one lookup, and `grow_tables` lets a learner
+    extend its tables when a new configuration appears.
     """
 
-    def _setup(self, machine: Machine, n_obs: int, n_actions: int, params: Any,
+    def setup_learner(self, machine: Machine, n_obs: int, n_actions: int, params: Any,
                rng: np.random.Generator, potential: Any, configs: Any) -> None:
         self.machine, self.params, self.rng = machine, params, rng
         self.n_obs, self.n_actions = n_obs, n_actions
@@ -114,15 +93,19 @@ class ConfigurationLearner:
         self.updates = 0
         self.step_count = 0
 
-    def _grow(self) -> None:
+    def grow_tables(self) -> None:
         """Make the tables cover every configuration (or option) the set now holds."""
         raise NotImplementedError
 
-    def _id(self, u: int, c: tuple[int, ...]) -> int:
+    def known_id(self, u: int, c: tuple[int, ...]) -> int | None:
+        """The id the learner gave configuration <u, c>, None if it never met it."""
+        return self._ids.get((u, c))
+
+    def config_id(self, u: int, c: tuple[int, ...]) -> int:
         key = (u, c)
         cid = self._ids.get(key)
         if cid is None:
             cid = int(self.configs.observe(u, c)[0])
             self._ids[key] = cid
-            self._grow()
+            self.grow_tables()
         return cid

@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cra_lang.experiments.run import ExperimentConfig, train_run
+from cra_lang.experiments.config import ExperimentConfig
+from cra_lang.experiments.run import train_run
 from cra_lang.rl.presets import TabularHyper
-from cra_lang.rl.registry import ALGORITHMS, get_algorithm
+from cra_lang.rl.registry import TABULAR, get_algorithm, names
 from cra_lang.rl.shaping import MissingAnalysis
-from tests.agents.corridor import ENV_ID, SPEC
+from tests.rl.tabular.corridor import ENV_ID, SPEC
 
 HYPER = TabularHyper(gamma=0.9, lr=0.5, eps_start=0.3, eps_end=0.3, eps_decay_fraction=0.0)
 
@@ -20,7 +21,7 @@ def config(algo: str, steps: int = 3000, **kw) -> ExperimentConfig:
                             eval_episodes=4)
 
 
-@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
+@pytest.mark.parametrize("algo", sorted(names(TABULAR)))
 def test_algorithm_learns_corridor(algo):
     try:
         curve = train_run(config(algo), algo, seed=3)
