@@ -64,6 +64,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="override a hyperparameter of every algorithm that has it (e.g. "
                         "lr=0.1; typed and range-checked, 'none' where allowed)")
+    p.add_argument("--engine", choices=["auto", "lockstep", "process"], default="auto",
+                   help="auto (default): tabular algorithms run many seeds in lockstep in one "
+                        "process (constant-reward specs), the rest one process per seed; "
+                        "lockstep/process force one")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
     p.add_argument("--ray-address", default=None, help="join this Ray cluster (HOST:PORT)")
@@ -130,7 +134,8 @@ def _env_kwargs(items: list[str]) -> dict[str, Any]:
 
 def _check_extras(algos: list[str], backend: str) -> None:
     """A missing optional dependency is named with its pip line (exit 1), never a traceback."""
-    from cra_lang.rl.registry import DEEP, get_algorithm, missing_extra
+    from cra_lang.extras import missing_extra
+    from cra_lang.rl.registry import DEEP, get_algorithm
 
     deep = [a for a in algos if get_algorithm(a).family == DEEP]
     checks = [("rl", "cra train")]
@@ -139,7 +144,7 @@ def _check_extras(algos: list[str], backend: str) -> None:
     if backend == "ray":
         checks.append(("ray", "--backend ray"))
     for extra, needed_by in checks:
-        if msg := missing_extra(extra, needed_by):
+        if msg := missing_extra(None, extra, needed_by):
             raise TrainError(msg, 1)
 
 
@@ -230,7 +235,7 @@ def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
         eval_every=args.eval_every if args.eval_every is not None else first.eval_every,
         eval_episodes=(args.eval_episodes if args.eval_episodes is not None
                        else first.eval_episodes),
-        env_kwargs=env_kwargs, versions=versions(),
+        env_kwargs=env_kwargs, versions=versions(), engine=args.engine,
         created=datetime.now(timezone.utc).isoformat(timespec="seconds"))
 
 
