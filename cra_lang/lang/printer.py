@@ -43,8 +43,43 @@ def _verbatim(v: Verbatim, parent: int) -> str:
 
 
 # ---------------------------------------------------------------------------- guards and terms
+#
+# The printers fold the tree bottom-up (`ir.fold`, no recursion, so a guard 10,000 deep
+# prints): each node becomes its text and its precedence, and a parent wraps a child in
+# parentheses when the child binds more loosely than the parent needs.
 
 _G_PREC = {ir.GOr: 1, ir.GAnd: 2, ir.GNot: 3}
+_TIGHT = 100  # the precedence of text that never needs parentheses
+Part = tuple[str, int]  # (text, precedence)
+
+
+def _wrap(part: Part, need: int) -> str:
+    text, prec = part
+    return f"({text})" if prec < need else text
+
+
+def _verbatim_part(v: Verbatim) -> Part:
+    """Atomic text never needs parentheses; any other is wrapped inside an operator."""
+    return v.text, (_TIGHT if _ATOM.fullmatch(v.text) else 0)
+
+
+def _guard_part(g: ir.Guard | Verbatim, parts: list[Part], grouped: bool) -> Part:
+    if isinstance(g, Verbatim):
+        return _verbatim_part(g)
+    if isinstance(g, ir.GConst):
+        return ("true" if g.value else "false"), _TIGHT
+    if isinstance(g, ir.GProp):
+        return g.name, _TIGHT
+    if isinstance(g, ir.GZero):
+        return f"{g.counter} {'==' if g.is_zero else '!='} 0", _TIGHT
+    prec = _G_PREC[type(g)]
+    if isinstance(g, ir.GNot):
+        return "not " + _wrap(parts[0], prec), prec
+    if isinstance(g, ir.GAnd):
+        return " and ".join(_wrap(p, prec) for p in parts), prec
+    # `and` binds tighter than `or`: its operands need parentheses here only when grouped
+    inner = _G_PREC[ir.GNot] if grouped else prec
+    return " or ".join(_wrap(p, inner) for p in parts), prec
 
 
 def format_guard(g: ir.Guard | Verbatim | None, parent: int = 0, *,
@@ -56,24 +91,8 @@ def format_guard(g: ir.Guard | Verbatim | None, parent: int = 0, *,
     """
     if g is None:
         return "otherwise"
-    if isinstance(g, Verbatim):
-        return _verbatim(g, parent)
-    if isinstance(g, ir.GConst):
-        return "true" if g.value else "false"
-    if isinstance(g, ir.GProp):
-        return g.name
-    if isinstance(g, ir.GZero):
-        return f"{g.counter} {'==' if g.is_zero else '!='} 0"
-    prec = _G_PREC[type(g)]
-    if isinstance(g, ir.GNot):
-        s = "not " + format_guard(g.arg, prec, grouped=grouped)
-    elif isinstance(g, ir.GAnd):
-        s = " and ".join(format_guard(a, prec, grouped=grouped) for a in g.args)
-    else:
-        # `and` binds tighter than `or`: its operands need parentheses here only when grouped
-        inner = _G_PREC[ir.GNot] if grouped else prec
-        s = " or ".join(format_guard(a, inner, grouped=grouped) for a in g.args)
-    return f"({s})" if prec < parent else s
+    part = ir.fold(g, ir.children, lambda n, ps: _guard_part(n, ps, grouped))
+    return _wrap(part, parent)
 
 
 _T_PREC = {"+": 1, "-": 1, "*": 2, "/": 2, "neg": 3, "^": 4}
@@ -84,26 +103,32 @@ def format_number(v: float) -> str:
     return str(int(v)) if float(v).is_integer() and abs(v) < 1e15 else repr(float(v))
 
 
-def format_term(t: ir.Term | Verbatim, parent: int = 0, right: bool = False) -> str:
-    """A reward term with the fewest parentheses precedence and associativity allow."""
+def _term_part(t: ir.Term | Verbatim, parts: list[Part]) -> Part:
     if isinstance(t, Verbatim):
-        return _verbatim(t, parent)
+        return _verbatim_part(t)
     if isinstance(t, ir.TNum):
-        return format_number(t.value)
+        return format_number(t.value), _TIGHT
     if isinstance(t, ir.TFeature):
-        return t.name if t.index is None else f"{t.name}[{t.index}]"
+        return (t.name if t.index is None else f"{t.name}[{t.index}]"), _TIGHT
     if isinstance(t, ir.TCall):
-        return f"{t.func}({', '.join(format_term(a) for a in t.args)})"
+        return f"{t.func}({', '.join(p[0] for p in parts)})", _TIGHT
     if isinstance(t, ir.TUnary):
         prec = _T_PREC["neg"]
-        s = "-" + format_term(t.arg, prec)
-    else:
-        prec = _T_PREC[t.op]
-        if t.op == "^":
-            s = f"{format_term(t.left, prec + 1)} ^ {format_term(t.right, prec, True)}"
-        else:
-            s = f"{format_term(t.left, prec)} {t.op} {format_term(t.right, prec + 1, True)}"
-    return f"({s})" if prec < parent else s
+        return "-" + _wrap(parts[0], prec), prec
+    if isinstance(t, ir.TNary):  # left-associative: later operands bind one level tighter
+        prec = _T_PREC[t.ops[0]]
+        pieces = [_wrap(parts[0], prec)]
+        pieces += [f"{op} {_wrap(p, prec + 1)}" for op, p in zip(t.ops, parts[1:], strict=True)]
+        return " ".join(pieces), prec
+    prec = _T_PREC[t.op]
+    if t.op == "^":  # right-associative
+        return f"{_wrap(parts[0], prec + 1)} ^ {_wrap(parts[1], prec)}", prec
+    return f"{_wrap(parts[0], prec)} {t.op} {_wrap(parts[1], prec + 1)}", prec
+
+
+def format_term(t: ir.Term | Verbatim, parent: int = 0) -> str:
+    """A reward term with the fewest parentheses precedence and associativity allow."""
+    return _wrap(ir.fold(t, ir.children, _term_part), parent)
 
 
 # ---------------------------------------------------------------------------- transitions
