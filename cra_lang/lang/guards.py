@@ -10,6 +10,7 @@ a formula of any length or depth is evaluated without recursion.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterable
 from typing import TypeVar
 
@@ -36,42 +37,21 @@ def table_bytes(n_states: int, n_labels: int, n_counters: int) -> int:
 
 def fold_guard(g: ir.Guard, leaf: Callable[[ir.Guard], T], neg: Callable[[T], T],
                conj: Callable[[T, T], T], disj: Callable[[T, T], T]) -> T:
-    """Evaluate a guard tree bottom-up with an explicit stack (no recursion limit)."""
-    stack: list[tuple[ir.Guard, bool]] = [(g, False)]
-    out: list[T] = []
-    while stack:
-        node, expanded = stack.pop()
+    """Evaluate a guard tree bottom-up (`ir.fold`: an explicit stack, no recursion limit)."""
+
+    def combine(node: ir.Guard, args: list[T]) -> T:
         if isinstance(node, (ir.GConst, ir.GProp, ir.GZero)):
-            out.append(leaf(node))
-        elif not expanded:
-            stack.append((node, True))
-            children = (node.arg,) if isinstance(node, ir.GNot) else node.args
-            stack.extend((c, False) for c in reversed(children))
-        elif isinstance(node, ir.GNot):
-            out.append(neg(out.pop()))
-        else:
-            n = len(node.args)
-            parts = out[len(out) - n:]
-            del out[len(out) - n:]
-            op = conj if isinstance(node, ir.GAnd) else disj
-            acc = parts[0]
-            for p in parts[1:]:
-                acc = op(acc, p)
-            out.append(acc)
-    return out[0]
+            return leaf(node)
+        if isinstance(node, ir.GNot):
+            return neg(args[0])
+        return functools.reduce(conj if isinstance(node, ir.GAnd) else disj, args)
+
+    return ir.fold(g, ir.children, combine)
 
 
 def guard_atoms(g: ir.Guard | None) -> Iterable[ir.Guard]:
-    """The propositions, zero tests and constants of a guard, without recursion."""
-    stack = [g] if g is not None else []
-    while stack:
-        node = stack.pop()
-        if isinstance(node, ir.GNot):
-            stack.append(node.arg)
-        elif isinstance(node, (ir.GAnd, ir.GOr)):
-            stack.extend(reversed(node.args))
-        else:
-            yield node
+    """The propositions, zero tests and constants of a guard (`ir.walk`: no recursion)."""
+    return [] if g is None else [n for n in ir.walk(g) if not ir.children(n)]
 
 
 def pattern_bits(k: int) -> np.ndarray:

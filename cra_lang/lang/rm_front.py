@@ -668,11 +668,6 @@ def verify_spec(spec_text: str, rm: RewardMachineFile, sources: dict[str, str]) 
         errors = [d for d in check(parse(spec_text, "<import-rm>")) if d.severity == "error"]
     except CraError as err:
         errors = list(err.diagnostics)
-    except RecursionError:  # the checker's recursive passes on very long guards (issue 10)
-        raise CraError([Diagnostic(
-            "error", "`cra check` cannot check the imported spec yet (a guard is too long for "
-            "its recursive passes), so it is not written", Location(rm.file, 1, 1),
-            code="rm-rejected")], sources) from None
     if errors:
         raise CraError([_refusal(rm, errors[0])], sources)
 
