@@ -45,10 +45,12 @@ from cra_lang.machine.machine import Machine
 from cra_lang.rl.evaluation import area_under_curve, steps_to_solve
 from cra_lang.rl.presets import TabularHyper
 from cra_lang.rl.registry import ALGORITHMS, TABULAR, TabularVariant, names
+from cra_lang.rl.tabular.common import EpsilonSchedule
 from cra_lang.rl.tabular.lockstep_tables import (
     PURPOSE_ACT,
     PURPOSE_EVAL,
     RANDOM_BLOCK,
+    StepUniforms,
     Transitions,
     label_table,
     pick,
@@ -172,7 +174,8 @@ class LockstepQ:
         self.setup, self.seeds = setup, np.asarray(list(seeds), dtype=np.int64)
         self.S, self.O, self.A = len(self.seeds), env.n_obs, env.n_actions
         self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
-        self.eps = (float(h.eps_start), float(h.eps_end), int(h.eps_decay_fraction * total_steps))
+        self.eps = EpsilonSchedule(float(h.eps_start), float(h.eps_end),
+                                   int(h.eps_decay_fraction * total_steps))
         sg = h.gamma if h.shaping_gamma is None else h.shaping_gamma
         self.index, self.n_fixed = _initial_index(setup)
         self.trans = Transitions(setup.machine, self.index, setup.potential, sg)
@@ -188,8 +191,7 @@ class LockstepQ:
         self.flux = np.zeros(self.S)
         self.updates = np.zeros(self.S, dtype=np.int64)
         self._init_pairs()
-        self._keys = stream_keys(self.seeds, PURPOSE_ACT)
-        self._block_start, self._block = 0, np.empty((self.S, 0, 2))
+        self._random = StepUniforms(stream_keys(self.seeds, PURPOSE_ACT), 2)
         self._ar_s = np.arange(self.S, dtype=np.int64)
 
     # ------------------------------------------------------------------ storage
@@ -237,20 +239,11 @@ class LockstepQ:
 
     # ------------------------------------------------------------------ acting
     def epsilon(self, step: int) -> float:
-        start, end, decay = self.eps
-        if decay <= 0:
-            return start
-        return start + min(1.0, step / decay) * (end - start)
+        return self.eps(step)
 
     def _uniforms(self, t: int) -> np.ndarray:
         """The two U[0,1) of step t for every seed: counter-based, keyed by (seed, t)."""
-        off = t - self._block_start
-        if off < 0 or off >= self._block.shape[1]:
-            n = max(1, RANDOM_BLOCK // (2 * self.S))
-            counters = np.arange(2 * t, 2 * (t + n), dtype=np.int64)
-            self._block = uniforms(self._keys, counters).reshape(self.S, n, 2)
-            self._block_start, off = t, 0
-        return self._block[:, off]
+        return self._random.at(t)
 
     def act(self, obs: np.ndarray, t: int) -> np.ndarray:
         """ε-greedy actions for step t (1-based, as the single learner's step count + 1)."""

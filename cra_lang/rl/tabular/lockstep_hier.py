@@ -20,15 +20,15 @@ from typing import Any
 import numpy as np
 
 from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.rl.tabular.common import EpsilonSchedule
 from cra_lang.rl.tabular.lockstep_tables import (
     PURPOSE_ACT,
-    RANDOM_BLOCK,
+    StepUniforms,
     Transitions,
     label_table,
     pick,
     rowmax,
     stream_keys,
-    uniforms,
 )
 
 
@@ -41,7 +41,8 @@ class LockstepHierarchical:
         self.S, self.O, self.A, self.L = len(self.seeds), env.n_obs, env.n_actions, m.num_labels
         self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
         self.r_plus, self.r_minus = float(h.r_plus), float(h.r_minus)
-        self.eps = (float(h.eps_start), float(h.eps_end), int(h.eps_decay_fraction * total_steps))
+        self.eps = EpsilonSchedule(float(h.eps_start), float(h.eps_end),
+                                   int(h.eps_decay_fraction * total_steps))
         self.sg = float(h.gamma if h.shaping_gamma is None else h.shaping_gamma)
         self.index = ConfigurationIndex(m)
         u0, c0 = m.initial()
@@ -71,8 +72,7 @@ class LockstepHierarchical:
         self.updates = np.zeros(self.S, dtype=np.int64)
         self._sync()
         self._observe(self._ar_s, self.cur)
-        self._keys = stream_keys(self.seeds, PURPOSE_ACT)
-        self._block_start, self._block = 0, np.empty((self.S, 0, 4))
+        self._random = StepUniforms(stream_keys(self.seeds, PURPOSE_ACT), 4)
 
     # ------------------------------------------------------------------ storage
     def _sync(self) -> None:
@@ -143,18 +143,11 @@ class LockstepHierarchical:
 
     # ------------------------------------------------------------------ acting
     def epsilon(self, step: int) -> float:
-        start, end, decay = self.eps
-        return start if decay <= 0 else start + min(1.0, step / decay) * (end - start)
+        return self.eps(step)
 
     def _uniforms(self, t: int) -> np.ndarray:
         """Four U[0,1) per seed for step t: option explore/choice, action explore/choice."""
-        off = t - self._block_start
-        if off < 0 or off >= self._block.shape[1]:
-            n = max(1, RANDOM_BLOCK // (4 * self.S))
-            counters = np.arange(4 * t, 4 * (t + n), dtype=np.int64)
-            self._block = uniforms(self._keys, counters).reshape(self.S, n, 4)
-            self._block_start, off = t, 0
-        return self._block[:, off]
+        return self._random.at(t)
 
     def _option_values(self, seeds: np.ndarray, cids: np.ndarray, obs: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:

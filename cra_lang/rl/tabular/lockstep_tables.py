@@ -190,3 +190,26 @@ class Transitions:
             r = r + self.shaping_gamma * np.where(term, 0.0, phi(ns, nc)) - phi(states, counters)
         self.sync()
         self.next_id[keys], self.reward[keys], self.terminal[keys] = nid, r, term
+
+
+class StepUniforms:
+    """`width` U[0,1) per seed for each training step t, counter-based on (seed, t).
+
+    Drawn in blocks of steps (one `uniforms` call per block) so the per-step cost is a slice;
+    the values depend only on the seed and t, never on the batch or the block boundaries.
+    """
+
+    def __init__(self, keys: np.ndarray, width: int):
+        self.keys, self.width, self.S = keys, int(width), int(keys.shape[0])
+        self.start, self.block = 0, np.empty((self.S, 0, self.width))
+
+    def at(self, t: int) -> np.ndarray:
+        off = t - self.start
+        if off < 0 or off >= self.block.shape[1]:
+            n = max(1, RANDOM_BLOCK // (self.width * self.S))
+            w = self.width
+            self.block = uniforms(self.keys, np.arange(w * t, w * (t + n), dtype=np.int64)
+                                  ).reshape(self.S, n, w)
+            self.start, off = t, 0
+        return self.block[:, off]
+
