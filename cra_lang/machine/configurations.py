@@ -199,6 +199,41 @@ class Reachable:
 DENSE_VISITED_LIMIT = 1 << 27  # cells of the visited bitmap (128 MiB of bools)
 
 
+class _Visited:
+    """The configurations a search has met: a dense bitmap over the ±Γ box when it is small
+    enough (one gather per layer), otherwise the growing sorted index."""
+
+    def __init__(self, machine: Machine, gamma: int):
+        k = machine.num_counters
+        self.k, self.gamma, self.base = k, gamma, 2 * gamma + 1
+        self.dense = machine.num_states * self.base**k <= DENSE_VISITED_LIMIT
+        if self.dense:
+            self.bits = np.zeros(machine.num_states * self.base**k, dtype=bool)
+            self.pows = (self.base ** np.arange(k - 1, -1, -1, dtype=np.int64) if k
+                         else np.zeros(0, np.int64))
+        else:
+            self.index = ConfigurationIndex(machine)
+
+    def _key(self, s: np.ndarray, c: np.ndarray) -> np.ndarray:
+        k = self.k
+        return s * self.base**k + (c + self.gamma) @ self.pows if k else s.copy()
+
+    def add(self, s: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Record (s, c); return the configurations not met before, each once (first-met
+        order for the bitmap, id order for the index)."""
+        if self.dense:
+            key = self._key(s, c)
+            fresh = ~self.bits[key]
+            _, first = np.unique(key[fresh], return_index=True)
+            sel = np.flatnonzero(fresh)[np.sort(first)]
+            self.bits[key[sel]] = True
+            return s[sel], c[sel]
+        before = len(self.index)
+        ids = self.index.add(s, c)
+        new_ids = np.unique(ids[ids >= before])
+        return self.index.states[new_ids], self.index.counters[new_ids]
+
+
 def reachable(machine: Machine, horizon: int, labels: np.ndarray | None = None,
               max_configs: int = 5_000_000, max_layers: int | None = None,
               progress: Callable[[int, int], None] | None = None) -> Reachable:
@@ -219,29 +254,12 @@ def reachable(machine: Machine, horizon: int, labels: np.ndarray | None = None,
     u0, c0 = machine.initial()
     # counters move only within the layers actually searched: that bounds the visited box
     depth_limit = horizon if max_layers is None else min(horizon, max_layers)
-    gamma = gamma_bound(machine, max(depth_limit, 1))
-    base = 2 * gamma + 1
-    cells = machine.num_states * base**k
-    dense = cells <= DENSE_VISITED_LIMIT
-    if dense:
-        visited = np.zeros(cells, dtype=bool)
-        pows = base ** np.arange(k - 1, -1, -1, dtype=np.int64) if k else np.zeros(0, np.int64)
-
-        def dkey(s: np.ndarray, c: np.ndarray) -> np.ndarray:
-            return s * base**k + (c + gamma) @ pows if k else s.copy()
-    else:
-        index = ConfigurationIndex(machine)
-
-    states_l = [np.array([u0], dtype=np.int64)]
-    counters_l = [np.array([c0], dtype=np.int64).reshape(1, k)]
+    visited = _Visited(machine, gamma_bound(machine, max(depth_limit, 1)))
+    f_states, f_counters = visited.add(np.array([u0], dtype=np.int64),
+                                       np.array([c0], dtype=np.int64).reshape(1, k))
+    states_l, counters_l = [f_states], [f_counters]
     depth_l = [np.zeros(1, dtype=np.int64)]
-    if dense:
-        visited[dkey(states_l[0], counters_l[0])] = True
-    else:
-        index.add(states_l[0], counters_l[0])
-    total = 1
-    f_states, f_counters = states_l[0], counters_l[0]
-    complete = True
+    total, complete = 1, True
     for d in range(1, horizon + 1):
         live = ~machine.terminal[f_states]
         f_states, f_counters = f_states[live], f_counters[live]
@@ -251,25 +269,10 @@ def reachable(machine: Machine, horizon: int, labels: np.ndarray | None = None,
             complete = False
             break
         n_lab = labels.size
-        s = np.repeat(f_states, n_lab)
-        c = np.repeat(f_counters, n_lab, axis=0)
-        lab = np.tile(labels, f_states.size)
-        ns, nc, _, _ = machine.step_batch(s, c, lab, with_rewards=False)
-        if dense:
-            key = dkey(ns, nc)
-            fresh = ~visited[key]
-            _, first = np.unique(key[fresh], return_index=True)
-            sel = np.flatnonzero(fresh)[np.sort(first)]
-            visited[key[sel]] = True
-        else:
-            before = len(index)
-            ids = index.add(ns, nc)
-            new_ids = np.unique(ids[ids >= before])
-            sel = None
-        if dense:
-            f_states, f_counters = ns[sel], nc[sel]
-        else:
-            f_states, f_counters = index.states[new_ids], index.counters[new_ids]
+        ns, nc, _, _ = machine.step_batch(np.repeat(f_states, n_lab),
+                                          np.repeat(f_counters, n_lab, axis=0),
+                                          np.tile(labels, f_states.size), with_rewards=False)
+        f_states, f_counters = visited.add(ns, nc)
         states_l.append(f_states)
         counters_l.append(f_counters)
         depth_l.append(np.full(f_states.shape[0], d, dtype=np.int64))
