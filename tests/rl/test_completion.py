@@ -12,7 +12,7 @@ from cra_lang.envs import LetterWorld
 from cra_lang.rl.completion import completion_probability, wilson_interval
 from cra_lang.rl.product import CRAEnv
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ANBCN = ROOT / "specs/letterworld/anbcn.cra"
 
 # C before A or B, within the horizon

@@ -15,7 +15,7 @@ from cra_lang.machine.counterfactual import (
     counterfactual_outcomes,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 ANBCN = ROOT / "specs/letterworld/anbcn.cra"
 MAIL = ROOT / "specs/officeworld/mail_coffee.cra"
 DENSE = ROOT / "specs/puckworld/t1t2t3_dense.cra"
