@@ -96,13 +96,15 @@ def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
 
 def chunk_size(config: ExperimentConfig, algo: str, wanted: int, workers: int) -> int:
     """`wanted` seeds per chunk, fewer when the engine's memory bound would not fit a share."""
-    from cra_lang.rl.tabular.lockstep import memory_bytes, seeds_that_fit
+    from cra_lang.rl.tabular.lockstep import memory_model, seeds_that_fit
 
     budget = int(_physical_memory() * MEMORY_SHARE / max(workers, 1))
-    if memory_bytes(config, algo, wanted) <= budget:
+    model = memory_model(config, algo)  # compiles the learning machine: once per algorithm
+    need = model[0] + wanted * model[1]
+    if need <= budget:
         return wanted
-    fit = seeds_that_fit(config, algo, budget)
-    gib = memory_bytes(config, algo, wanted) / 2**30
+    fit = seeds_that_fit(config, algo, budget, model=model)
+    gib = need / 2**30
     print(f"warning: {algo}: {wanted} seeds per chunk may need up to {gib:.1f} GiB (an upper "
           f"bound), over the {budget / 2**30:.1f} GiB share per worker; running chunks of "
           f"{max(fit, 1)}" + ("" if fit else " (Q tables grow with the configurations seen, "

@@ -402,8 +402,16 @@ def check(spec: ir.Spec) -> list[Diagnostic]:
     c.table_budget()
     c.rules()
     c.semantics()
-    order = {"error": 0, "warning": 1, "note": 2}
-    return sorted(c.diags, key=lambda d: (order[d.severity], d.location.line, d.location.column))
+    return in_report_order(c.diags)
+
+
+SEVERITY_ORDER = {"error": 0, "warning": 1, "note": 2}
+
+
+def in_report_order(diags: list[Diagnostic]) -> list[Diagnostic]:
+    """Errors first, then warnings, then notes; each in source order."""
+    return sorted(diags, key=lambda d: (SEVERITY_ORDER[d.severity], d.location.line,
+                                        d.location.column))
 
 
 def has_errors(diags: list[Diagnostic]) -> bool:

@@ -152,17 +152,14 @@ def deep_trainer() -> Callable[..., Any]:
 def build_tabular(variant: TabularVariant, task: Machine, env: Any, hyper: TabularHyper,
                   rng: np.random.Generator, total_steps: int) -> Any:
     """The tabular agent of `variant` for `task` in `env` (a Discrete observation space)."""
-    from cra_lang.rl.shaping import emulating_machine, potential
+    from cra_lang.rl.shaping import learning_machine
     from cra_lang.rl.tabular.common import EpsilonSchedule
     from cra_lang.rl.tabular.hierarchical import HierarchicalQ, HParams
     from cra_lang.rl.tabular.qlearning import QLearning, QParams
 
-    horizon = hyper.rm_horizon or task.horizon
-    machine = emulating_machine(task, horizon) if variant.emulating else task
-    pot = None
-    if variant.shaping is not None:
-        machine, pot = potential(variant.shaping, machine, hyper.shaping_gamma or hyper.gamma,
-                                 hyper.omega, hyper.trap_penalty, horizon)
+    machine, pot = learning_machine(task, variant.emulating, variant.shaping,
+                                    hyper.shaping_gamma or hyper.gamma, hyper.omega,
+                                    hyper.trap_penalty, hyper.rm_horizon or task.horizon)
     eps = EpsilonSchedule(hyper.eps_start, hyper.eps_end,
                           int(hyper.eps_decay_fraction * total_steps))
     n_obs, n_act = int(env.observation_space.n), int(env.action_space.n)

@@ -56,6 +56,17 @@ def potential(kind: str, machine: Machine, gamma: float, omega: float,
     raise ValueError(f"unknown shaping {kind!r}")
 
 
+def learning_machine(task: Machine, emulating: bool, shaping: str | None, gamma: float,
+                     omega: float, trap_penalty: float,
+                     horizon: int | None) -> tuple[Machine, Potential | None]:
+    """The machine a tabular variant learns on and its potential: the task or its emulating RM
+    (CRM/HRM), then, for +RS, the shaping's machine and potential."""
+    machine = emulating_machine(task, horizon) if emulating else task
+    if shaping is None:
+        return machine, None
+    return potential(shaping, machine, gamma, omega, trap_penalty, horizon)
+
+
 def _horizon(machine: Machine, horizon: int | None) -> int:
     h = horizon or machine.horizon
     if h is None:

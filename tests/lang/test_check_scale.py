@@ -18,7 +18,7 @@ from cra_lang.bench.check import chain_spec, grid_spec, rm_text
 from cra_lang.lang import check as check_mod
 from cra_lang.lang import ir
 from cra_lang.lang.alphabet import Alphabet
-from cra_lang.lang.check import check
+from cra_lang.lang.check import check, in_report_order
 from cra_lang.lang.guards import TABLE_BUDGET_BYTES, GuardSpace, pattern_bits, table_bytes
 from cra_lang.lang.parser import parse
 from cra_lang.machine import lower as lower_mod
@@ -131,8 +131,7 @@ def brute_check(spec: ir.Spec):
     c.table_budget()
     c.rules()
     c.semantics()
-    order = {"error": 0, "warning": 1, "note": 2}
-    return sorted(c.diags, key=lambda d: (order[d.severity], d.location.line, d.location.column))
+    return in_report_order(c.diags)
 
 
 # ---------------------------------------------------------------------------- random specs

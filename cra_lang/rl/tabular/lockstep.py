@@ -82,7 +82,7 @@ def build_setup(config: Any, algo: str) -> Setup:
     """The learning machine and potential of `algo`, exactly as the registry builds them."""
     from cra_lang.api import compile as compile_spec
     from cra_lang.api import load
-    from cra_lang.rl.shaping import emulating_machine, potential
+    from cra_lang.rl.shaping import learning_machine
 
     variant = lockstep_variant(algo)
     if variant is None:
@@ -92,12 +92,9 @@ def build_setup(config: Any, algo: str) -> Setup:
                                     variant.hierarchical)
     hyper = TabularHyper(**config.hypers[algo])
     task = compile_spec(load(config.spec_text, file=config.spec_path))
-    machine = emulating_machine(task, hyper.rm_horizon or task.horizon) if emulating else task
-    pot = None
-    if shaping is not None:
-        machine, pot = potential(shaping, machine, hyper.shaping_gamma or hyper.gamma,
-                                 hyper.omega, hyper.trap_penalty,
-                                 hyper.rm_horizon or task.horizon)
+    machine, pot = learning_machine(task, emulating, shaping, hyper.shaping_gamma or hyper.gamma,
+                                    hyper.omega, hyper.trap_penalty,
+                                    hyper.rm_horizon or task.horizon)
     return Setup(algo, task, machine, pot, cf, emulating and not hier,
                  machine.horizon or task.horizon, hyper, hier)
 
@@ -134,6 +131,26 @@ def configuration_bound(setup: Setup, max_steps: int) -> int:
     return len(reach) + 1
 
 
+def memory_model(config: Any, algo: str, configurations: int | None = None) -> tuple[int, int]:
+    """(fixed bytes, bytes per seed) of the engine's memory bound for `algo`; see `memory_bytes`.
+
+    Building it compiles the learning machine and bounds its configurations, which can take
+    seconds (an emulating RM, a long-horizon reachability bound): callers that size several
+    chunks compute it once.
+    """
+    setup = build_setup(config, algo)
+    env = make_vector_env(config.env_id, config.env_kwargs, 1)
+    n_cfg = configuration_bound(setup, env.max_steps) if configurations is None else \
+        int(configurations) + 1
+    per_cfg_seed = env.n_obs * env.n_actions * 8 + 1 + 16  # Q row, seen flag, a source pair
+    if setup.hierarchical:  # up to one option per label, each with a low and a high row
+        per_cfg_seed = setup.machine.num_labels * (env.n_obs * (env.n_actions + 1) * 8 + 16) + 1
+    lanes_per_seed = 1 + config.eval_episodes
+    tables = n_cfg * setup.machine.num_labels * 17 * 2
+    return (int(tables + RANDOM_BLOCK * 32),
+            int(n_cfg * per_cfg_seed + lanes_per_seed * 64))
+
+
 def memory_bytes(config: Any, algo: str, n_seeds: int, configurations: int | None = None) -> int:
     """Upper bound on the engine's memory for `n_seeds` seeds of `algo` (so callers can chunk).
 
@@ -144,25 +161,16 @@ def memory_bytes(config: Any, algo: str, n_seeds: int, configurations: int | Non
     reachability bound is tight for LetterWorld (203 for anbcn) but very loose for counting
     machines over long episodes (OfficeWorldMail: millions, where runs meet a few hundred).
     """
-    setup = build_setup(config, algo)
-    env = make_vector_env(config.env_id, config.env_kwargs, 1)
-    n_cfg = configuration_bound(setup, env.max_steps) if configurations is None else \
-        int(configurations) + 1
-    per_cfg_seed = env.n_obs * env.n_actions * 8 + 1 + 16  # Q row, seen flag, a source pair
-    if setup.hierarchical:  # up to one option per label, each with a low and a high row
-        per_cfg_seed = setup.machine.num_labels * (env.n_obs * (env.n_actions + 1) * 8 + 16) + 1
-    lanes = n_seeds * (1 + config.eval_episodes)
-    tables = n_cfg * setup.machine.num_labels * 17 * 2
-    return int(n_seeds * n_cfg * per_cfg_seed + tables + lanes * 64 + RANDOM_BLOCK * 32)
+    fixed, per_seed = memory_model(config, algo, configurations)
+    return fixed + n_seeds * per_seed
 
 
 def seeds_that_fit(config: Any, algo: str, budget_bytes: int,
-                   configurations: int | None = None) -> int:
+                   configurations: int | None = None,
+                   model: tuple[int, int] | None = None) -> int:
     """The largest number of seeds whose `memory_bytes` stays within `budget_bytes` (>= 0)."""
-    one = memory_bytes(config, algo, 1, configurations)
-    fixed = memory_bytes(config, algo, 0, configurations)
-    per = max(one - fixed, 1)
-    return max(0, int((budget_bytes - fixed) // per))
+    fixed, per_seed = model or memory_model(config, algo, configurations)
+    return max(0, int((budget_bytes - fixed) // max(per_seed, 1)))
 
 
 class LockstepQ:
