@@ -301,6 +301,56 @@ class Setting:
     loc: Location
 
 
+# ---------------------------------------------------------------------------- composition
+#
+# A spec may import others and define its machine from them (docs/language.md "Composition");
+# `cra_lang.lang.compose` turns such a spec into one ordinary `Spec` by product construction.
+
+
+@dataclass(frozen=True)
+class Import:
+    """`import "PATH" as ALIAS`; PATH is relative to the importing file."""
+
+    path: str
+    alias: str
+    loc: Location
+    path_loc: Location
+    alias_loc: Location
+
+
+@dataclass(frozen=True)
+class CRef:
+    """An imported machine named by its alias inside a composition expression."""
+
+    alias: str
+    loc: Location
+
+
+@dataclass(frozen=True)
+class COp:
+    """`a and b ...`, `a or b ...` or `a then b ...`: one flat chain of one operator."""
+
+    op: Literal["and", "or", "then"]
+    args: tuple[ComposeExpr, ...]
+    loc: Location
+
+
+ComposeExpr = CRef | COp
+
+
+def compose_children(e: ComposeExpr) -> tuple[ComposeExpr, ...]:
+    return e.args if isinstance(e, COp) else ()
+
+
+@dataclass(frozen=True)
+class Composition:
+    """`machine NAME = EXPR`: the spec's machine is the product of its imports."""
+
+    name: str
+    expr: ComposeExpr
+    loc: Location
+
+
 @dataclass(frozen=True)
 class Spec:
     """A whole spec as written.  Lists keep declaration order: it fixes every index later."""
@@ -317,6 +367,8 @@ class Spec:
     transitions: tuple[Transition, ...]
     settings: tuple[Setting, ...]
     loc: Location
+    imports: tuple[Import, ...] = ()
+    composition: Composition | None = None
 
     def setting(self, key: str) -> Setting | None:
         for s in self.settings:

@@ -34,6 +34,7 @@ _HUMAN = {
     "CMP_OP": "'==' or '!='",
     "EXCLUSIVE": "'exclusive'",
     "OTHERWISE": "'otherwise'",
+    "STRING": "a quoted file name",
     "$END": "end of file",
 }
 
@@ -297,6 +298,40 @@ class _ToIR(Transformer_NonRecursive):
             ops[:0] = first.ops
         return ir.TNary(tuple(ops), tuple(args), self._loc(meta))  # type: ignore[arg-type]
 
+    # -- composition (imports and `machine NAME = EXPR`)
+    @v_args(meta=True)
+    def import_decl(self, meta, c):
+        path, alias = c
+        return ("import", ir.Import(str(path)[1:-1], str(alias), self._loc(meta),
+                                    _tok_loc(self.file, path), _tok_loc(self.file, alias)))
+
+    @v_args(meta=True)
+    def compose_decl(self, meta, c):
+        loc = self._loc(meta)
+        return ("composition", ir.Composition(str(c[0]), c[1], loc),
+                ir.Setting("machine", str(c[0]), loc))
+
+    def c_ref(self, c):
+        return ir.CRef(str(c[0]), _tok_loc(self.file, c[0]))
+
+    def _c_chain(self, op, meta, c) -> ir.COp:
+        args: list[ir.ComposeExpr] = []
+        for a in c:  # `(a and b) and c` is the flat chain `a and b and c`
+            args.extend(a.args if isinstance(a, ir.COp) and a.op == op else (a,))
+        return ir.COp(op, tuple(args), self._loc(meta))
+
+    @v_args(meta=True)
+    def c_or(self, meta, c):
+        return self._c_chain("or", meta, c)
+
+    @v_args(meta=True)
+    def c_and(self, meta, c):
+        return self._c_chain("and", meta, c)
+
+    @v_args(meta=True)
+    def c_then(self, meta, c):
+        return self._c_chain("then", meta, c)
+
     # -- the whole file
     def start(self, items):
         settings: list[ir.Setting] = []
@@ -306,9 +341,16 @@ class _ToIR(Transformer_NonRecursive):
         states: list[ir.StateDecl] = []
         transitions: list[ir.Transition] = []
         exclusive = False
+        imports: list[ir.Import] = []
+        compositions: list[ir.Composition] = []
         for item in items:
             tag = item[0]
-            if tag == "setting":
+            if tag == "import":
+                imports.append(item[1])
+            elif tag == "composition":
+                compositions.append(item[1])
+                settings.append(item[2])
+            elif tag == "setting":
                 settings.append(item[1])
             elif tag == "propositions":
                 props.extend(item[1])
@@ -341,6 +383,8 @@ class _ToIR(Transformer_NonRecursive):
             transitions=tuple(transitions),
             settings=tuple(settings),
             loc=Location(self.file, 1, 1),
+            imports=tuple(imports),
+            composition=compositions[0] if compositions else None,
         )
 
 
