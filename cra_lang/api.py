@@ -12,8 +12,17 @@ def load(source: str | Path, *, file: str | None = None, strict: bool = True) ->
     """Parse and check a spec from a path or from spec text; raise `CraError` on any error.
 
     A string containing a newline or ending in something other than `.cra` is treated as text.
+    A composition (`import ... machine NAME = EXPR`) is compiled to its product spec, its
+    imports read relative to the file (or the working directory for text without a file).
     """
+    return load_with_report(source, file=file, strict=strict)[0]
+
+
+def load_with_report(source: str | Path, *, file: str | None = None, strict: bool = True):
+    """`load`, and the composition's size report (`lang.compose.SizeReport`, None for a plain
+    spec)."""
     from cra_lang.lang.check import check
+    from cra_lang.lang.compose import compose, is_composition
     from cra_lang.lang.parser import parse, parse_file
 
     if isinstance(source, Path) or (
@@ -23,11 +32,16 @@ def load(source: str | Path, *, file: str | None = None, strict: bool = True) ->
     else:
         text = str(source)
         spec = parse(text, file or "<string>")
+    sources, report = {spec.file: text}, None
+    if is_composition(spec):
+        composed = compose(spec, text)
+        spec, report = composed.spec, composed.report
+        sources.update(composed.sources)
     diags = check(spec)
     errors = [d for d in diags if d.severity == "error"]
     if errors and strict:
-        raise CraError(errors, {spec.file: text})
-    return spec
+        raise CraError(errors, sources)
+    return spec, report
 
 
 def compile(spec: ir.Spec):
@@ -42,4 +56,4 @@ def load_machine(source: str | Path, **kwargs):
     return compile(load(source, **kwargs))
 
 
-__all__ = ["CraError", "compile", "load", "load_machine"]
+__all__ = ["CraError", "compile", "load", "load_machine", "load_with_report"]

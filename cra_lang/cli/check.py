@@ -21,15 +21,34 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _diagnose(path: str):
-    """(spec or None, sources, diagnostics) of one file; a syntax error is a diagnostic too."""
+    """(spec or None, sources, diagnostics, composition size report or None) of one file; a
+    syntax error is a diagnostic too.  A composition is checked as its product spec."""
     from cra_lang.lang.check import check
+    from cra_lang.lang.compose import is_composition
     from cra_lang.lang.parser import parse_file
 
     try:
         spec, text = parse_file(path)
     except CraError as err:
-        return None, err.sources, list(err.diagnostics)
-    return spec, {spec.file: text}, check(spec)
+        return None, err.sources, list(err.diagnostics), None
+    if is_composition(spec):
+        return _diagnose_composition(spec, text)
+    return spec, {spec.file: text}, check(spec), None
+
+
+def _diagnose_composition(spec, text: str):
+    """The product's errors and new warnings, after the parts' warnings; the size report."""
+    from cra_lang.lang.check import check, in_report_order
+    from cra_lang.lang.compose import compose, product_warnings
+
+    try:
+        composed = compose(spec, text)
+    except CraError as err:
+        return None, err.sources, list(err.diagnostics), None
+    diags = check(composed.spec)
+    diags = [d for d in diags if d.severity == "error"] + product_warnings(diags)
+    return (composed.spec, composed.sources, in_report_order(diags) + composed.warnings,
+            composed.report)
 
 
 def _as_errors(diags: list[Diagnostic]) -> list[Diagnostic]:
@@ -41,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     results = []
     failed = False
     for path in args.files:
-        spec, sources, diags = _diagnose(path)
+        spec, sources, diags, report = _diagnose(path)
         if args.werror:
             diags = _as_errors(diags)
         errors = [d for d in diags if d.severity == "error"]
@@ -49,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
         if args.format == "json":
             results.append({"file": path, "ok": not errors,
                             "diagnostics": [d.to_json() for d in diags]})
+            if report is not None:
+                results[-1]["composition"] = _report_json(report)
             continue
         if diags:
             print(render_all(diags, sources), file=sys.stderr)
@@ -58,6 +79,15 @@ def run(args: argparse.Namespace) -> int:
             warn = sum(d.severity == "warning" for d in diags)
             extra = f", {warn} warning(s)" if warn else ""
             print(f"{path}: ok ({n_states} states, {n_rules} transitions{extra})")
+            if report is not None:
+                print(report.text(), end="")
     if args.format == "json":
         print(json.dumps(results if len(results) != 1 else results[0], indent=2))
     return 1 if failed else 0
+
+
+def _report_json(report) -> dict:
+    """A composition's size report as JSON (`cra check --format json`)."""
+    from dataclasses import asdict
+
+    return asdict(report)

@@ -12,7 +12,9 @@ HELP = "compile a spec and emit it"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE")
-    p.add_argument("--emit", choices=["summary", "json", "dot", "python"], default="summary")
+    p.add_argument("--emit", choices=["summary", "json", "dot", "python", "cra"],
+                   default="summary",
+                   help="cra: the checked spec printed as .cra (a composition as its product)")
     p.add_argument("-o", "--output", metavar="OUT")
 
 
@@ -57,9 +59,21 @@ def summary(m) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cra_lang.api import load_machine
+    from cra_lang.api import compile as compile_spec
+    from cra_lang.api import load_with_report
 
-    text = emit(load_machine(Path(args.file)), args.emit)
+    spec, report = load_with_report(Path(args.file))
+    if args.emit == "cra":
+        from cra_lang.lang.printer import format_spec
+
+        text = format_spec(spec)
+    else:
+        text = emit(compile_spec(spec), args.emit)
+    if report is not None:  # a composition: its size report, where it cannot spoil the output
+        if args.emit == "summary":
+            text += report.text()
+        else:
+            sys.stderr.write(report.text())
     if args.output:
         try:
             Path(args.output).write_text(text, encoding="utf-8")

@@ -85,7 +85,10 @@ class SizeReport:
 
 
 def _sizes(states: int, counters: int, transitions: int) -> str:
-    return f"{states} states, {counters} counters, {transitions} transitions"
+    def n(k: int, what: str) -> str:
+        return f"{k} {what}{'' if k == 1 else 's'}"
+
+    return f"{n(states, 'state')}, {n(counters, 'counter')}, {n(transitions, 'transition')}"
 
 
 @dataclass
@@ -627,9 +630,11 @@ def _product_spec(spec: ir.Spec, m: Operand, union: Alphabet, leaves: list[_Part
                 for p in leaves for c in p.spec.counters]
     taken = {*union.propositions, *(f.name for f in features), *(c.name for c in counters)}
     names = _fresh_names(m.states, taken)
+    # the states in exploration order, the terminal ones last (it fixes the machine's indices)
+    order = sorted(range(len(m.states)), key=lambda u: (m.kinds[u] != "normal", u))
     transitions = []
-    for u, rules in enumerate(m.rules):
-        for r in rules:
+    for u in order:
+        for r in m.rules[u]:
             ups = tuple(ir.Update(x.counter, x.amount, loc) for x in r.updates)
             transitions.append(ir.Transition(names[u], names[r.target], r.guard, ups, r.reward,
                                              loc, loc, loc))
@@ -641,7 +646,7 @@ def _product_spec(spec: ir.Spec, m: Operand, union: Alphabet, leaves: list[_Part
         exclusive=union.exclusive,
         propositions=tuple(ir.PropositionDecl(p, loc) for p in union.propositions),
         counters=tuple(counters), features=tuple(replace(f, loc=loc) for f in features),
-        states=tuple(ir.StateDecl(n, k, loc) for n, k in zip(names, m.kinds, strict=True)),
+        states=tuple(ir.StateDecl(names[u], m.kinds[u], loc) for u in order),
         transitions=tuple(transitions), settings=tuple(settings), loc=spec.loc)
 
 
