@@ -27,6 +27,7 @@ from cra_lang.lang import ir
 from cra_lang.lang.alphabet import MAX_FULL_PROPOSITIONS, Alphabet
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location, did_you_mean
 from cra_lang.lang.guards import GuardSpace
+from cra_lang.lang.printer import format_composition
 
 SEP = "__"
 """Namespace separator: counter `n` of the part imported as `coffee` is `coffee__n`."""
@@ -335,7 +336,9 @@ def pair_product(op: str, a: Operand, b: Operand, loc: Location) -> tuple[Operan
         rb = [_widen(r, n_labels) for r in rb]
         la = np.stack([r.labels for r in ra])
         lb = np.stack([r.labels for r in rb])
-        meet = (la.astype(np.uint8) @ lb.T.astype(np.uint8)) > 0  # which pairs can fire
+        # which pairs can fire together: label sets that meet (float32 counts are exact up
+        # to 2^24, above the 2^16 labels an alphabet has; uint8 would wrap at 256)
+        meet = (la.astype(np.float32) @ lb.T.astype(np.float32)) > 0
         for x, y in zip(*np.nonzero(meet), strict=True):
             p, q = ra[x], rb[y]
             labels, sure = p.labels & q.labels, p.sure & q.sure
@@ -412,6 +415,10 @@ class _Resolver:
         if not imp.path:
             self.error("empty file name in 'import'", imp.path_loc, "import")
             return None
+        if "\0" in imp.path:
+            self.error("the file name in 'import' contains a NUL character", imp.path_loc,
+                       "import")
+            return None
         key = os.path.realpath(path)
         chain = [shown for real, shown in self.stack]
         if any(real == key for real, _ in self.stack):
@@ -426,9 +433,8 @@ class _Resolver:
         here = [("imported here", imp.loc)]
         try:
             text = read_spec(path)
-        except (CraError, ValueError) as err:  # ValueError: a NUL byte in the name
-            why = err.diagnostics[0].message if isinstance(err, CraError) else str(err)
-            why = why.removeprefix("cannot read spec: ")
+        except CraError as err:
+            why = err.diagnostics[0].message.removeprefix("cannot read spec: ")
             self.error(f"cannot import '{imp.path}' (looked for {path}): {why}", imp.path_loc,
                        "import")
             return None
@@ -630,8 +636,9 @@ def _product_spec(spec: ir.Spec, m: Operand, union: Alphabet, leaves: list[_Part
                 for p in leaves for c in p.spec.counters]
     taken = {*union.propositions, *(f.name for f in features), *(c.name for c in counters)}
     names = _fresh_names(m.states, taken)
-    # the states in exploration order, the terminal ones last (it fixes the machine's indices)
-    order = sorted(range(len(m.states)), key=lambda u: (m.kinds[u] != "normal", u))
+    # the states in exploration order, then accepting, then rejecting (it fixes the machine's indices)
+    rank = {"normal": 0, "accept": 1, "reject": 2}
+    order = sorted(range(len(m.states)), key=lambda u: (rank[m.kinds[u]], u))
     transitions = []
     for u in order:
         for r in m.rules[u]:
@@ -648,21 +655,6 @@ def _product_spec(spec: ir.Spec, m: Operand, union: Alphabet, leaves: list[_Part
         counters=tuple(counters), features=tuple(replace(f, loc=loc) for f in features),
         states=tuple(ir.StateDecl(names[u], m.kinds[u], loc) for u in order),
         transitions=tuple(transitions), settings=tuple(settings), loc=spec.loc)
-
-
-_PREC = {"or": 1, "and": 2, "then": 3}
-
-
-def format_expression(expr: ir.ComposeExpr) -> str:
-    """The expression with the parentheses precedence needs (`then` > `and` > `or`)."""
-
-    def combine(n: ir.ComposeExpr, args: list[tuple[str, int]]) -> tuple[str, int]:
-        if isinstance(n, ir.CRef):
-            return n.alias, 99
-        p = _PREC[n.op]
-        return f" {n.op} ".join(t if q > p else f"({t})" for t, q in args), p
-
-    return ir.fold(expr, ir.compose_children, combine)[0]
 
 
 def compose(spec: ir.Spec, text: str) -> Composed:
@@ -701,7 +693,7 @@ def _compose(spec: ir.Spec, text: str, stack: tuple[tuple[str, str], ...]) -> Co
     product = _product_spec(spec, m, union, leaves, features)
     seconds = time.perf_counter() - t0
     report = SizeReport(
-        spec.name or "", format_expression(comp.expr),  # type: ignore[union-attr]
+        spec.name or "", format_composition(comp.expr),  # type: ignore[union-attr]
         tuple(PartSize(p.imp.alias, p.path, len(p.spec.states), len(p.spec.counters),
                        len(p.spec.transitions)) for p in leaves),
         len(product.states), len(product.counters), len(product.transitions), explored, seconds)

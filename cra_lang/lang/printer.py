@@ -199,7 +199,13 @@ SECTIONS = Layout(sections=True, start_first=True, align="columns", grouped=True
 
 
 def _name_lines(spec: ir.Spec) -> list[str]:
-    out = [f"machine {spec.name}"] if spec.name else []
+    # a composition's imports and `machine NAME = EXPR` (docs/language.md "Composition")
+    out = [f'import "{i.path}" as {i.alias}' for i in spec.imports]
+    if spec.composition is not None:
+        out.append(f"machine {spec.composition.name} = "
+                   f"{format_composition(spec.composition.expr)}")
+    elif spec.name:
+        out.append(f"machine {spec.name}")
     if spec.horizon is not None:
         out.append(f"horizon {spec.horizon}")
     return out
@@ -245,6 +251,22 @@ def _transition_lines(lines: Sequence[Line], layout: Layout) -> list[str]:
         text = f"{row[0].ljust(width_h)} {row[1].ljust(width_b)}"
         out.append(f"{text}  # {ln.comment}".rstrip() if ln.comment else text.rstrip())
     return out
+
+
+_C_PREC = {"or": 1, "and": 2, "then": 3}
+
+
+def format_composition(expr: ir.ComposeExpr) -> str:
+    """A composition expression with the parentheses precedence needs (`then` > `and` >
+    `or`)."""
+
+    def combine(n: ir.ComposeExpr, args: list[Part]) -> Part:
+        if isinstance(n, ir.CRef):
+            return n.alias, _TIGHT
+        prec = _C_PREC[n.op]
+        return f" {n.op} ".join(_wrap(a, prec + 1) for a in args), prec
+
+    return ir.fold(expr, ir.compose_children, combine)[0]
 
 
 def format_spec(spec: ir.Spec, header: str | None = None, *, layout: Layout = COMPACT,
