@@ -290,66 +290,120 @@ def _side_rules(m: Operand, u: int) -> list[PRule]:
     return m.rules[u]
 
 
-def _widen(r: PRule, n: int) -> PRule:
-    if r.labels.shape[0] == n:
-        return r
-    return replace(r, labels=np.broadcast_to(r.labels, (n,)), sure=np.broadcast_to(r.sure, (n,)))
+class _SideRules:
+    """Every rule of one side stacked once: label sets as matrices, a row range per state.
+
+    A terminal state gets one row, its absorbing loop (`otherwise`, no reward)."""
+
+    def __init__(self, m: Operand, n_labels: int):
+        self.rules: list[PRule] = []
+        self.first: list[int] = []
+        for u in range(len(m.states)):
+            self.first.append(len(self.rules))
+            self.rules.extend(_side_rules(m, u))
+        self.first.append(len(self.rules))
+        self.labels = np.stack([np.broadcast_to(r.labels, (n_labels,)) for r in self.rules])
+        self.unsure = ~np.stack([np.broadcast_to(r.sure, (n_labels,)) for r in self.rules])
+        self.f_labels = self.labels.astype(np.float32)
+        self.f_unsure = self.unsure.astype(np.float32)
+
+    def rows(self, u: int) -> slice:
+        return slice(self.first[u], self.first[u + 1])
 
 
-def _implies(p: PRule, q: PRule) -> bool:
-    """Whether q holds whenever p does: q fires on p's labels whatever the counters are
-    (the two sides' counters are disjoint)."""
-    return not np.any(p.labels & ~q.sure)
+MAX_PAIR_MATRIX = 1 << 24
+"""Rule pairs decided in one matrix product for all states when there are at most this many;
+beyond, per product state (the same numbers, less memory)."""
+
+
+class _PairTables:
+    """Which rule pairs meet, and which conjunct implies the other: matrix products over the
+    label sets (float32 counts are exact up to 2^24 labels, above the 2^16 an alphabet has).
+
+    The sides' counters are disjoint, so p implies q exactly when q fires on p's labels
+    whatever q's counters are."""
+
+    def __init__(self, a: _SideRules, b: _SideRules):
+        self.a, self.b = a, b
+        self.whole = len(a.rules) * len(b.rules) <= MAX_PAIR_MATRIX
+        if self.whole:
+            self.all = self._decide(slice(None), slice(None))
+
+    def _decide(self, ra: slice, rb: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a, b = self.a, self.b
+        meet = (a.f_labels[ra] @ b.f_labels[rb].T) > 0
+        p_in_q = (a.f_labels[ra] @ b.f_unsure[rb].T) == 0
+        q_in_p = (a.f_unsure[ra] @ b.f_labels[rb].T) == 0
+        return meet, p_in_q, q_in_p
+
+    def block(self, ua: int, ub: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ra, rb = self.a.rows(ua), self.b.rows(ub)
+        if self.whole:
+            return tuple(x[ra, rb] for x in self.all)  # type: ignore[return-value]
+        return self._decide(ra, rb)
 
 
 def _pair_guard(a: Operand, ua: int, p: PRule, b: Operand, ub: int, q: PRule,
-                loc: Location) -> ir.Guard | None:
+                drop: int, loc: Location) -> ir.Guard | None:
     """The guard of the product rule (p, q); None (`otherwise`) when both are `otherwise`:
-    with complete parts that pair covers exactly what no other pair does."""
+    with complete parts that pair covers exactly what no other pair does.  `drop` 1 (2)
+    leaves out q's (p's) conjunct, implied by the other one."""
     if p.guard is None and q.guard is None:
         return None
     gp = p.guard if p.guard is not None else (
         a.otherwise_guard(ua, loc) if a.kinds[ua] == "normal" else None)
     gq = q.guard if q.guard is not None else (
         b.otherwise_guard(ub, loc) if b.kinds[ub] == "normal" else None)
-    if gp is not None and gq is not None:  # a conjunct implied by the other is left out
-        if _implies(p, q):
+    if gp is not None and gq is not None:
+        if drop == 1:
             gq = None
-        elif _implies(q, p):
+        elif drop == 2:
             gp = None
     return _conj(gp, gq, loc) or ir.GConst(True, loc)
 
 
-def pair_product(op: str, a: Operand, b: Operand, loc: Location) -> tuple[Operand, int]:
+def pair_product(op: str, a: Operand, b: Operand, n_labels: int,
+                 loc: Location) -> tuple[Operand, int]:
     """`a and b` or `a or b`: both run on every step; reachable pairs only.  Returns the
-    product and the number of product states explored."""
+    product and the number of product states explored.  The rule pairs are decided by matrix
+    products (`_PairTables`); only the guards themselves are built pair by pair, and the
+    product rules' label sets are gathered in one step at the end."""
     out = _Builder()
     start = out.get((a.start, b.start), f"{a.states[a.start]}{SEP}{b.states[b.start]}",
                     _pair_kind(op, a.kinds[a.start], b.kinds[b.start]))
-    n_labels = next((r.labels.shape[0] for m in (a, b) for rs in m.rules for r in rs), 1)
-    explored = 0
+    sa, sb = _SideRules(a, n_labels), _SideRules(b, n_labels)
+    pairs = _PairTables(sa, sb)
+    made: list[PRule] = []
+    rows_a: list[np.ndarray] = []
+    rows_b: list[np.ndarray] = []
     while out.todo:
         (ua, ub), i = out.todo.pop()  # type: ignore[misc]
-        explored += 1
-        ra, rb = _side_rules(a, ua), _side_rules(b, ub)
-        ra = [_widen(r, n_labels) for r in ra]
-        rb = [_widen(r, n_labels) for r in rb]
-        la = np.stack([r.labels for r in ra])
-        lb = np.stack([r.labels for r in rb])
-        # which pairs can fire together: label sets that meet (float32 counts are exact up
-        # to 2^24, above the 2^16 labels an alphabet has; uint8 would wrap at 256)
-        meet = (la.astype(np.float32) @ lb.T.astype(np.float32)) > 0
-        for x, y in zip(*np.nonzero(meet), strict=True):
-            p, q = ra[x], rb[y]
-            labels, sure = p.labels & q.labels, p.sure & q.sure
-            guard = _pair_guard(a, ua, p, b, ub, q, loc)
+        meet, p_in_q, q_in_p = pairs.block(ua, ub)
+        xs, ys = np.nonzero(meet)
+        drops = np.where(p_in_q[xs, ys], 1, np.where(q_in_p[xs, ys], 2, 0)).tolist()
+        xs, ys = xs + sa.first[ua], ys + sb.first[ub]
+        rows_a.append(xs)
+        rows_b.append(ys)
+        for x, y, drop in zip(xs.tolist(), ys.tolist(), drops, strict=True):
+            p, q = sa.rules[x], sb.rules[y]
+            guard = _pair_guard(a, ua, p, b, ub, q, drop, loc)
             ta, tb = p.target, q.target
             j = out.get((ta, tb), f"{a.states[ta]}{SEP}{b.states[tb]}",
                         _pair_kind(op, a.kinds[ta], b.kinds[tb]))
-            out.rules[i].append(PRule(guard, j, p.updates + q.updates,
-                                      _sum(p.reward, q.reward, loc), labels, sure))
+            rule = PRule(guard, j, p.updates + q.updates, _sum(p.reward, q.reward, loc),
+                         _NO_LABELS, _NO_LABELS)
+            out.rules[i].append(rule)
+            made.append(rule)
+    xa, xb = np.concatenate(rows_a), np.concatenate(rows_b)
+    labels = sa.labels[xa] & sb.labels[xb]
+    sure = ~(sa.unsure[xa] | sb.unsure[xb])
+    for k, rule in enumerate(made):
+        rule.labels, rule.sure = labels[k], sure[k]
     horizon = None if a.horizon is None or b.horizon is None else max(a.horizon, b.horizon)
-    return Operand(out.states, out.kinds, start, out.rules, horizon), explored
+    return Operand(out.states, out.kinds, start, out.rules, horizon), len(rows_a)
+
+
+_NO_LABELS = np.zeros(0, dtype=bool)
 
 
 def then_product(a: Operand, b: Operand) -> tuple[Operand, int]:
@@ -609,7 +663,7 @@ def _evaluate(expr: ir.ComposeExpr, parts: dict[str, _Part], union: Alphabet,
         acc, explored = args[0]
         for nxt, n in args[1:]:
             acc, k = (then_product(acc, nxt) if node.op == "then"
-                      else pair_product(node.op, acc, nxt, loc))
+                      else pair_product(node.op, acc, nxt, union.size, loc))
             explored += n + k
         return acc, explored
 
@@ -636,7 +690,7 @@ def _product_spec(spec: ir.Spec, m: Operand, union: Alphabet, leaves: list[_Part
                 for p in leaves for c in p.spec.counters]
     taken = {*union.propositions, *(f.name for f in features), *(c.name for c in counters)}
     names = _fresh_names(m.states, taken)
-    # the states in exploration order, then accepting, then rejecting (it fixes the machine's indices)
+    # states in exploration order, then accepting, then rejecting (it fixes the indices)
     rank = {"normal": 0, "accept": 1, "reject": 2}
     order = sorted(range(len(m.states)), key=lambda u: (rank[m.kinds[u]], u))
     transitions = []

@@ -122,6 +122,8 @@ class _Op:
         self.status = "running"
 
     def step(self, props: frozenset[str]) -> float:
+        if self.status != "running":
+            return 0.0  # a finished composition stops its parts, running or not
         if self.op == "then":
             if self.left.status == "running":
                 r = self.left.step(props)
