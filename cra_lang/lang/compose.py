@@ -186,7 +186,8 @@ def leaf_operand(spec: ir.Spec, alias: str, union: Alphabet, loc: Location) -> O
     for s in spec.states:
         if s.kind != "normal":
             index[s.name] = index[first[s.kind]]  # type: ignore[index]
-    kinds = [next(s.kind for s in spec.states if s.name == n) for n in names]
+    kind_of = {s.name: s.kind for s in spec.states}
+    kinds = [kind_of[n] for n in names]
     rules: list[list[PRule]] = [[] for _ in names]
     by_state: dict[str, list[ir.Transition]] = {}
     for t in spec.transitions:
@@ -422,7 +423,9 @@ def then_product(a: Operand, b: Operand) -> tuple[Operand, int]:
         (side, u), i = out.todo.pop()  # type: ignore[misc]
         explored += 1
         m = a if side == 0 else b
-        out.rules[i] = [replace(r, target=node(side, r.target)) for r in m.rules[u]]
+        # a rule that can never fire (the part's check warned about it) is left out
+        out.rules[i] = [replace(r, target=node(side, r.target)) for r in m.rules[u]
+                        if r.labels.any()]
     horizon = None if a.horizon is None or b.horizon is None else a.horizon + b.horizon
     return Operand(out.states, out.kinds, start, out.rules, horizon), explored
 
