@@ -61,6 +61,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-episodes", type=int, default=None, help="greedy episodes per eval")
     p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
                    help="environment constructor argument (int, float, or string)")
+    p.add_argument("--labels", default=None, metavar="MODULE:FUNCTION",
+                   help="train on any gymnasium ENV_ID, labelled by your function "
+                        "labels(obs, action, next_obs, info) -> set of the spec's "
+                        "propositions (imported by name; see docs/own_environment.md)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="override a hyperparameter of every algorithm that has it (e.g. "
                         "lr=0.1; typed and range-checked, 'none' where allowed)")
@@ -220,15 +224,54 @@ def _apply_overrides(plan: Plan, overrides: list[str]) -> None:
 
 
 # ------------------------------------------------------------------------ run
+def _labelled_env(args: argparse.Namespace, spec: Path, env_kwargs: dict[str, Any]
+                  ) -> tuple[str, dict[str, Any]]:
+    """(env id, kwargs) to build: ``--env`` itself, or LabelledGym-v0 around it with --labels.
+
+    The propositions (and `exclusive`) are the spec's unless the labelling module exports a
+    `Labelling` that declares its own; without a registered episode limit the spec's horizon
+    becomes one, since a product episode must end.
+    """
+    if args.labels is None:
+        return args.env, env_kwargs
+    from cra_lang.envs.labelling import ENV_ID, Labelling, LabellingError, import_reference
+    from cra_lang.experiments.run import load_task
+
+    try:
+        obj = import_reference(args.labels)
+    except LabellingError as err:
+        raise TrainError(str(err)) from None
+    task = load_task(spec.read_text(encoding="utf-8"), str(spec))
+    kwargs: dict[str, Any] = {"env": args.env, "labels": args.labels}
+    if not (isinstance(obj, Labelling) and obj.propositions):
+        kwargs.update(propositions=list(task.propositions),
+                      exclusive=bool(task.alphabet.exclusive))
+    if env_kwargs:
+        kwargs["env_kwargs"] = env_kwargs
+    if "max_episode_steps" not in env_kwargs and not _registered_limit(args.env):
+        if task.horizon is None:
+            raise TrainError(f"{args.env} has no episode limit and spec {spec} no horizon: "
+                             f"pass --env-arg max_episode_steps=N")
+        kwargs["max_steps"] = int(task.horizon)
+    return ENV_ID, kwargs
+
+
+def _registered_limit(env_id: str) -> int | None:
+    import gymnasium as gym
+
+    entry = gym.registry.get(env_id)
+    return None if entry is None else entry.max_episode_steps
+
+
 def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
-            env_kwargs: dict[str, Any]):
+            env_id: str, env_kwargs: dict[str, Any]):
     from datetime import datetime, timezone
 
     from cra_lang.experiments.config import ExperimentConfig, versions
 
     first = plan.presets[0]  # the tabular preset when there is one
     return ExperimentConfig(
-        spec_path=str(spec), spec_text=spec.read_text(encoding="utf-8"), env_id=args.env,
+        spec_path=str(spec), spec_text=spec.read_text(encoding="utf-8"), env_id=env_id,
         algos=tuple(algos), preset="+".join(p.name for p in plan.presets), hypers=plan.hypers,
         steps=args.steps if args.steps is not None else first.steps,
         seeds=args.seeds, base_seed=args.seed,
@@ -240,6 +283,7 @@ def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
 
 
 def _execute(config: Any, out: Path, args: argparse.Namespace) -> int:
+    from cra_lang.envs.labelling import LabellingError
     from cra_lang.experiments.backends import run_experiment
     from cra_lang.experiments.config import ExperimentError
 
@@ -247,7 +291,7 @@ def _execute(config: Any, out: Path, args: argparse.Namespace) -> int:
         summaries = run_experiment(config, out, backend=args.backend, workers=args.workers,
                                    resume=args.resume, ray_address=args.ray_address,
                                    show_progress=not args.quiet)
-    except ExperimentError as err:
+    except (ExperimentError, LabellingError) as err:
         return _error(str(err), 1)
     except KeyboardInterrupt:
         print(f"interrupted: finished runs are saved in {out}; rerun with --resume",
@@ -269,11 +313,11 @@ def run(args: argparse.Namespace) -> int:
         spec = Path(args.spec)
         if not spec.is_file():
             raise TrainError(f"spec file {spec} not found", 1)
-        env_kwargs = _env_kwargs(args.env_arg)
+        env_id, env_kwargs = _labelled_env(args, spec, _env_kwargs(args.env_arg))
         _check_extras(algos, args.backend)
         plan = _plan(args, algos, spec)
         _apply_overrides(plan, args.overrides)
-        config = _config(args, spec, algos, plan, env_kwargs)
+        config = _config(args, spec, algos, plan, env_id, env_kwargs)
     except TrainError as err:
         return _error(str(err), err.code)
     return _execute(config, Path(args.out or f"runs/{spec.stem}-{args.env}"), args)

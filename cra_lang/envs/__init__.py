@@ -6,7 +6,8 @@ Importing this package registers:
 * ``LetterWorldMarkov-v0`` the same, observing (cell, A replaced) so labels are Markov;
 * ``OfficeWorld-v0``      the classic OfficeWorld map (Icarte et al. 2022);
 * ``OfficeWorldMail-v0``  OfficeWorld with a per-episode amount of mail (Section 4.5.2);
-* ``PuckWorld-v0``        extended PuckWorld with three targets and an enemy (Section 4.6.3).
+* ``PuckWorld-v0``        extended PuckWorld with three targets and an enemy (Section 4.6.3);
+* ``LabelledGym-v0``      any gymnasium env labelled by a user's function (`labelling`).
 
 Every environment truncates its own episodes (``max_steps`` constructor argument), so no
 TimeLimit wrapper is registered; ``gym.make(id, max_steps=...)`` changes the length.
@@ -17,6 +18,8 @@ from __future__ import annotations
 import gymnasium as gym
 
 from cra_lang.envs.base import LabelledEnv
+from cra_lang.envs.labelling import ENV_ID as LABELLED_ID
+from cra_lang.envs.labelling import LabelledGym, Labelling, LabellingError
 from cra_lang.envs.letterworld import LetterWorld, LetterWorldMarkov
 from cra_lang.envs.officeworld import OfficeWorld, OfficeWorldMail
 from cra_lang.envs.puckworld import PuckWorld
@@ -28,14 +31,20 @@ ENV_IDS: dict[str, str] = {
     "OfficeWorldMail-v0": "cra_lang.envs.officeworld:OfficeWorldMail",
     "PuckWorld-v0": "cra_lang.envs.puckworld:PuckWorld",
 }
+"""The shipped worlds (LabelledGym-v0 needs arguments, so it is registered apart)."""
 
 for _env_id, _entry_point in ENV_IDS.items():
     if _env_id not in gym.registry:
         gym.register(id=_env_id, entry_point=_entry_point)
+if LABELLED_ID not in gym.registry:
+    gym.register(id=LABELLED_ID, entry_point="cra_lang.envs.labelling:LabelledGym")
 
 __all__ = [
     "ENV_IDS",
     "LabelledEnv",
+    "LabelledGym",
+    "Labelling",
+    "LabellingError",
     "LetterWorld",
     "LetterWorldMarkov",
     "OfficeWorld",

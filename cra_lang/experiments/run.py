@@ -37,9 +37,12 @@ def make_env(env_id: str, env_kwargs: dict[str, Any]):
     import gymnasium as gym
 
     import cra_lang.envs
+    from cra_lang.envs.labelling import LabellingError
 
     try:
         return gym.make(env_id, **env_kwargs).unwrapped
+    except LabellingError as err:
+        raise ExperimentError(str(err)) from None
     except gym.error.Error as err:
         known = ", ".join(sorted(cra_lang.envs.ENV_IDS))
         raise ExperimentError(f"unknown environment {env_id!r} ({err}); known: {known}") from None
@@ -70,6 +73,7 @@ def validate(config: ExperimentConfig) -> None:
     if deep and (msg := missing_extra(None, "deep", ", ".join(deep))):
         raise ExperimentError(msg)
     _check_propositions(config, env, task)
+    _probe_labelling(env)
     if tabular and not hasattr(env.observation_space, "n"):
         raise ExperimentError(f"{config.env_id} has a continuous observation space; the "
                               f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
@@ -118,6 +122,22 @@ def _check_propositions(config: ExperimentConfig, env: Any, task: Any) -> None:
         raise ExperimentError(
             f"spec {config.spec_path} uses proposition(s) {', '.join(missing)} that "
             f"{config.env_id} never reports (it reports: {', '.join(sorted(env_props))})")
+
+
+PROBE_STEPS = 200
+"""Random transitions a user's labelling function runs before any seed starts."""
+
+
+def _probe_labelling(env: Any) -> None:
+    """A faulty labelling function fails here, in one line, not in the middle of a study."""
+    from cra_lang.envs.labelling import LabelledGym, LabellingError
+
+    if isinstance(env, LabelledGym):
+        try:
+            env.probe(PROBE_STEPS)
+        except LabellingError as err:
+            raise ExperimentError(f"{err} (while probing {PROBE_STEPS} random steps "
+                                  f"before training)") from None
 
 
 def _check_deep_hypers(config: ExperimentConfig, deep: list[str]) -> None:
