@@ -172,7 +172,7 @@ def _preset(name: str):
 
 
 def _plan(args: argparse.Namespace, algos: list[str], spec: Path) -> Plan:
-    from cra_lang.rl.registry import DEEP, TABULAR, default_preset, get_algorithm
+    from cra_lang.rl.registry import DEEP, TABULAR, deep_variant, default_preset, get_algorithm
 
     families = {a: get_algorithm(a).family for a in algos}
     plan = Plan(families=families)
@@ -188,7 +188,8 @@ def _plan(args: argparse.Namespace, algos: list[str], spec: Path) -> Plan:
                              f"{', '.join(members)} are {family} algorithms")
         else:
             constant = family == DEEP and _constant_rewards(spec)
-            preset = _preset(default_preset(family, args.env, constant))
+            continuous = family == DEEP and any(deep_variant(a).continuous for a in members)
+            preset = _preset(default_preset(family, args.env, constant, continuous))
         plan.presets.append(preset)
         for a in members:  # JSON-shaped (tuples as lists) so resume compares like with like
             plan.hypers[a] = json.loads(json.dumps(preset.hyper(a).to_dict()))

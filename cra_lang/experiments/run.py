@@ -79,6 +79,7 @@ def validate(config: ExperimentConfig) -> None:
                               f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
                               f"use a deep algorithm ({', '.join(names(DEEP))})")
     _check_deep_hypers(config, deep)
+    _check_action_space(config, deep, env)
     _check_tabular_builds(config, [specs[a] for a in tabular], env, task)
     _check_engine(config, task)
 
@@ -138,6 +139,19 @@ def _probe_labelling(env: Any) -> None:
         except LabellingError as err:
             raise ExperimentError(f"{err} (while probing {PROBE_STEPS} random steps "
                                   f"before training)") from None
+
+
+def _check_action_space(config: ExperimentConfig, deep: list[str], env: Any) -> None:
+    """DQN's family needs Discrete actions, SAC/TD3 Box ones: say which before any run."""
+    from cra_lang.rl.registry import deep_variant
+
+    discrete = hasattr(env.action_space, "n")
+    wrong = [a for a in deep if deep_variant(a).continuous == discrete]
+    if wrong:
+        kind = "discrete" if discrete else "continuous"
+        fit = [n for n in names(DEEP) if deep_variant(n).continuous != discrete]
+        raise ExperimentError(f"{config.env_id} has {kind} actions ({env.action_space}); "
+                              f"{', '.join(wrong)} cannot act in it (use {', '.join(fit)})")
 
 
 def _check_deep_hypers(config: ExperimentConfig, deep: list[str]) -> None:

@@ -198,6 +198,25 @@ class DeepHyper:
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+    def continuous_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for SB3's SAC and TD3: the off-policy core, no ε, no hard target.
+
+        ε-greedy and DQN's target-network interval do not apply (SAC explores by its entropy
+        term, TD3 by action noise, both update targets softly by `tau`).
+        """
+        return {
+            "learning_starts": self.learning_starts,
+            "learning_rate": self.learning_rate,
+            "batch_size": self.batch_size,
+            "buffer_size": self.buffer_size,
+            "gradient_steps": self.gradient_steps,
+            "train_freq": self.train_freq,
+            "tau": self.tau,
+            "gamma": self.gamma,
+            "policy_kwargs": {"net_arch": list(self.net_arch)},
+            **self.extra,
+        }
+
     def sb3_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for `stable_baselines3.DQN` (β and batch scaling applied later)."""
         return {
@@ -262,6 +281,10 @@ A4_DENSE = DeepHyper("a4-dense")
 SMOKE = DeepHyper("smoke", learning_starts=200, learning_rate=1e-3, exploration_fraction=0.3,
                   exploration_final_eps=0.05, buffer_size=50_000, target_update_interval=250,
                   train_freq=2, beta=2, eval_every=400, eval_episodes=10)
+# SB3's own SAC/TD3 defaults (its documentation's argument defaults), for Box action spaces
+SB3_CONTINUOUS = DeepHyper("sb3-continuous", learning_starts=100, learning_rate=3e-4,
+                           batch_size=256, buffer_size=1_000_000, train_freq=1, tau=0.005,
+                           net_arch=(256, 256), eval_every=5000, eval_episodes=5)
 
 
 def _deep(hyper: DeepHyper, description: str, steps: int = 100_000) -> Preset:
@@ -279,6 +302,8 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
     _deep(A3_SPARSE, "Bester 2024, Table A.3 (sparse PuckWorld)"),
     _deep(A4_DENSE, "Bester 2024, Table A.4 (dense PuckWorld)"),
     _deep(SMOKE, "tests only: tiny budgets, faster learning"),
+    _deep(SB3_CONTINUOUS, "SB3's SAC/TD3 defaults (lr 3e-4, batch 256, tau 0.005, 256x256) "
+          "for continuous actions"),
 )}
 
 

@@ -7,10 +7,8 @@ learner, and how it is built:
 * tabular: variants of two learners (`QLearning`, `HierarchicalQ`) chosen by `TabularVariant`;
   `AlgorithmSpec.factory` builds the agent for a (machine, environment).
 * deep: Stable-Baselines3 runs its own training loop, so the family dispatches to
-  `deep_trainer()` (`train_deep`); the per-algorithm deep flags live in `cra_lang.rl.deep`
-  and a test keeps its names equal to this table's.
-* reserved-continuous: names of the thesis's continuous-action algorithms, known so that a user
-  gets "not implemented" instead of "unknown algorithm".
+  `deep_trainer()` (`train_deep`); `DeepAlgo` holds the per-algorithm flags, including the SB3
+  learner (DQN for discrete actions, SAC or TD3 for Box actions).
 
 A tabular agent offers `begin(obs)`, `act(obs) -> action`, `learn(obs, action, next_obs,
 labels, features, terminated, truncated) -> done`, `policy(rng)` (a greedy policy with
@@ -38,11 +36,10 @@ if TYPE_CHECKING:
 
 Factory = Callable[["Machine", Any, TabularHyper, "np.random.Generator", int], Any]
 
-TABULAR, DEEP, RESERVED_CONTINUOUS = "tabular", "deep", "reserved-continuous"
-FAMILIES = (TABULAR, DEEP, RESERVED_CONTINUOUS)
-NOT_IMPLEMENTED = ("is not implemented: the counterfactual buffer works with SB3's "
-                   "continuous-action agents (tests/rl/deep), but no continuous-action environment "
-                   "ships yet")
+TABULAR, DEEP = "tabular", "deep"
+FAMILIES = (TABULAR, DEEP)
+LEARNERS = ("dqn", "sac", "td3")
+"""The SB3 learner under a deep algorithm: DQN for discrete actions, SAC/TD3 for Box ones."""
 
 
 @dataclass(frozen=True)
@@ -63,7 +60,8 @@ class DeepAlgo:
     counter values: CRM on the machine's states) or "configs" (every configuration of the
     reachable set: CDQN).  `scale` multiplies batch and buffer by the number of non-terminal
     machine states |U| (Algorithms 3, 4 line 1 and 15/20).  `beta` True uses the preset's β.
-    `hierarchical`: HCRA-DQN/HRM-DQN's option layer (Algorithm 6).
+    `hierarchical`: HCRA-DQN/HRM-DQN's option layer (Algorithm 6).  `learner`: the SB3
+    agent — "dqn" (discrete actions) or "sac"/"td3" (continuous, Box actions).
     """
 
     name: str
@@ -72,6 +70,12 @@ class DeepAlgo:
     beta: bool
     shaping: bool = False
     hierarchical: bool = False
+    learner: str = "dqn"
+
+    @property
+    def continuous(self) -> bool:
+        """Whether the learner acts in a Box action space (SAC, TD3)."""
+        return self.learner != "dqn"
 
 
 @dataclass(frozen=True)
@@ -102,7 +106,7 @@ ALGORITHMS: dict[str, AlgorithmSpec] = {}
 
 
 def register(spec: AlgorithmSpec) -> None:
-    """Add an algorithm (or replace one, a reserved name included)."""
+    """Add an algorithm (or replace one)."""
     ALGORITHMS[spec.name] = spec
 
 
@@ -115,29 +119,31 @@ def get_algorithm(name: str) -> AlgorithmSpec:
     """The entry of a runnable algorithm; UnknownAlgorithm (with a did-you-mean) otherwise."""
     spec = ALGORITHMS.get(name)
     if spec is None:
-        runnable = [n for n, s in ALGORITHMS.items() if s.family != RESERVED_CONTINUOUS]
-        raise UnknownAlgorithm(f"unknown algorithm {name!r}{did_you_mean(name, runnable)}; "
-                               f"known: {', '.join(runnable)}")
-    if spec.family == RESERVED_CONTINUOUS:
-        raise UnknownAlgorithm(f"algorithm {name!r} {NOT_IMPLEMENTED}")
+        raise UnknownAlgorithm(f"unknown algorithm {name!r}{did_you_mean(name, list(ALGORITHMS))}"
+                               f"; known: {', '.join(ALGORITHMS)}")
     return spec
 
 
 DEFAULT_PRESET_RULE = {  # default_preset in words, for --help
     TABULAR: "thesis-officeworld for Office envs, else thesis-letterworld",
-    DEEP: "a4-dense when the spec's rewards use features, else a3-sparse",
+    DEEP: "sb3-continuous for SAC/TD3; a4-dense when the spec's rewards use features, "
+          "else a3-sparse",
 }
 
 
-def default_preset(family: str, env_id: str, constant_rewards: bool) -> str:
+def default_preset(family: str, env_id: str, constant_rewards: bool,
+                   continuous: bool = False) -> str:
     """The preset a run uses when none is named (the one place this rule lives).
 
-    Tabular: Table A.2 for the Office environments, else Table A.1.  Deep: Table A.4 (dense)
-    when the spec's rewards read features, else Table A.3 (sparse).
+    Tabular: Table A.2 for the Office environments, else Table A.1.  Deep: SB3's own SAC/TD3
+    defaults for continuous-action learners; else Table A.4 (dense) when the spec's rewards
+    read features, else Table A.3 (sparse).
     """
     if family == TABULAR:
         return "thesis-officeworld" if "Office" in env_id else "thesis-letterworld"
     if family == DEEP:
+        if continuous:
+            return "sb3-continuous"
         return "a3-sparse" if constant_rewards else "a4-dense"
     raise ValueError(f"no preset for family {family!r}")
 
@@ -175,7 +181,7 @@ def build_tabular(variant: TabularVariant, task: Machine, env: Any, hyper: Tabul
 
 # ------------------------------------------------------------------------ the table
 def _deep(name: str, description: str, counterfactuals: str, scale: bool, beta: bool,
-          **flags: bool) -> AlgorithmSpec:
+          **flags: Any) -> AlgorithmSpec:
     return AlgorithmSpec(name, description, DEEP,
                          DeepAlgo(name, counterfactuals, scale, beta, **flags))
 
@@ -223,8 +229,13 @@ for _spec in (
           "configs", True, True, hierarchical=True),
     _deep("hrm-dqn", "HRM: options between machine states, CRM-style counterfactuals", "states",
           True, False, hierarchical=True),
-    *(AlgorithmSpec(n, f"{d} (continuous actions; not implemented)", RESERVED_CONTINUOUS)
-      for n, d in (("ddpg", "DDPG"), ("cddpg", "counterfactual DDPG"), ("td3", "TD3"),
-                   ("sac", "SAC"))),
+    *(spec for learner, title in (("sac", "SAC"), ("td3", "TD3")) for spec in (
+        _deep(learner, f"{title} on the product MDP (continuous actions, baseline)", "none",
+              False, False, learner=learner),
+        _deep(f"c-{learner}", f"counterfactual {title}: every reachable configuration's "
+              f"experience in the buffer (Algorithm 4's rows)", "configs", False, False,
+              learner=learner),
+        _deep(f"crm-{learner}", f"CRM-{title}: counterfactuals over machine states (Algorithm "
+              f"3's rows)", "states", False, False, learner=learner))),
 ):
     register(_spec)

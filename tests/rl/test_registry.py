@@ -9,7 +9,6 @@ from cra_lang.rl.presets import PRESETS
 from cra_lang.rl.registry import (
     DEEP,
     FAMILIES,
-    RESERVED_CONTINUOUS,
     TABULAR,
     default_preset,
     get_algorithm,
@@ -20,7 +19,7 @@ from cra_lang.rl.registry import (
 def test_every_entry_has_a_family_and_a_description():
     for name, spec in registry.ALGORITHMS.items():
         assert spec.name == name and spec.family in FAMILIES and spec.description
-        assert (spec.variant is not None) == (spec.family != RESERVED_CONTINUOUS), name
+        assert spec.variant is not None, name
 
 
 def test_every_deep_algorithm_has_its_trainer_flags():
@@ -36,13 +35,12 @@ def test_tabular_variants_are_distinct():
     assert len(set(variants)) == len(variants) == 10
 
 
-def test_unknown_and_reserved_names():
+def test_unknown_names():
     with pytest.raises(KeyError, match=r"unknown algorithm 'qll' \(did you mean 'ql'\?\)"):
         get_algorithm("qll")
-    for name in names(RESERVED_CONTINUOUS):
-        with pytest.raises(KeyError, match="not implemented"):
-            get_algorithm(name)
-    assert set(names(RESERVED_CONTINUOUS)) >= {"sac", "td3", "ddpg"}
+    with pytest.raises(KeyError, match=r"unknown algorithm 'ddpg'"):
+        get_algorithm("ddpg")  # SB3's DDPG is not offered: TD3 supersedes it
+    assert {"sac", "c-sac", "td3", "c-td3"} <= set(names(DEEP))
 
 
 def test_deep_entries_have_no_agent_factory():

@@ -49,9 +49,16 @@ def greedy_episodes(policy: Callable, env: gym.Env, episodes: int,
 
 
 def greedy_evaluator(model, env: gym.Env, episodes: int, seed: int) -> Evaluate:
-    """Greedy episodes of an SB3 model on `env`, seeds 10,000 + 100·seed onwards."""
-    def policy(obs) -> int:
-        return int(model.predict(obs, deterministic=True)[0])
+    """Greedy episodes of an SB3 model on `env`, seeds 10,000 + 100·seed onwards.
+
+    Greedy is `deterministic=True`: the argmax for DQN, the mean action for SAC, the actor
+    without noise for TD3.
+    """
+    discrete = isinstance(env.action_space, gym.spaces.Discrete)
+
+    def policy(obs):
+        action = model.predict(obs, deterministic=True)[0]
+        return int(action) if discrete else action
 
     def evaluate() -> tuple[float, float, float]:
         return greedy_episodes(policy, env, episodes, 10_000 + seed * 100)

@@ -1,6 +1,7 @@
 """`train_deep`: one deep run, from a variant name to a greedy-evaluation learning curve.
 
-Builds the model of the variant (`dqn.build_dqn` or `hierarchical.build_hierarchical`), runs
+Builds the model of the variant (`dqn.build_dqn`, `hierarchical.build_hierarchical` or, for
+SAC/TD3, `continuous.build_continuous`), runs
 SB3's own `learn` with the evaluation callback, and writes curve.csv, curve.json and SB3's
 progress.csv when given a folder.
 """
@@ -15,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from cra_lang.machine.machine import Machine
+from cra_lang.rl.deep.continuous import build_continuous
 from cra_lang.rl.deep.dqn import build_dqn
 from cra_lang.rl.deep.env import make_product
 from cra_lang.rl.deep.evaluation import Evaluate, eval_callback, greedy_evaluator
@@ -63,7 +65,8 @@ def build(algo: DeepAlgo, machine: Machine, env_id: str, preset: DeepHyper, seed
     """(SB3 model, greedy evaluator, extra callbacks) of one variant."""
     if algo.hierarchical:
         return build_hierarchical(algo, machine, env_id, preset, seed, steps, env_kwargs)
-    model, gen_env = build_dqn(algo, machine, env_id, preset, seed, steps, n_envs, env_kwargs)
+    builder = build_continuous if algo.continuous else build_dqn
+    model, gen_env = builder(algo, machine, env_id, preset, seed, steps, n_envs, env_kwargs)
     eval_env = make_product(env_id, machine, env_kwargs=env_kwargs,
                             scale=gen_env.counter_scale)
     return model, greedy_evaluator(model, eval_env, preset.eval_episodes, seed), []

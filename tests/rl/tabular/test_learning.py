@@ -41,10 +41,9 @@ def test_counterfactual_updates_every_seen_configuration():
     assert curve["agent"]["updates"] > 1.5 * 3000
 
 
-def test_deep_and_reserved_names_say_what_they_are():
+def test_deep_names_say_what_they_are():
     assert get_algorithm("dqn").family == "deep"  # trained by cra_lang.rl.deep, not a factory
-    with pytest.raises(KeyError, match="not implemented"):
-        get_algorithm("ddpg")
+    assert get_algorithm("sac").family == "deep"
     with pytest.raises(KeyError, match="unknown algorithm"):
         get_algorithm("sarsa")
 
