@@ -186,6 +186,8 @@ class EmulatingRM:
             rules=rule_objs,
             horizon=self.horizon,
             features=self.cra.features,
+            continuing=self.cra.continuing,
+            success_return=self.cra.success_return,
         )
 
     def _rules(self) -> tuple[tuple[Rule, ...], np.ndarray]:

@@ -57,4 +57,6 @@ def trap_state_machine(m: Machine, penalty: float = DEFAULT_PENALTY,
         rules=tuple(rules),
         horizon=m.horizon,
         features=m.features,
+        continuing=m.continuing,
+        success_return=m.success_return,
     )

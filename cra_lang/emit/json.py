@@ -40,4 +40,7 @@ def machine_to_dict(m: Machine) -> dict[str, Any]:
         "rewards": [{"text": r.text, "low": r.low, "high": r.high, "constant": r.is_constant}
                     for r in m.rewards],
         "table_shape": list(m.next_state.shape),
+        "continuing": m.continuing,
+        "success_return": m.success_return,
+        "params": dict(m.params),
     }

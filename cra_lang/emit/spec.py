@@ -45,7 +45,8 @@ def machine_to_ir(m: Machine) -> ir.Spec:
         states=tuple(ir.StateDecl(n, k, UNKNOWN)  # type: ignore[arg-type]
                      for n, k in zip(m.states, m.kinds, strict=True)),
         transitions=tuple(_transition(m, r) for r in rules),
-        settings=(), loc=UNKNOWN)
+        settings=(), loc=UNKNOWN,
+        continuing=ir.Continuing(m.success_return, UNKNOWN) if m.continuing else None)
 
 
 def machine_to_spec(m: Machine, header: str | None = None) -> str:

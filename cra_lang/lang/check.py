@@ -66,6 +66,7 @@ class _Checker:
             + [("counter", c.name, c.loc) for c in spec.counters]
             + [("feature", f.name, f.loc) for f in spec.features]
             + [("state", s.name, s.loc) for s in spec.states]
+            + [("parameter", p.name, p.loc) for p in spec.params]
         )
         for kind, name, loc in decls:
             if name in self.kinds:
@@ -106,9 +107,24 @@ class _Checker:
         elif self.states[spec.start].kind != "normal":
             self.error(f"the start state '{spec.start}' is terminal; declare it in 'states'",
                        start_loc, "start-terminal")
-        if not any(s.kind == "accept" for s in spec.states):
+        if spec.continuing is None and not any(s.kind == "accept" for s in spec.states):
             self.error("no accepting state: declare one with 'accept NAME' (the task could never "
-                       "be completed)", spec.loc, "no-accept")
+                       "be completed), or declare a task without one 'continuing'", spec.loc,
+                       "no-accept")
+        self._continuing()
+
+    def _continuing(self) -> None:
+        """A continuing task succeeds by return: its threshold must be a finite number, and
+        some transition must pay a reward, else no episode could ever succeed."""
+        c = self.spec.continuing
+        if c is None:
+            return
+        if isinstance(c.threshold, float) and not math.isfinite(c.threshold):
+            self.error("the 'continuing success' threshold must be a finite number", c.loc,
+                       "number-range")
+        if not any(t.reward is not None for t in self.spec.transitions):
+            self.warning("this continuing task pays no reward, so its return is always 0 and "
+                         "no episode can succeed", c.loc, "no-reward")
 
     # ------------------------------------------------------------------ rules
     def _unknown(self, what: str, name: str, loc: Location, pool) -> None:
@@ -310,7 +326,7 @@ class _Checker:
                 self.warning(f"state '{st.name}' is unreachable from the start state '{start}'",
                              st.loc, "unreachable")
         accepting = [s for s in spec.states if s.kind == "accept"]
-        if accepting and not any(s.name in seen for s in accepting):
+        if accepting and spec.continuing is None and not any(s.name in seen for s in accepting):
             broken = len(self.resolved_ids) < len(spec.transitions)
             if not broken:
                 start_decl = spec.setting("start")

@@ -235,6 +235,43 @@ StateKind = Literal["normal", "accept", "reject"]
 
 
 @dataclass(frozen=True)
+class ParamRef:
+    """A use of a parameter where an integer is written (`horizon N`, `n = N`, `do n += N`).
+
+    Only the parser makes these; `params.resolve` replaces every one by its integer right after
+    parsing, so the checks and everything downstream see ordinary ints.  `negate` is set for
+    `do n -= N`.
+    """
+
+    name: str
+    negate: bool
+    loc: Location
+
+
+@dataclass(frozen=True)
+class ParamDecl:
+    """`param N = 3 [in 1..10]`; after `params.resolve`, `value` is the value in use (the
+    default or a `--param` override) and `overridden` says which."""
+
+    name: str
+    value: int
+    low: int | None
+    high: int | None
+    loc: Location
+    overridden: bool = False
+
+
+@dataclass(frozen=True)
+class Continuing:
+    """`continuing [success >= X]`: a task without a required accepting state (Definition 1
+    allows F = {}); an episode succeeds when its undiscounted return reaches `threshold`
+    (None: a positive return).  `threshold` is a ParamRef until `params.resolve`."""
+
+    threshold: float | ParamRef | None
+    loc: Location
+
+
+@dataclass(frozen=True)
 class PropositionDecl:
     name: str
     loc: Location
@@ -243,7 +280,7 @@ class PropositionDecl:
 @dataclass(frozen=True)
 class CounterDecl:
     name: str
-    initial: int
+    initial: int | ParamRef
     loc: Location
 
 
@@ -270,7 +307,7 @@ class Update:
     """`counter += amount` (amount may be negative for `-=`)."""
 
     counter: str
-    amount: int
+    amount: int | ParamRef
     loc: Location
 
 
@@ -307,7 +344,7 @@ class Spec:
 
     file: str
     name: str | None
-    horizon: int | None
+    horizon: int | ParamRef | None
     start: str | None
     exclusive: bool
     propositions: tuple[PropositionDecl, ...]
@@ -317,6 +354,8 @@ class Spec:
     transitions: tuple[Transition, ...]
     settings: tuple[Setting, ...]
     loc: Location
+    continuing: Continuing | None = None
+    params: tuple[ParamDecl, ...] = ()
 
     def setting(self, key: str) -> Setting | None:
         for s in self.settings:

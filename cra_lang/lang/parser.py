@@ -12,6 +12,7 @@ import functools
 import hashlib
 import pprint
 import sys
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from lark.lexer import TerminalDef
 from lark.visitors import Transformer_NonRecursive
 
 from cra_lang.lang import ir, lark_errors
+from cra_lang.lang import params as parameters
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
 
 _HUMAN = {
@@ -131,8 +133,33 @@ class _ToIR(Transformer_NonRecursive):
 
     @v_args(meta=True)
     def horizon_decl(self, meta, c):
-        _int(self.file, c[0])
+        if c[0].type == "INT":
+            _int(self.file, c[0])
         return ("setting", ir.Setting("horizon", str(c[0]), self._loc(meta)))
+
+    def _int_or_param(self, tok: Token, negate: bool = False) -> int | ir.ParamRef:
+        """An integer literal, or a reference to a parameter (resolved by `params.resolve`)."""
+        if tok.type == "NAME":
+            return ir.ParamRef(str(tok), negate, _tok_loc(self.file, tok))
+        value = _int(self.file, tok)
+        return -value if negate else value
+
+    @v_args(meta=True)
+    def continuing_decl(self, meta, c):
+        loc = self._loc(meta)
+        threshold = None
+        if c:
+            t = c[0]
+            threshold = (ir.ParamRef(str(t), False, _tok_loc(self.file, t))
+                         if isinstance(t, Token) else t)
+        return ("continuing", ir.Continuing(threshold, loc), ir.Setting("continuing", "", loc))
+
+    @v_args(meta=True)
+    def param_decl(self, meta, c):
+        name, value = c[0], _int(self.file, c[1])
+        low, high = (_int(self.file, c[2]), _int(self.file, c[3])) if len(c) == 4 else (None,
+                                                                                      None)
+        return ("param", ir.ParamDecl(str(name), value, low, high, _tok_loc(self.file, name)))
 
     @v_args(meta=True)
     def start_decl(self, meta, c):
@@ -150,7 +177,7 @@ class _ToIR(Transformer_NonRecursive):
 
     def counter_decl(self, c):
         name = c[0]
-        initial = _int(self.file, c[1]) if len(c) > 1 else 0
+        initial = self._int_or_param(c[1]) if len(c) > 1 else 0
         return ir.CounterDecl(str(name), initial, _tok_loc(self.file, name))
 
     def features_decl(self, c):
@@ -200,9 +227,7 @@ class _ToIR(Transformer_NonRecursive):
 
     @v_args(meta=True)
     def assignment(self, meta, c):
-        amount = _int(self.file, c[2])
-        if str(c[1]) == "-=":
-            amount = -amount
+        amount = self._int_or_param(c[2], negate=str(c[1]) == "-=")
         return ir.Update(str(c[0]), amount, self._loc(meta))
 
     def reward(self, c):
@@ -305,10 +330,17 @@ class _ToIR(Transformer_NonRecursive):
         features: list[ir.FeatureDecl] = []
         states: list[ir.StateDecl] = []
         transitions: list[ir.Transition] = []
+        params: list[ir.ParamDecl] = []
+        continuing: ir.Continuing | None = None
         exclusive = False
         for item in items:
             tag = item[0]
-            if tag == "setting":
+            if tag == "param":
+                params.append(item[1])
+            elif tag == "continuing":
+                continuing = continuing or item[1]
+                settings.append(item[2])
+            elif tag == "setting":
                 settings.append(item[1])
             elif tag == "propositions":
                 props.extend(item[1])
@@ -328,10 +360,14 @@ class _ToIR(Transformer_NonRecursive):
         name = first("machine")
         horizon = first("horizon")
         start = first("start")
+        hz: int | ir.ParamRef | None = None
+        if horizon is not None:
+            hz = (int(horizon.value) if horizon.value.isdigit()
+                  else ir.ParamRef(horizon.value, False, horizon.loc))
         return ir.Spec(
             file=self.file,
             name=name.value if name else None,
-            horizon=int(horizon.value) if horizon else None,
+            horizon=hz,
             start=start.value if start else None,
             exclusive=exclusive,
             propositions=tuple(props),
@@ -341,6 +377,8 @@ class _ToIR(Transformer_NonRecursive):
             transitions=tuple(transitions),
             settings=tuple(settings),
             loc=Location(self.file, 1, 1),
+            continuing=continuing,
+            params=tuple(params),
         )
 
 
@@ -357,8 +395,15 @@ bounds the work and the size of the printed form (and what little stays recursiv
 BOM = "\ufeff"
 
 
-def parse(text: str, file: str = "<string>") -> ir.Spec:
-    """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics."""
+def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = None, *,
+          resolve: bool = True) -> ir.Spec:
+    """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics.
+
+    Parameters are substituted here (`params.resolve`, with `params` overriding declared
+    values), so every later stage sees plain integers; an override naming no declared
+    parameter raises `params.ParamUsageError`.  `resolve=False` keeps the `ParamRef`s (for
+    tools that print the spec back as written, e.g. a formatter).
+    """
     if text.startswith(BOM):  # editors on Windows write one; it is not part of the text
         text = text[len(BOM):]
     parser = lark_parser()
@@ -376,7 +421,12 @@ def parse(text: str, file: str = "<string>") -> ir.Spec:
     too_deep = _too_deep(spec)
     if too_deep:
         raise CraError(too_deep, {file: text})
-    return spec
+    if not resolve:
+        return spec
+    try:
+        return parameters.resolve(spec, params)
+    except parameters.ParamError as err:
+        raise CraError(err.diagnostics, {file: text}) from None
 
 
 def _too_deep(spec: ir.Spec) -> list[Diagnostic]:
@@ -416,10 +466,11 @@ def read_spec(path: str | Path) -> str:
                    col) from None
 
 
-def parse_file(path: str | Path) -> tuple[ir.Spec, str]:
+def parse_file(path: str | Path, params: Mapping[str, int] | None = None
+               ) -> tuple[ir.Spec, str]:
     """Read and parse a file; returns the IR and the text (kept for rendering diagnostics)."""
     text = read_spec(path)
-    return parse(text, str(path)), text
+    return parse(text, str(path), params), text
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--write-tables"]:

@@ -134,9 +134,25 @@ def format_term(t: ir.Term | Verbatim, parent: int = 0) -> str:
 # ---------------------------------------------------------------------------- transitions
 
 
+def _int_text(v: int | ir.ParamRef) -> str:
+    """An integer as written: a parameter reference (unresolved IR) prints as its name."""
+    if isinstance(v, ir.ParamRef):
+        return f"-{v.name}" if v.negate else v.name
+    return str(v)
+
+
+def _update_op(v: int | ir.ParamRef) -> str:
+    negative = v.negate if isinstance(v, ir.ParamRef) else v < 0
+    return "-=" if negative else "+="
+
+
+def _magnitude(v: int | ir.ParamRef) -> str:
+    return v.name if isinstance(v, ir.ParamRef) else str(abs(v))
+
+
 def format_updates(updates: Sequence[ir.Update]) -> str:
     """`n += 1, m -= 2`."""
-    return ", ".join(f"{u.counter} {'+=' if u.amount >= 0 else '-='} {abs(u.amount)}"
+    return ", ".join(f"{u.counter} {_update_op(u.amount)} {_magnitude(u.amount)}"
                      for u in updates)
 
 
@@ -200,8 +216,15 @@ SECTIONS = Layout(sections=True, start_first=True, align="columns", grouped=True
 
 def _name_lines(spec: ir.Spec) -> list[str]:
     out = [f"machine {spec.name}"] if spec.name else []
+    for p in spec.params:
+        rng = f" in {p.low}..{p.high}" if p.low is not None else ""
+        out.append(f"param {p.name} = {p.value}{rng}")
     if spec.horizon is not None:
-        out.append(f"horizon {spec.horizon}")
+        out.append(f"horizon {_int_text(spec.horizon)}")
+    if spec.continuing is not None:
+        c = spec.continuing.threshold
+        out.append("continuing" if c is None else "continuing success >= " + (
+            c.name if isinstance(c, ir.ParamRef) else format_number(c)))
     return out
 
 
@@ -211,7 +234,7 @@ def _alphabet_lines(spec: ir.Spec) -> list[str]:
         props = ", ".join(p.name for p in spec.propositions)
         out.append(f"propositions {props}{' exclusive' if spec.exclusive else ''}")
     if spec.counters:
-        cs = ", ".join(c.name if c.initial == 0 else f"{c.name} = {c.initial}"
+        cs = ", ".join(c.name if c.initial == 0 else f"{c.name} = {_int_text(c.initial)}"
                        for c in spec.counters)
         out.append(f"counters {cs}")
     if spec.features:

@@ -82,6 +82,10 @@ def lower(spec: ir.Spec) -> Machine:
         rules=tuple(rules),
         horizon=spec.horizon,
         features={f.name: (f.dim, f.low, f.high) for f in spec.features},
+        continuing=spec.continuing is not None,
+        success_return=(None if spec.continuing is None or spec.continuing.threshold is None
+                        else float(spec.continuing.threshold)),  # type: ignore[arg-type]
+        params={p.name: p.value for p in spec.params},
     )
 
 

@@ -19,6 +19,8 @@ from cra_lang.lang.alphabet import Alphabet
 from cra_lang.lang.rewards import Reward
 
 KIND_NORMAL, KIND_ACCEPT, KIND_REJECT = "normal", "accept", "reject"
+SUCCESS_TOLERANCE = 1e-9
+"""Returns are float sums (0.1 + 0.2 != 0.3): a continuing task's threshold is met within this."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +52,9 @@ class Machine:
     rules: tuple[Rule, ...]
     horizon: int | None = None
     features: Mapping[str, tuple[int | None, float, float]] = field(default_factory=dict)
+    continuing: bool = False  # a continuing task (F may be empty): success is by return
+    success_return: float | None = None  # continuing: success iff return >= this (None: > 0)
+    params: Mapping[str, int] = field(default_factory=dict)  # the spec's `param` values used
 
     def __post_init__(self) -> None:
         u, n_labels, n_pats = self.next_state.shape
@@ -85,6 +90,22 @@ class Machine:
             return fast(state, counters, label, features)
 
         object.__setattr__(self, "step", first_step)
+
+    def succeeded(self, states, returns):
+        """Whether episodes that ended in `states` with undiscounted task `returns` succeeded.
+
+        A terminating task succeeds in an accepting terminal.  A continuing task (`continuing`
+        in the spec; Definition 1 allows F = {}) has no success state: an episode succeeds when
+        its return reaches `success_return`, or is positive when no threshold is declared (the
+        machine paid something; see docs/language.md, "Continuing tasks").  Works on scalars
+        and on arrays alike.
+        """
+        if not self.continuing:
+            return self.accepting[states]
+        r = np.asarray(returns, dtype=np.float64)
+        if self.success_return is None:
+            return r > SUCCESS_TOLERANCE
+        return r >= self.success_return - SUCCESS_TOLERANCE
 
     def _make_step(self):
         """Specialised scalar step (a closure over one row list); the profile-driven fast path.
