@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 from cra_lang.lang import ir
 from cra_lang.lang.diagnostics import CraError
 
 
-def load(source: str | Path, *, file: str | None = None, strict: bool = True) -> ir.Spec:
+def load(source: str | Path, *, file: str | None = None, strict: bool = True,
+         params: Mapping[str, int] | None = None) -> ir.Spec:
     """Parse and check a spec from a path or from spec text; raise `CraError` on any error.
 
     A string containing a newline or ending in something other than `.cra` is treated as text.
+    `params` override the values of the spec's `param` declarations.
     """
     from cra_lang.lang.check import check
     from cra_lang.lang.parser import parse, parse_file
@@ -19,10 +22,10 @@ def load(source: str | Path, *, file: str | None = None, strict: bool = True) ->
     if isinstance(source, Path) or (
         isinstance(source, str) and "\n" not in source and source.endswith(".cra")
     ):
-        spec, text = parse_file(source)
+        spec, text = parse_file(source, params)
     else:
         text = str(source)
-        spec = parse(text, file or "<string>")
+        spec = parse(text, file or "<string>", params)
     diags = check(spec)
     errors = [d for d in diags if d.severity == "error"]
     if errors and strict:

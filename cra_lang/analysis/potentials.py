@@ -93,11 +93,26 @@ def _finish(name: str, machine: Machine, index: ConfigurationIndex | None,
     return Potential(name, machine, index, values, fallback)
 
 
+def _goal_states(trap: Machine, trap_state: int) -> np.ndarray:
+    """Per state of the trap-state CRA, whether a path may end there.
+
+    A terminating task's paths end in an accepting terminal.  A continuing task has no goal
+    state: its episodes end at the horizon wherever they are, so every state but the trap is a
+    place to end (Φ is then the best return still to earn, and RS-CRA's distance is 0 off the
+    trap: it only penalises the way into failure).
+    """
+    if not trap.continuing:
+        return trap.accepting
+    out = np.ones(trap.num_states, dtype=bool)
+    out[trap_state] = False
+    return out
+
+
 def _trap_graph(machine: Machine, horizon: int, penalty: float, max_states: int
                 ) -> tuple[EmulatingRM, EdgeArrays, np.ndarray]:
     trap = trap_state_machine(machine, penalty)
     rm = emulate(trap, horizon, max_states)
-    goal = np.flatnonzero(trap.accepting[rm.states])
+    goal = np.flatnonzero(_goal_states(trap, machine.num_states)[rm.states])
     if goal.size == 0:
         raise NoGoal(f"no accepting terminal of '{machine.name}' is reachable within "
                      f"{horizon} steps")

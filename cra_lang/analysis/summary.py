@@ -56,7 +56,7 @@ def validate(m: Machine, horizon: int) -> int:
         gamma = gamma_bound(m, horizon)
     except ValueError as err:
         raise AnalysisError(str(err)) from None
-    if not m.accepting.any() or not accepting_reachable(m):
+    if not m.continuing and (not m.accepting.any() or not accepting_reachable(m)):
         raise AnalysisError(f"'{m.name}' has no reachable accepting terminal: there is no task "
                             f"to complete (declare `accept` states and transitions into them)")
     for r in m.rewards:
@@ -105,6 +105,7 @@ def analyze(m: Machine, horizon: int, max_states: int = DEFAULT_MAX_STATES,
         "spec": m.name,
         "horizon": horizon,
         "gamma_bound": gamma,
+        "continuing": m.continuing,
         "reachable_configurations": rm.num_states if rm is not None else None,
         "cra": cra,
         "emulating_rm": {

@@ -9,11 +9,14 @@ import argparse
 import json
 import sys
 
+from cra_lang.cli.params import add_param_argument, overrides
+
 HELP = "analyse a spec: Γ, reachable configurations, emulating RM, complexity"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE")
+    add_param_argument(p)
     p.add_argument("--horizon", type=int, default=None,
                    help="episode length H (default: the spec's `horizon`)")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
@@ -84,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_code and not require_extra(("radon",), "analysis",
                                               "cra analyze (or pass --no-code)"):
         return EXIT_USAGE
-    m = load_machine(Path(args.file))
+    m = load_machine(Path(args.file), params=overrides(args))
     horizon = args.horizon if args.horizon is not None else m.horizon
     if horizon is None:
         return _err(f"{args.file} declares no `horizon`; pass --horizon H", 2)
@@ -105,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
             if rm is None:
                 return _err(f"the emulating RM has more than {max_states:,} states; raise "
                             f"--max-states or lower --horizon to export it")
-            if not info.get("accepting_reachable_within_horizon"):
+            if not m.continuing and not info.get("accepting_reachable_within_horizon"):
                 return _err(f"no accepting terminal is reachable within {horizon} steps, so "
                             f"the emulating RM would have no accepting state; raise --horizon")
             _export_rm(rm, args.emulate_rm)

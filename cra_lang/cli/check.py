@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 
+from cra_lang.cli.params import add_param_argument, overrides
 from cra_lang.lang.diagnostics import CraError, Diagnostic, render_all
 
 HELP = "parse and statically check specs"
@@ -18,15 +19,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", nargs="+", metavar="FILE")
     p.add_argument("--format", choices=["text", "json"], default="text")
     p.add_argument("--werror", action="store_true", help="treat warnings as errors")
+    add_param_argument(p)
 
 
-def _diagnose(path: str):
+def _diagnose(path: str, params: dict[str, int] | None = None):
     """(spec or None, sources, diagnostics) of one file; a syntax error is a diagnostic too."""
     from cra_lang.lang.check import check
     from cra_lang.lang.parser import parse_file
 
     try:
-        spec, text = parse_file(path)
+        spec, text = parse_file(path, params)
     except CraError as err:
         return None, err.sources, list(err.diagnostics)
     return spec, {spec.file: text}, check(spec)
@@ -41,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     results = []
     failed = False
     for path in args.files:
-        spec, sources, diags = _diagnose(path)
+        spec, sources, diags = _diagnose(path, overrides(args))
         if args.werror:
             diags = _as_errors(diags)
         errors = [d for d in diags if d.severity == "error"]

@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from cra_lang.cli.params import add_param_argument, overrides
+
 HELP = "compile a spec and emit it"
 
 
@@ -14,6 +16,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE")
     p.add_argument("--emit", choices=["summary", "json", "dot", "python"], default="summary")
     p.add_argument("-o", "--output", metavar="OUT")
+    add_param_argument(p)
 
 
 def emit(m, kind: str) -> str:
@@ -53,13 +56,18 @@ def summary(m) -> str:
         f"{' (constant: CCRA)' if m.is_constant else ''}",
         f"  horizon      : {m.horizon if m.horizon is not None else '(not set)'}",
     ]
+    if m.continuing:
+        lines.append("  continuing   : success when the return "
+                     + (f">= {m.success_return:g}" if m.success_return is not None else "> 0"))
+    if m.params:
+        lines.append(f"  params       : {', '.join(f'{k} = {v}' for k, v in m.params.items())}")
     return "\n".join(lines) + "\n"
 
 
 def run(args: argparse.Namespace) -> int:
     from cra_lang.api import load_machine
 
-    text = emit(load_machine(Path(args.file)), args.emit)
+    text = emit(load_machine(Path(args.file), params=overrides(args)), args.emit)
     if args.output:
         try:
             Path(args.output).write_text(text, encoding="utf-8")

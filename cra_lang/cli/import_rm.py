@@ -63,17 +63,20 @@ def run(args: argparse.Namespace) -> int:
     if problem:
         print(f"cra import-rm: error: {problem}", file=sys.stderr)
         return 2
+    notices: list[str] = []
     try:
         text = read_rm_file(args.file)
         spec = import_rm(text, args.file, published_fall_off_reward=args.published_fall_off_reward,
                          propositions=args.propositions, exclusive=args.exclusive,
-                         name=args.name, horizon=args.horizon)
+                         name=args.name, horizon=args.horizon, notices=notices)
     except OSError as err:
         print(f"{args.file}: error: {err.strerror or err}", file=sys.stderr)
         return 2
     except CraError as err:
         print(err.render(), file=sys.stderr)
         return 1
+    for line in notices:  # e.g. imported as a continuing task, and why
+        print(line, file=sys.stderr)
     if not args.output:
         sys.stdout.write(spec)
         return 0

@@ -13,6 +13,7 @@ import os
 import sys
 
 from cra_lang.lang.diagnostics import CraError
+from cra_lang.lang.params import ParamUsageError
 
 COMMANDS = ("check", "compile", "simulate", "import_rm", "analyze", "report", "diff", "train",
             "plot", "bench")
@@ -42,6 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     except CraError as err:
         print(err.render(), file=sys.stderr)
         return 1
+    except ParamUsageError as err:  # a --param the spec does not declare: usage, like argparse
+        print(f"cra: error: {err}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -11,11 +11,14 @@ import json
 import sys
 from pathlib import Path
 
+from cra_lang.cli.params import add_param_argument, overrides
+
 HELP = "step a spec through a label trace"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE")
+    add_param_argument(p)
     p.add_argument("--trace", required=True,
                    help="space-separated labels: '-' for none, props joined by '+'")
     p.add_argument("--json", action="store_true")
@@ -80,13 +83,18 @@ def _print_table(m, steps: list[dict]) -> None:
                                                             "")
         print(f"{i:>4}  {s['label']:<10} {s['state']:<12} {cs:<20} {s['reward']:>8g}  {term}")
         total += s["reward"]
-    print(f"return {total:g}")
+    if m.continuing:  # no success state: a continuing task succeeds by its return
+        bar = f">= {m.success_return:g}" if m.success_return is not None else "> 0"
+        verdict = "success" if m.succeeded(None, total) else "no success yet"
+        print(f"return {total:g} (continuing task: {verdict}; success when the return {bar})")
+    else:
+        print(f"return {total:g}")
 
 
 def run(args: argparse.Namespace) -> int:
     from cra_lang.api import load_machine
 
-    m = load_machine(Path(args.file))
+    m = load_machine(Path(args.file), params=overrides(args))
     try:
         labels = parse_trace(m.alphabet, args.trace)
     except TraceError as err:

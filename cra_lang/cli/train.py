@@ -8,11 +8,14 @@ algorithm and preset lists in `--help` come from `cra_lang.rl.registry` and
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from cra_lang.cli.params import add_param_argument
 
 HELP = "train agents on a spec in an environment and write learning curves"
 
@@ -74,6 +77,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, help="output directory (default: runs/<spec>-<env>)")
     p.add_argument("--resume", action="store_true", help="skip runs that already finished")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_param_argument(p, sweep=True)
 
 
 # ------------------------------------------------------------------------ flags
@@ -167,7 +171,8 @@ def _preset(name: str):
         raise TrainError(str(err)) from None
 
 
-def _plan(args: argparse.Namespace, algos: list[str], spec: Path) -> Plan:
+def _plan(args: argparse.Namespace, algos: list[str], spec: Path,
+          params: dict[str, int] | None = None) -> Plan:
     from cra_lang.rl.registry import DEEP, TABULAR, default_preset, get_algorithm
 
     families = {a: get_algorithm(a).family for a in algos}
@@ -183,7 +188,7 @@ def _plan(args: argparse.Namespace, algos: list[str], spec: Path) -> Plan:
             raise TrainError(f"--preset {chosen.name} is a {chosen.family} preset, but "
                              f"{', '.join(members)} are {family} algorithms")
         else:
-            constant = family == DEEP and _constant_rewards(spec)
+            constant = family == DEEP and _constant_rewards(spec, params)
             preset = _preset(default_preset(family, args.env, constant))
         plan.presets.append(preset)
         for a in members:  # JSON-shaped (tuples as lists) so resume compares like with like
@@ -191,11 +196,11 @@ def _plan(args: argparse.Namespace, algos: list[str], spec: Path) -> Plan:
     return plan
 
 
-def _constant_rewards(spec: Path) -> bool:
+def _constant_rewards(spec: Path, params: dict[str, int] | None = None) -> bool:
     """Whether the spec's rewards are constants (CraError, rendered by main, otherwise)."""
     from cra_lang.experiments.run import load_task
 
-    return load_task(spec.read_text(encoding="utf-8"), str(spec)).is_constant
+    return load_task(spec.read_text(encoding="utf-8"), str(spec), params).is_constant
 
 
 def _apply_overrides(plan: Plan, overrides: list[str]) -> None:
@@ -240,6 +245,13 @@ def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
 
 
 def _execute(config: Any, out: Path, args: argparse.Namespace) -> int:
+    code, _ = _execute_one(config, out, args)
+    return code
+
+
+def _execute_one(config: Any, out: Path, args: argparse.Namespace
+                 ) -> tuple[int, dict[str, Any]]:
+    """Run one experiment and print its summary: (exit code, summaries by algorithm)."""
     from cra_lang.experiments.backends import run_experiment
     from cra_lang.experiments.config import ExperimentError
 
@@ -248,18 +260,22 @@ def _execute(config: Any, out: Path, args: argparse.Namespace) -> int:
                                    resume=args.resume, ray_address=args.ray_address,
                                    show_progress=not args.quiet)
     except ExperimentError as err:
-        return _error(str(err), 1)
+        return _error(str(err), 1), {}
     except KeyboardInterrupt:
         print(f"interrupted: finished runs are saved in {out}; rerun with --resume",
               file=sys.stderr)
-        return 130
+        return 130, {}
+    _print_summaries(summaries)
+    print(f"results in {out}")
+    return 0, summaries
+
+
+def _print_summaries(summaries: dict[str, Any]) -> None:
     for algo, s in summaries.items():
         st, fs = s["steps_to_solve"], s["final_success"]
         print(f"{algo:>8}: steps to solve {st['mean']:.0f} [{st['low']:.0f}, {st['high']:.0f}]"
               f" ({s['solved_runs']}/{s['runs']} solved), final success {fs['mean']:.2f}"
               f" [{fs['low']:.2f}, {fs['high']:.2f}]")
-    print(f"results in {out}")
-    return 0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -271,9 +287,47 @@ def run(args: argparse.Namespace) -> int:
             raise TrainError(f"spec file {spec} not found", 1)
         env_kwargs = _env_kwargs(args.env_arg)
         _check_extras(algos, args.backend)
-        plan = _plan(args, algos, spec)
+        points = _sweep_points(args, spec)
+        plan = _plan(args, algos, spec, points[0])
         _apply_overrides(plan, args.overrides)
         config = _config(args, spec, algos, plan, env_kwargs)
     except TrainError as err:
         return _error(str(err), err.code)
-    return _execute(config, Path(args.out or f"runs/{spec.stem}-{args.env}"), args)
+    out = Path(args.out or f"runs/{spec.stem}-{args.env}")
+    if not any(len(v) > 1 for _, v in args.params):
+        return _execute(dataclasses.replace(config, params=points[0]), out, args)
+    return _execute_sweep(config, points, out, args)
+
+
+# ------------------------------------------------------------------------ sweeps
+def _sweep_points(args: argparse.Namespace, spec: Path) -> list[dict[str, int]]:
+    """Every point of `--param` (one when nothing is swept), each checked before any run: an
+    unknown name is a usage error, a value out of range a located error at its `param`."""
+    from cra_lang.cli.params import grid
+    from cra_lang.experiments.run import load_task
+
+    points = grid(args)
+    text = spec.read_text(encoding="utf-8")
+    for point in points if points != [{}] else []:
+        load_task(text, str(spec), point)
+    return points
+
+
+def _execute_sweep(config: Any, points: list[dict[str, int]], out: Path,
+                   args: argparse.Namespace) -> int:
+    """One study: an experiment per point in OUT/NAME=V/, then one table across them."""
+    from cra_lang.cli.params import folder_name
+    from cra_lang.experiments.summary import write_sweep_summary
+
+    rows: list[tuple[dict[str, int], str, dict[str, Any]]] = []
+    for point in points:
+        sub = out / folder_name(point)
+        print(f"== {folder_name(point)} -> {sub}")
+        code, summaries = _execute_one(dataclasses.replace(config, params=point), sub, args)
+        if code:
+            return code
+        rows.extend((point, algo, s) for algo, s in summaries.items())
+    table = write_sweep_summary(out, rows)
+    print(table, end="")
+    print(f"sweep summary in {out / 'sweep.csv'} and {out / 'sweep.json'}")
+    return 0

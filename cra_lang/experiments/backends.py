@@ -79,7 +79,7 @@ def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local
 def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
                workers: int) -> list[Unit]:
     """Group the pending (algo, seed) runs into units: lockstep chunks or single seeds."""
-    constant = load_task(config.spec_text, config.spec_path).is_constant
+    constant = load_task(config.spec_text, config.spec_path, config.params).is_constant
     by_algo: dict[str, list[int]] = {}
     for a, s in todo:
         by_algo.setdefault(a, []).append(s)

@@ -45,9 +45,15 @@ class ExperimentConfig:
     # draw different random streams, so their curves differ (configs written before the
     # engine existed have no key and mean "process").
     engine: str = "process"
+    # values of the spec's `param`s for this experiment (`--param N=5`; one point of a sweep).
+    # Left out of config.json when empty, so experiments written before parameters existed
+    # keep their identity.
+    params: dict[str, int] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
+        if not self.params:
+            del d["params"]
         d["algos"] = list(self.algos)
         d["spec_sha256"] = hashlib.sha256(self.spec_text.encode()).hexdigest()
         return d

@@ -47,12 +47,13 @@ def make_env(env_id: str, env_kwargs: dict[str, Any]):
         raise ExperimentError(f"environment {env_id!r} rejected its arguments: {err}") from None
 
 
-def load_task(spec_text: str, spec_path: str):
-    """The compiled machine of the spec (CraError, with locations, when it has errors)."""
+def load_task(spec_text: str, spec_path: str, params: dict[str, int] | None = None):
+    """The compiled machine of the spec with these parameter values (CraError, with locations,
+    when it has errors)."""
     from cra_lang.api import compile as compile_spec
     from cra_lang.api import load
 
-    return compile_spec(load(spec_text, file=spec_path))
+    return compile_spec(load(spec_text, file=spec_path, params=params))
 
 
 # ------------------------------------------------------------------------ validation
@@ -66,7 +67,7 @@ def validate(config: ExperimentConfig) -> None:
     deep = [a for a in config.algos if specs[a].family == DEEP]
     tabular = [a for a in config.algos if specs[a].family == TABULAR]
     env = make_env(config.env_id, config.env_kwargs)
-    task = load_task(config.spec_text, config.spec_path)
+    task = load_task(config.spec_text, config.spec_path, config.params)
     if deep and (msg := missing_extra(None, "deep", ", ".join(deep))):
         raise ExperimentError(msg)
     _check_propositions(config, env, task)
@@ -208,7 +209,7 @@ def _train_tabular_run(config: ExperimentConfig, spec: AlgorithmSpec, seed: int,
     hyper = TabularHyper(**config.hypers[spec.name])
     env = make_env(config.env_id, config.env_kwargs)
     eval_env = make_env(config.env_id, config.env_kwargs)
-    task = load_task(config.spec_text, config.spec_path)
+    task = load_task(config.spec_text, config.spec_path, config.params)
     labels = LabelReader(task)
     rng = np.random.default_rng(seed)
     agent = spec.factory(task, env, hyper, rng, config.steps)
@@ -235,7 +236,7 @@ def _interact(config: ExperimentConfig, env: Any, agent: Any, task: Any, labels:
         u, c, r = task.step(u, c, labels(info["labels"]), feats)
         ep_ret += r
         if done or terminated or truncated:
-            curve.episode(ep_ret, bool(task.accepting[u]))
+            curve.episode(ep_ret, bool(task.succeeded(u, ep_ret)))
             obs, _ = env.reset()
             agent.begin(obs)
             u, c = task.initial()
@@ -271,7 +272,7 @@ def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str,
 
     preset = replace(DeepHyper(**config.hypers[algo]), eval_every=config.eval_every,
                      eval_episodes=config.eval_episodes)
-    task = load_task(config.spec_text, config.spec_path)
+    task = load_task(config.spec_text, config.spec_path, config.params)
     c = deep_trainer()(algo, task, config.env_id, config.steps, seed, out_dir=None,
                        preset=preset, env_kwargs=config.env_kwargs)
     n = len(c.steps)

@@ -52,3 +52,50 @@ def summarize_algo(algo: str, curves: list[dict[str, Any]], budget: int,
         "configurations": _mean_or_none([c["agent"].get("configurations") for c in curves]),
         "q_bytes": _mean_or_none([c["agent"].get("q_bytes") for c in curves]),
     }
+
+
+SWEEP_COLUMNS = ("runs", "solved_runs", "steps_to_solve", "steps_to_solve_low",
+                 "steps_to_solve_high", "final_success", "final_success_low",
+                 "final_success_high", "auc")
+
+
+def _sweep_row(point: dict[str, int], algo: str, s: dict[str, Any]) -> dict[str, Any]:
+    st, fs = s["steps_to_solve"], s["final_success"]
+    return {**point, "algo": algo, "runs": s["runs"], "solved_runs": s["solved_runs"],
+            "steps_to_solve": st["mean"], "steps_to_solve_low": st["low"],
+            "steps_to_solve_high": st["high"], "final_success": fs["mean"],
+            "final_success_low": fs["low"], "final_success_high": fs["high"],
+            "auc": s["auc"]["mean"]}
+
+
+def write_sweep_summary(out: Path, rows: list[tuple[dict[str, int], str, dict[str, Any]]]
+                        ) -> str:
+    """The table of a parameter sweep (one row per point and algorithm), written to
+    OUT/sweep.csv and OUT/sweep.json; returns it as aligned text for the terminal.
+
+    Each point's own summary.json (in OUT/NAME=V/) keeps the full bootstrap intervals; this
+    is the one view across points that a sweep is run for.
+    """
+    import csv
+
+    names = list(dict.fromkeys(k for point, _, _ in rows for k in point))
+    table = [_sweep_row(point, algo, s) for point, algo, s in rows]
+    header = [*names, "algo", *SWEEP_COLUMNS]
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "sweep.csv", "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=header)
+        w.writeheader()
+        w.writerows(table)
+    atomic_write_json(out / "sweep.json", {"parameters": names, "rows": table})
+    shown = [*names, "algo", "solved_runs", "runs", "steps_to_solve", "final_success", "auc"]
+    cells = [[_cell(r[c]) for c in shown] for r in table]
+    widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(shown)]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(shown, widths, strict=True))]
+    lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths, strict=True)) for row in cells]
+    return "\n".join(lines) + "\n"
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.0f}" if abs(v) >= 100 else f"{v:.2f}"
+    return str(v)

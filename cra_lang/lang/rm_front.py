@@ -47,8 +47,10 @@ leads there) are left out of the spec with a comment, as `cra check` would call 
 The spec is built as IR (`lang.ir`) and printed by `lang.printer` in its `SECTIONS` layout,
 with the comments above.  It is returned only if `cra check` accepts it (`verify`): an RM of a
 *continuing task* (no terminal entered with a positive reward, or none reachable from the
-initial state) has no accepting state, which the language cannot express yet (issue 12), so it
-is refused with an error that says so rather than written as a spec `cra check` rejects.
+initial state, or no terminal at all) has no accepting state: it is written as a `continuing`
+spec (Definition 1 lets F be empty; Theorem 4: every RM is a CRA), whose episodes succeed by
+return (a positive return, the same meaning of success as "entered with a positive reward"),
+and the caller is told why (`notices`, printed on stderr by `cra import-rm`).
 
 The published-code quirk (`published_fall_off_reward=True`, `--published-fall-off-reward`): the
 (u1, u2)-keyed version of reward_machines' `reward_machine.py` maps every terminal to the single
@@ -65,6 +67,8 @@ documented meaning, which is our default.)
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import functools
 import itertools
@@ -88,7 +92,7 @@ FALL_OFF_STATE = "fail"
 CRA_KEYWORDS = frozenset({
     "machine", "horizon", "propositions", "counters", "features", "states", "start", "accept",
     "reject", "on", "otherwise", "do", "reward", "exclusive", "in", "and", "or", "not", "true",
-    "false",
+    "false", "continuing", "param", "success",
 })
 
 _MAX_ENUMERATED_PROPS = 16  # beyond this, overlap is decided syntactically (still exact)
@@ -619,6 +623,28 @@ def _default_name(filename: str) -> str:
     return stem + "_" if stem in CRA_KEYWORDS else stem
 
 
+def continuing_reason(rm: RewardMachineFile, spec: ir.Spec, rules: _Rules) -> str | None:
+    """Why the imported RM is a continuing task (no accepting state reachable), or None."""
+    accept = {s.name for s in spec.states if s.kind == "accept"}
+    if not rm.terminals:
+        return "the RM has no terminal state"
+    if not accept:
+        return "no transition that can fire enters a terminal state with a positive reward"
+    succ: dict[str, set[str]] = {}
+    for t in spec.transitions:
+        succ.setdefault(t.source, set()).add(t.target)
+    seen, stack = {spec.start}, [spec.start]
+    while stack:
+        for v in succ.get(stack.pop(), ()):
+            if v not in seen:
+                seen.add(v)
+                stack.append(v)
+    if not seen & accept:
+        return (f"the terminal states entered with a positive reward cannot be reached from "
+                f"the initial state {rm.initial}")
+    return None
+
+
 def _check_propositions(rm: RewardMachineFile, declared: Sequence[str],
                         sources: dict[str, str]) -> None:
     errors = []
@@ -639,22 +665,11 @@ def _check_propositions(rm: RewardMachineFile, declared: Sequence[str],
         raise CraError(errors, sources)
 
 
-CONTINUING = ("continuing tasks ({why}) are not supported yet; see issue 12: {detail}")
-
-
 def _refusal(rm: RewardMachineFile, diag: Diagnostic) -> Diagnostic:
-    """The error for a generated spec that `cra check` rejects, in terms of the RM file."""
-    if diag.code == "no-accept":
-        return Diagnostic("error", CONTINUING.format(
-            why="no rewarding terminal", detail="no transition that can fire enters a terminal "
-            "state with a positive reward, so the spec would have no accepting state"),
-            rm.terminals_loc, code="rm-continuing")
-    if diag.code == "no-accept-reachable":
-        return Diagnostic("error", CONTINUING.format(
-            why="no rewarding terminal reachable", detail="the terminal states entered with a "
-            f"positive reward cannot be reached from the initial state {rm.initial}"),
-            rm.terminals_loc, ((f"the initial state {rm.initial}", rm.initial_loc),),
-            code="rm-continuing")
+    """The error for a generated spec that `cra check` rejects, in terms of the RM file.
+
+    Continuing tasks are written as `continuing` specs, so no error is expected here; this is
+    the last line of defence that keeps an unchecked spec from being written."""
     return Diagnostic("error", "`cra check` rejects the imported spec, so it is not written: "
                       f"{diag.message}", Location(rm.file, 1, 1), code="rm-rejected")
 
@@ -678,16 +693,17 @@ def verify_spec(spec_text: str, rm: RewardMachineFile, sources: dict[str, str]) 
 def import_rm(text: str, filename: str, *, published_fall_off_reward: bool = False,
               propositions: Sequence[str] | None = None, exclusive: bool = False,
               name: str | None = None, horizon: int | None = None,
-              verify: bool = True) -> str:
+              verify: bool = True, notices: list[str] | None = None) -> str:
     """Translate reward_machines RM text into `.cra` spec text; raise `CraError` on errors.
 
     `propositions` (e.g. "abcdefgn" or ["a", "b"]) fixes the alphabet and its order; by default
     it is the sorted set of propositions the formulas mention.  `exclusive` declares that at most
     one proposition holds per step (OfficeWorld).  `published_fall_off_reward` reproduces the
     fall-off reward of the published code (see the module docstring).  With `verify` (the
-    default) the result is returned only if `cra check` accepts it; an RM of a continuing task
-    (no rewarding terminal reachable) is refused.  An invalid `name` or `horizon` is a
-    `ValueError`: they are the caller's arguments, not the file's.
+    default) the result is returned only if `cra check` accepts it.  An RM of a continuing task
+    (no rewarding terminal reachable) becomes a `continuing` spec, and why is appended to
+    `notices`.  An invalid `name` or `horizon` is a `ValueError`: they are the caller's
+    arguments, not the file's.
     """
     for problem in (name_problem(name) if name is not None else None,
                     horizon_problem(horizon) if horizon is not None else None):
@@ -707,9 +723,17 @@ def import_rm(text: str, filename: str, *, published_fall_off_reward: bool = Fal
     rules = _plan_rules(rm, normal, exclusive, fall_off)
     spec = _spec_ir(rm, props, exclusive, name or _default_name(filename), horizon, normal, rules)
     entered = {t.target for t in rules.fired}
+    remarks = _remarks(rm, entered)
+    why = continuing_reason(rm, spec, rules)
+    if why is not None:
+        spec = dataclasses.replace(spec, continuing=ir.Continuing(None, _NOWHERE))
+        remarks.append(f"Continuing task: {why}; an episode succeeds when its return is "
+                       "positive.")
+        if notices is not None:
+            notices.append(f"{filename}: note: imported as a continuing task ({why}): no "
+                           f"accepting state; an episode succeeds when its return is positive")
     out = printer.format_spec(spec, _header(filename, published_fall_off_reward),
-                              layout=printer.SECTIONS, lines=rules.lines,
-                              remarks=_remarks(rm, entered))
+                              layout=printer.SECTIONS, lines=rules.lines, remarks=remarks)
     if verify:
         verify_spec(out, rm, sources)
     return out

@@ -56,7 +56,8 @@ def completion_probability(spec_or_machine: Any, env_id_or_env: Any, *, episodes
                            horizon: int | None = None, seed: int = 0,
                            reset_options: dict[str, Any] | None = None,
                            env_kwargs: dict[str, Any] | None = None) -> Completion:
-    """Probability that uniformly random actions reach an accepting state within `horizon`.
+    """Probability that uniformly random actions succeed within `horizon`: reach an accepting
+    state, or for a continuing task reach its success return (`Machine.succeeded`).
 
     `horizon` defaults to the spec's; episodes also end when the environment truncates them.
     `reset_options` fix task parameters per episode (e.g. {"n": 3} in LetterWorld, the task
@@ -76,16 +77,17 @@ def completion_probability(spec_or_machine: Any, env_id_or_env: Any, *, episodes
         raise ValueError(f"a uniformly random agent needs a Discrete action space, not "
                          f"{env.action_space}")
     rng = np.random.default_rng(seed)
-    accepting = machine.accepting.tolist()
     successes = 0
     for i in range(episodes):
         env.reset(seed=seed + i, options=reset_options)
         actions = rng.integers(n_actions, size=horizon).tolist()
+        ret = 0.0
         for a in actions:
-            _, _, term, trunc, _ = env.step(a)
+            _, r, term, trunc, _ = env.step(a)
+            ret += r
             if term or trunc:
                 break
-        successes += bool(accepting[env.state])
+        successes += bool(machine.succeeded(env.state, ret))
     low, high = wilson_interval(successes, episodes)
     return Completion(successes / episodes, low, high)
 

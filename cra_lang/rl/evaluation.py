@@ -25,7 +25,7 @@ class EvalResult:
 
 def run_episode(policy, task: Machine, labels: LabelReader, env, seed: int
                 ) -> tuple[bool, float, int]:
-    """One greedy episode: (accepted, task return, steps)."""
+    """One greedy episode: (succeeded, task return, steps); see `Machine.succeeded`."""
     obs, _ = env.reset(seed=seed)
     policy.reset(obs)
     u, c = task.initial()
@@ -38,7 +38,7 @@ def run_episode(policy, task: Machine, labels: LabelReader, env, seed: int
         u, c, r = task.step(u, c, labels(info["labels"]), feats)
         total += r
         if task.terminal[u] or terminated or truncated:
-            return bool(task.accepting[u]), total, t
+            return bool(task.succeeded(u, total)), total, t
         policy.advance(info["labels"], feats)
 
 

@@ -52,19 +52,36 @@ def test_stdout_and_io_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert capsys.readouterr().err.count("\n") == 1
 
 
+TRUE_ONLY_NO_TERMINAL = "0\n[]\n(0,0,'True',ConstantRewardFunction(1))\n"
+
+
 @pytest.mark.parametrize(("text", "why"), [
-    (ZERO_REWARD_TERMINAL, "no rewarding terminal"),
-    (NO_TERMINAL, "no rewarding terminal"),
-    (UNREACHABLE_TERMINAL, "no rewarding terminal reachable"),
+    (ZERO_REWARD_TERMINAL, "no transition that can fire enters a terminal state with a "
+                           "positive reward"),
+    (NO_TERMINAL, "the RM has no terminal state"),
+    (UNREACHABLE_TERMINAL, "the terminal states entered with a positive reward cannot be "
+                           "reached from the initial state 0"),
+    (TRUE_ONLY_NO_TERMINAL, "the RM has no terminal state"),
 ])
-def test_continuing_tasks_are_refused_and_nothing_is_written(
+def test_continuing_tasks_import_as_continuing_specs_that_check(
         tmp_path: Path, capsys: pytest.CaptureFixture[str], text: str, why: str) -> None:
+    """Theorem 4: every RM is a CRA, continuing ones too (Definition 1: F may be empty)."""
     rc, out = _import(tmp_path, text)
     err = capsys.readouterr().err
-    assert rc == 1
-    assert not out.exists()
-    assert f"rm.txt:2:1: error: continuing tasks ({why}) are not supported yet; see issue 12" \
-        in err
+    assert rc == 0
+    assert f"rm.txt: note: imported as a continuing task ({why})" in err
+    spec = out.read_text(encoding="utf-8")
+    assert "\ncontinuing\n" in spec
+    assert main(["check", str(out)]) == 0
+    assert main(["compile", str(out), "--emit", "json", "-o", str(tmp_path / "m.json")]) == 0
+    assert '"continuing": true' in (tmp_path / "m.json").read_text()
+
+
+def test_a_terminating_rm_gets_no_continuing_note(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    assert _import(tmp_path, (ROOT / T1).read_text())[0] == 0
+    assert "continuing" not in capsys.readouterr().err
+    assert "continuing" not in (tmp_path / "out.cra").read_text()
 
 
 def test_true_only_formula_imports_to_a_spec_that_checks(

@@ -401,8 +401,9 @@ def test_compiled_machine_agrees_with_reference(spec: str) -> None:
 
 @settings(max_examples=100, deadline=None)
 @given(text=random_rm(), exclusive=st.booleans())
-def test_verified_import_checks_or_names_the_missing_feature(text: str, exclusive: bool) -> None:
-    """With verify (the default) the result always passes `cra check`, or it is refused."""
+def test_verified_import_always_checks(text: str, exclusive: bool) -> None:
+    """With verify (the default) the result always passes `cra check` (continuing tasks become
+    `continuing` specs); only a duplicate line is refused."""
     from cra_lang.lang.check import check
     from cra_lang.lang.parser import parse
 
@@ -410,9 +411,7 @@ def test_verified_import_checks_or_names_the_missing_feature(text: str, exclusiv
         cra = import_rm(text, "r.txt", propositions=_FORMULA_PROPS, exclusive=exclusive)
     except CraError as err:
         codes = {d.code for d in err.diagnostics}
-        assert codes <= {"rm-duplicate", "rm-continuing"}, err.render()
-        if "rm-continuing" in codes:
-            assert "are not supported yet; see issue 12" in err.render()
+        assert codes <= {"rm-duplicate"}, err.render()  # continuing tasks import too
         return
     assert [d.message for d in check(parse(cra, "r.cra")) if d.severity == "error"] == []
 

@@ -37,14 +37,16 @@ def greedy_episodes(policy: Callable, env: gym.Env, episodes: int,
         obs, info = env.reset(seed=seed + ep)
         conf = (info["machine_state"], tuple(info["counters"]))
         done = False
+        ep_return = 0.0
         while not done:
             obs, r, term, trunc, info = env.step(policy(obs))
             total += r
+            ep_return += r
             done = term or trunc
             nxt = (info["machine_state"], tuple(info["counters"]))
             progress += nxt != conf and not m.rejecting[nxt[0]]
             conf = nxt
-        wins += bool(m.accepting[conf[0]])
+        wins += bool(m.succeeded(conf[0], ep_return))
     return total / episodes, wins / episodes, progress / episodes
 
 

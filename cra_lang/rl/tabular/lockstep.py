@@ -91,7 +91,8 @@ def build_setup(config: Any, algo: str) -> Setup:
     cf, emulating, shaping, hier = (variant.counterfactual, variant.emulating, variant.shaping,
                                     variant.hierarchical)
     hyper = TabularHyper(**config.hypers[algo])
-    task = compile_spec(load(config.spec_text, file=config.spec_path))
+    task = compile_spec(load(config.spec_text, file=config.spec_path,
+                             params=getattr(config, "params", None)))
     machine, pot = learning_machine(task, emulating, shaping, hyper.shaping_gamma or hyper.gamma,
                                     hyper.omega, hyper.trap_penalty,
                                     hyper.rm_horizon or task.horizon)
@@ -409,7 +410,8 @@ def _evaluate(agent: Any, tracker: TaskTracker, env: VectorLabelledEnv,
         length[lanes] += 1
         policy.advance(lanes, masks[lanes])
         fin = tterm | term[lanes] | trunc[lanes]
-        ok[lanes[fin]] = acc[fin]
+        ok[lanes[fin]] = (acc[fin] if not tracker.task.continuing  # success by return
+                          else tracker.task.succeeded(None, ret[lanes[fin]]))
         active[lanes[fin]] = False
     okm = ok.reshape(S, episodes)
     lens = length.reshape(S, episodes).astype(np.float64)
@@ -514,7 +516,7 @@ def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
             d = np.flatnonzero(done)
             states = agent.index.states[agent.cur[d]] if shared else \
                 tracker.index.states[tcfg[d]]
-            curves.episode_ends(d, ep_ret[d], setup.task.accepting[states])
+            curves.episode_ends(d, ep_ret[d], setup.task.succeeded(states, ep_ret[d]))
             nxt[d] = env.reset(mask=done)[d]
             agent.begin(d)
             tcfg[d] = tracker.init_id
