@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -291,12 +292,13 @@ def run(args: argparse.Namespace) -> int:
         plan = _plan(args, algos, spec, points[0])
         _apply_overrides(plan, args.overrides)
         config = _config(args, spec, algos, plan, env_kwargs)
+        configs = [_at_point(config, spec, point) for point in points]
     except TrainError as err:
         return _error(str(err), err.code)
     out = Path(args.out or f"runs/{spec.stem}-{args.env}")
     if not any(len(v) > 1 for _, v in args.params):
-        return _execute(dataclasses.replace(config, params=points[0]), out, args)
-    return _execute_sweep(config, points, out, args)
+        return _execute(configs[0], out, args)
+    return _execute_sweep(configs, points, out, args)
 
 
 # ------------------------------------------------------------------------ sweeps
@@ -313,17 +315,39 @@ def _sweep_points(args: argparse.Namespace, spec: Path) -> list[dict[str, int]]:
     return points
 
 
-def _execute_sweep(config: Any, points: list[dict[str, int]], out: Path,
+ENV_PARAM = re.compile(r"\{([A-Za-z_][A-Za-z0-9_]*)\}")
+"""An --env-arg value `{N}`: the value of the spec's parameter N at each point of a sweep."""
+
+
+def _at_point(config: Any, spec: Path, point: dict[str, int]) -> Any:
+    """The experiment of one point: its parameter values, and `{N}` env args filled in."""
+    from cra_lang.experiments.run import load_task
+
+    env_kwargs = dict(config.env_kwargs)
+    if any(isinstance(v, str) and ENV_PARAM.fullmatch(v) for v in env_kwargs.values()):
+        values = dict(load_task(config.spec_text, str(spec), point).params)
+        for key, v in env_kwargs.items():
+            m = ENV_PARAM.fullmatch(v) if isinstance(v, str) else None
+            if m is None:
+                continue
+            if m[1] not in values:
+                raise TrainError(f"--env-arg {key}={v}: the spec declares no parameter "
+                                 f"'{m[1]}' (its parameters: {', '.join(values) or 'none'})")
+            env_kwargs[key] = values[m[1]]
+    return dataclasses.replace(config, params=point, env_kwargs=env_kwargs)
+
+
+def _execute_sweep(configs: list[Any], points: list[dict[str, int]], out: Path,
                    args: argparse.Namespace) -> int:
     """One study: an experiment per point in OUT/NAME=V/, then one table across them."""
     from cra_lang.cli.params import folder_name
     from cra_lang.experiments.summary import write_sweep_summary
 
     rows: list[tuple[dict[str, int], str, dict[str, Any]]] = []
-    for point in points:
+    for point, config in zip(points, configs, strict=True):
         sub = out / folder_name(point)
         print(f"== {folder_name(point)} -> {sub}")
-        code, summaries = _execute_one(dataclasses.replace(config, params=point), sub, args)
+        code, summaries = _execute_one(config, sub, args)
         if code:
             return code
         rows.extend((point, algo, s) for algo, s in summaries.items())

@@ -69,7 +69,6 @@ documented meaning, which is our default.)
 from __future__ import annotations
 
 import dataclasses
-
 import functools
 import itertools
 import math
