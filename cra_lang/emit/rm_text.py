@@ -64,6 +64,9 @@ def machine_to_rm_text(m: Machine, header: str | None = None) -> str:
     lines.append(f"# re-import: cra import-rm FILE --propositions "
                  f"{''.join(letters[p] for p in m.propositions)}"
                  f"{' --exclusive' if m.alphabet.exclusive else ''}")
+    if m.continuing:  # the RM format has no notion of success: say what the spec meant
+        bar = f">= {m.success_return:g}" if m.success_return is not None else "> 0"
+        lines.append(f"# continuing task: no accepting state; success when the return {bar}")
     terminal = np.flatnonzero(m.terminal)
     lines.append(f"{m.start} # initial state")
     lines.append("[" + ", ".join(str(int(t)) for t in terminal) + "] # terminal states")
