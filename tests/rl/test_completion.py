@@ -98,3 +98,41 @@ def test_bad_arguments_raise_clear_errors():
         completion_probability(ANBCN, "NoSuchWorld-v0", episodes=10)
     with pytest.raises(ValueError, match="env_kwargs"):
         completion_probability(ANBCN, LetterWorld(), episodes=10, env_kwargs={"width": 5})
+
+
+# the continuing version: every arrival at C pays 1, success at a return of 2
+C_TWICE = """machine c_twice
+horizon 4
+continuing success >= 2
+propositions A, B, C exclusive
+states u
+start u
+u -> u on C reward 1
+u -> u otherwise
+"""
+
+
+def exact_return_probability(machine, horizon, target):
+    """Every action sequence, counting those whose return reaches `target`."""
+    env = CRAEnv(LetterWorld(), machine)
+    hits = 0
+    for seq in itertools.product(range(4), repeat=horizon):
+        env.reset(seed=0, options={"n": 1})
+        ret = 0.0
+        for a in seq:
+            _, r, term, _, _ = env.step(a)
+            ret += r
+            if term:
+                break
+        hits += ret >= target
+    return hits / 4 ** horizon
+
+
+def test_continuing_completion_is_decided_by_the_return():
+    machine = cra_lang.load_machine(C_TWICE)
+    assert not machine.accepting.any()
+    exact = exact_return_probability(machine, 4, 2.0)
+    assert exact > 0  # right, right (C), left, right (C again)
+    p, lo, hi = completion_probability(machine, "LetterWorld-v0", episodes=4000, seed=1,
+                                       reset_options={"n": 1})
+    assert lo <= exact <= hi and abs(p - exact) < 0.03
