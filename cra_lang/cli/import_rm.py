@@ -2,7 +2,9 @@
 
 Argument parsing and printing only; the translation is `cra_lang.lang.rm_front`.  Exit codes:
 0 written, 1 the RM file has errors or cannot be imported (nothing is written), 2 usage or I/O.
-A spec is written only if `cra check` accepts it.
+A spec is written only if `cra check` accepts it.  An RM of a continuing task (no terminal, or
+none entered with a positive reward, or none reachable) becomes a `continuing` spec, with one
+note on stderr saying why.
 """
 
 from __future__ import annotations
