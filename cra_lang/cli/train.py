@@ -8,11 +8,15 @@ algorithm and preset lists in `--help` come from `cra_lang.rl.registry` and
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from cra_lang.cli.params import add_param_argument
 
 HELP = "train agents on a spec in an environment and write learning curves"
 
@@ -78,6 +82,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, help="output directory (default: runs/<spec>-<env>)")
     p.add_argument("--resume", action="store_true", help="skip runs that already finished")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_param_argument(p, sweep=True)
 
 
 # ------------------------------------------------------------------------ flags
@@ -171,7 +176,8 @@ def _preset(name: str):
         raise TrainError(str(err)) from None
 
 
-def _plan(args: argparse.Namespace, algos: list[str], spec: Path) -> Plan:
+def _plan(args: argparse.Namespace, algos: list[str], spec: Path,
+          params: dict[str, int] | None = None) -> Plan:
     from cra_lang.rl.registry import DEEP, TABULAR, deep_variant, default_preset, get_algorithm
 
     families = {a: get_algorithm(a).family for a in algos}
@@ -187,7 +193,7 @@ def _plan(args: argparse.Namespace, algos: list[str], spec: Path) -> Plan:
             raise TrainError(f"--preset {chosen.name} is a {chosen.family} preset, but "
                              f"{', '.join(members)} are {family} algorithms")
         else:
-            constant = family == DEEP and _constant_rewards(spec)
+            constant = family == DEEP and _constant_rewards(spec, params)
             continuous = family == DEEP and any(deep_variant(a).continuous for a in members)
             preset = _preset(default_preset(family, args.env, constant, continuous))
         plan.presets.append(preset)
@@ -196,11 +202,11 @@ def _plan(args: argparse.Namespace, algos: list[str], spec: Path) -> Plan:
     return plan
 
 
-def _constant_rewards(spec: Path) -> bool:
+def _constant_rewards(spec: Path, params: dict[str, int] | None = None) -> bool:
     """Whether the spec's rewards are constants (CraError, rendered by main, otherwise)."""
     from cra_lang.experiments.run import load_task
 
-    return load_task(spec.read_text(encoding="utf-8"), str(spec)).is_constant
+    return load_task(spec.read_text(encoding="utf-8"), str(spec), params).is_constant
 
 
 def _apply_overrides(plan: Plan, overrides: list[str]) -> None:
@@ -225,16 +231,22 @@ def _apply_overrides(plan: Plan, overrides: list[str]) -> None:
 
 
 # ------------------------------------------------------------------------ run
-def _labelled_env(args: argparse.Namespace, spec: Path, env_kwargs: dict[str, Any]
-                  ) -> tuple[str, dict[str, Any]]:
-    """(env id, kwargs) to build: ``--env`` itself, or LabelledGym-v0 around it with --labels.
+def _labelled(config: Any, args: argparse.Namespace, spec: Path, point: dict[str, int]) -> Any:
+    """The experiment of one point on LabelledGym-v0 around ``--env`` when --labels is given."""
+    if args.labels is None:
+        return config
+    env_id, env_kwargs = _labelled_env(args, spec, config.env_kwargs, point)
+    return dataclasses.replace(config, env_id=env_id, env_kwargs=env_kwargs)
+
+
+def _labelled_env(args: argparse.Namespace, spec: Path, env_kwargs: dict[str, Any],
+                  point: dict[str, int]) -> tuple[str, dict[str, Any]]:
+    """(env id, kwargs) of LabelledGym-v0 around ``--env`` with the --labels function.
 
     The propositions (and `exclusive`) are the spec's unless the labelling module exports a
     `Labelling` that declares its own; without a registered episode limit the spec's horizon
     becomes one, since a product episode must end.
     """
-    if args.labels is None:
-        return args.env, env_kwargs
     from cra_lang.envs.labelling import ENV_ID, Labelling, LabellingError, import_reference
     from cra_lang.experiments.run import load_task
 
@@ -242,7 +254,7 @@ def _labelled_env(args: argparse.Namespace, spec: Path, env_kwargs: dict[str, An
         obj = import_reference(args.labels)
     except LabellingError as err:
         raise TrainError(str(err)) from None
-    task = load_task(spec.read_text(encoding="utf-8"), str(spec))
+    task = load_task(spec.read_text(encoding="utf-8"), str(spec), point)
     kwargs: dict[str, Any] = {"env": args.env, "labels": args.labels}
     if not (isinstance(obj, Labelling) and obj.propositions):
         kwargs.update(propositions=list(task.propositions),
@@ -265,14 +277,14 @@ def _registered_limit(env_id: str) -> int | None:
 
 
 def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
-            env_id: str, env_kwargs: dict[str, Any]):
+            env_kwargs: dict[str, Any]):
     from datetime import datetime, timezone
 
     from cra_lang.experiments.config import ExperimentConfig, versions
 
     first = plan.presets[0]  # the tabular preset when there is one
     return ExperimentConfig(
-        spec_path=str(spec), spec_text=spec.read_text(encoding="utf-8"), env_id=env_id,
+        spec_path=str(spec), spec_text=spec.read_text(encoding="utf-8"), env_id=args.env,
         algos=tuple(algos), preset="+".join(p.name for p in plan.presets), hypers=plan.hypers,
         steps=args.steps if args.steps is not None else first.steps,
         seeds=args.seeds, base_seed=args.seed,
@@ -284,6 +296,13 @@ def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
 
 
 def _execute(config: Any, out: Path, args: argparse.Namespace) -> int:
+    code, _ = _execute_one(config, out, args)
+    return code
+
+
+def _execute_one(config: Any, out: Path, args: argparse.Namespace
+                 ) -> tuple[int, dict[str, Any]]:
+    """Run one experiment and print its summary: (exit code, summaries by algorithm)."""
     from cra_lang.envs.labelling import LabellingError
     from cra_lang.experiments.backends import run_experiment
     from cra_lang.experiments.config import ExperimentError
@@ -293,18 +312,22 @@ def _execute(config: Any, out: Path, args: argparse.Namespace) -> int:
                                    resume=args.resume, ray_address=args.ray_address,
                                    show_progress=not args.quiet)
     except (ExperimentError, LabellingError) as err:
-        return _error(str(err), 1)
+        return _error(str(err), 1), {}
     except KeyboardInterrupt:
         print(f"interrupted: finished runs are saved in {out}; rerun with --resume",
               file=sys.stderr)
-        return 130
+        return 130, {}
+    _print_summaries(summaries)
+    print(f"results in {out}")
+    return 0, summaries
+
+
+def _print_summaries(summaries: dict[str, Any]) -> None:
     for algo, s in summaries.items():
         st, fs = s["steps_to_solve"], s["final_success"]
         print(f"{algo:>8}: steps to solve {st['mean']:.0f} [{st['low']:.0f}, {st['high']:.0f}]"
               f" ({s['solved_runs']}/{s['runs']} solved), final success {fs['mean']:.2f}"
               f" [{fs['low']:.2f}, {fs['high']:.2f}]")
-    print(f"results in {out}")
-    return 0
 
 
 def run(args: argparse.Namespace) -> int:
@@ -314,11 +337,72 @@ def run(args: argparse.Namespace) -> int:
         spec = Path(args.spec)
         if not spec.is_file():
             raise TrainError(f"spec file {spec} not found", 1)
-        env_id, env_kwargs = _labelled_env(args, spec, _env_kwargs(args.env_arg))
         _check_extras(algos, args.backend)
-        plan = _plan(args, algos, spec)
+        points = _sweep_points(args, spec)
+        plan = _plan(args, algos, spec, points[0])
         _apply_overrides(plan, args.overrides)
-        config = _config(args, spec, algos, plan, env_id, env_kwargs)
+        config = _config(args, spec, algos, plan, _env_kwargs(args.env_arg))
+        configs = [_labelled(_at_point(config, spec, point), args, spec, point)
+                   for point in points]
     except TrainError as err:
         return _error(str(err), err.code)
-    return _execute(config, Path(args.out or f"runs/{spec.stem}-{args.env}"), args)
+    out = Path(args.out or f"runs/{spec.stem}-{args.env}")
+    if not any(len(v) > 1 for _, v in args.params):
+        return _execute(configs[0], out, args)
+    return _execute_sweep(configs, points, out, args)
+
+
+# ------------------------------------------------------------------------ sweeps
+def _sweep_points(args: argparse.Namespace, spec: Path) -> list[dict[str, int]]:
+    """Every point of `--param` (one when nothing is swept), each checked before any run: an
+    unknown name is a usage error, a value out of range a located error at its `param`."""
+    from cra_lang.cli.params import grid
+    from cra_lang.experiments.run import load_task
+
+    points = grid(args)
+    text = spec.read_text(encoding="utf-8")
+    for point in points if points != [{}] else []:
+        load_task(text, str(spec), point)
+    return points
+
+
+ENV_PARAM = re.compile(r"\{([A-Za-z_][A-Za-z0-9_]*)\}")
+"""An --env-arg value `{N}`: the value of the spec's parameter N at each point of a sweep."""
+
+
+def _at_point(config: Any, spec: Path, point: dict[str, int]) -> Any:
+    """The experiment of one point: its parameter values, and `{N}` env args filled in."""
+    from cra_lang.experiments.run import load_task
+
+    env_kwargs = dict(config.env_kwargs)
+    if any(isinstance(v, str) and ENV_PARAM.fullmatch(v) for v in env_kwargs.values()):
+        values = dict(load_task(config.spec_text, str(spec), point).params)
+        for key, v in env_kwargs.items():
+            m = ENV_PARAM.fullmatch(v) if isinstance(v, str) else None
+            if m is None:
+                continue
+            if m[1] not in values:
+                raise TrainError(f"--env-arg {key}={v}: the spec declares no parameter "
+                                 f"'{m[1]}' (its parameters: {', '.join(values) or 'none'})")
+            env_kwargs[key] = values[m[1]]
+    return dataclasses.replace(config, params=point, env_kwargs=env_kwargs)
+
+
+def _execute_sweep(configs: list[Any], points: list[dict[str, int]], out: Path,
+                   args: argparse.Namespace) -> int:
+    """One study: an experiment per point in OUT/NAME=V/, then one table across them."""
+    from cra_lang.cli.params import folder_name
+    from cra_lang.experiments.summary import write_sweep_summary
+
+    rows: list[tuple[dict[str, int], str, dict[str, Any]]] = []
+    for point, config in zip(points, configs, strict=True):
+        sub = out / folder_name(point)
+        print(f"== {folder_name(point)} -> {sub}")
+        code, summaries = _execute_one(config, sub, args)
+        if code:
+            return code
+        rows.extend((point, algo, s) for algo, s in summaries.items())
+    table = write_sweep_summary(out, rows)
+    print(table, end="")
+    print(f"sweep summary in {out / 'sweep.csv'} and {out / 'sweep.json'}")
+    return 0
