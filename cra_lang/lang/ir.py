@@ -302,6 +302,22 @@ class Setting:
 
 
 @dataclass(frozen=True)
+class PatternDecl:
+    """`pattern BODY [ignore P, Q] [reward TERM]`: a counting pattern (lang/pattern.py).
+
+    `body` is the pattern's own text, parsed by `cra_lang.lang.pattern` (its positions are
+    offsets from `body_loc`); the parser expands the statement into states, counters and
+    transitions before any check, and keeps this node in `Spec.patterns` as a record.
+    """
+
+    body: str
+    body_loc: Location
+    ignore: tuple[PropositionDecl, ...]
+    reward: Term | None
+    loc: Location
+
+
+@dataclass(frozen=True)
 class Spec:
     """A whole spec as written.  Lists keep declaration order: it fixes every index later."""
 
@@ -317,6 +333,7 @@ class Spec:
     transitions: tuple[Transition, ...]
     settings: tuple[Setting, ...]
     loc: Location
+    patterns: tuple[PatternDecl, ...] = ()
 
     def setting(self, key: str) -> Setting | None:
         for s in self.settings:

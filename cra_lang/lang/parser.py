@@ -34,6 +34,7 @@ _HUMAN = {
     "CMP_OP": "'==' or '!='",
     "EXCLUSIVE": "'exclusive'",
     "OTHERWISE": "'otherwise'",
+    "PATTERN_BODY": "a pattern",
     "$END": "end of file",
 }
 
@@ -208,6 +209,23 @@ class _ToIR(Transformer_NonRecursive):
     def reward(self, c):
         return ("reward", c[0])
 
+    # -- counting patterns (expanded by `cra_lang.lang.pattern` once the file is read)
+    @v_args(meta=True)
+    def pattern_decl(self, meta, c):
+        body = c[0]
+        ignore: tuple[ir.PropositionDecl, ...] = ()
+        reward = None
+        for item in c[1:]:
+            if item[0] == "ignore":
+                ignore = item[1]
+            elif item[0] == "reward":
+                reward = item[1]
+        return ("pattern", ir.PatternDecl(str(body), _tok_loc(self.file, body), ignore, reward,
+                                          self._loc(meta)))
+
+    def pattern_ignore(self, c):
+        return ("ignore", tuple(ir.PropositionDecl(str(t), _tok_loc(self.file, t)) for t in c))
+
     # -- guards
     @v_args(meta=True)
     def g_or(self, meta, c):
@@ -305,9 +323,12 @@ class _ToIR(Transformer_NonRecursive):
         features: list[ir.FeatureDecl] = []
         states: list[ir.StateDecl] = []
         transitions: list[ir.Transition] = []
+        patterns: list[ir.PatternDecl] = []
         exclusive = False
         for item in items:
             tag = item[0]
+            if tag == "pattern":
+                patterns.append(item[1])
             if tag == "setting":
                 settings.append(item[1])
             elif tag == "propositions":
@@ -341,6 +362,7 @@ class _ToIR(Transformer_NonRecursive):
             transitions=tuple(transitions),
             settings=tuple(settings),
             loc=Location(self.file, 1, 1),
+            patterns=tuple(patterns),
         )
 
 
@@ -373,6 +395,10 @@ def parse(text: str, file: str = "<string>") -> ir.Spec:
         if isinstance(inner, _GrammarLevelError):
             raise CraError([inner.diagnostic], {file: text}) from None
         raise
+    if spec.patterns:  # into ordinary states, counters and rules, before any check
+        from cra_lang.lang.pattern import expand_spec
+
+        spec = expand_spec(spec, text)
     too_deep = _too_deep(spec)
     if too_deep:
         raise CraError(too_deep, {file: text})
