@@ -307,7 +307,7 @@ class PatternDecl:
 
     `body` is the pattern's own text, parsed by `cra_lang.lang.pattern` (its positions are
     offsets from `body_loc`); the parser expands the statement into states, counters and
-    transitions before any check, and keeps this node in `Spec.patterns` as a record.
+    transitions before any check (`Spec.patterns` holds it only when `parse` is asked not to).
     """
 
     body: str

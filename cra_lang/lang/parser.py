@@ -379,8 +379,13 @@ bounds the work and the size of the printed form (and what little stays recursiv
 BOM = "\ufeff"
 
 
-def parse(text: str, file: str = "<string>") -> ir.Spec:
-    """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics."""
+def parse(text: str, file: str = "<string>", *, expand_patterns: bool = True) -> ir.Spec:
+    """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics.
+
+    A `pattern` statement is expanded into ordinary states, counters and rules (the result has
+    no `patterns`); `expand_patterns=False` keeps the statement unexpanded in `Spec.patterns`
+    (for tools that print the text back).
+    """
     if text.startswith(BOM):  # editors on Windows write one; it is not part of the text
         text = text[len(BOM):]
     parser = lark_parser()
@@ -395,7 +400,7 @@ def parse(text: str, file: str = "<string>") -> ir.Spec:
         if isinstance(inner, _GrammarLevelError):
             raise CraError([inner.diagnostic], {file: text}) from None
         raise
-    if spec.patterns:  # into ordinary states, counters and rules, before any check
+    if spec.patterns and expand_patterns:  # into ordinary declarations, before any check
         from cra_lang.lang.pattern import expand_spec
 
         spec = expand_spec(spec, text)

@@ -88,7 +88,7 @@ FALL_OFF_STATE = "fail"
 CRA_KEYWORDS = frozenset({
     "machine", "horizon", "propositions", "counters", "features", "states", "start", "accept",
     "reject", "on", "otherwise", "do", "reward", "exclusive", "in", "and", "or", "not", "true",
-    "false",
+    "false", "pattern", "ignore",
 })
 
 _MAX_ENUMERATED_PROPS = 16  # beyond this, overlap is decided syntactically (still exact)
