@@ -43,6 +43,8 @@ MAX_MACHINE_STATES = 2_000
 """Most states of a generated machine (the subset construction can be exponential)."""
 MAX_COUNTERS = 8
 """Most counters a pattern may need (each doubles the zero patterns a state is tabled on)."""
+MAX_TABLE_CELLS = 2_000_000
+"""Most (state, letter, zero pattern) cells the construction fills."""
 
 
 class PatternError(Exception):
@@ -526,6 +528,7 @@ class _Subsets:
         self.witness: list[tuple[str, ...]] = []
         # table[u][letter][z] = (target, ops); z is a bitmask, bit i set when counter i != 0
         self.table: list[list[list[tuple[int, Ops]]]] = []
+        self.cells = 0
 
     def closure(self, roots: frozenset[int]) -> list[_Path]:
         """Every ε-path from the roots that stays inside live states, with its tests and ops."""
@@ -570,23 +573,34 @@ class _Subsets:
         """The (target, counter deltas) of letter x in state u, for every zero pattern."""
         moves = [(p, d) for p in paths for (y, d) in self.nfa.letters[p.state]
                  if y == x and d in self.live]
-        row = []
+        mask = 0
+        for p, _ in moves:
+            for c, _zero in p.tests:
+                mask |= 1 << c
+        self.cells += 1 << self.k
+        if self.cells > MAX_TABLE_CELLS:
+            raise _error(f"the pattern's machine is too large: more than {MAX_TABLE_CELLS:,} "
+                         f"(state, letter, zero test) cells", self.pat.loc)
+        done: dict[int, tuple[int, Ops]] = {}  # by the zero tests that matter here
         for z in range(1 << self.k):
-            ok = [(p, d) for p, d in moves
-                  if all(((z >> c) & 1) == (0 if zero else 1) for c, zero in p.tests)]
-            if not ok:
-                row.append((FAIL, (0,) * self.k))
-                continue
-            deltas = {self._deltas(p.ops) for p, _ in ok}
-            if len(deltas) > 1:
-                raise self._ambiguous(u, x, ok)
-            targets = frozenset(d for _, d in ok)
-            word = (*self.witness[u], x)
-            if self.accepting(targets):
-                row.append((ACCEPT, (0,) * self.k))
-            else:
-                row.append((self._add(targets, word), deltas.pop()))
-        return row
+            if z & mask not in done:
+                done[z & mask] = self._outcome(u, x, moves, z & mask)
+        return [done[z & mask] for z in range(1 << self.k)]
+
+    def _outcome(self, u: int, x: str, moves: list[tuple[_Path, int]],
+                 z: int) -> tuple[int, Ops]:
+        """Where letter x leads from state u when the counters' zero pattern is z."""
+        ok = [(p, d) for p, d in moves
+              if all(((z >> c) & 1) == (0 if zero else 1) for c, zero in p.tests)]
+        if not ok:
+            return FAIL, (0,) * self.k
+        deltas = {self._deltas(p.ops) for p, _ in ok}
+        if len(deltas) > 1:
+            raise self._ambiguous(u, x, ok)
+        targets = frozenset(d for _, d in ok)
+        if self.accepting(targets):
+            return ACCEPT, (0,) * self.k
+        return self._add(targets, (*self.witness[u], x)), deltas.pop()
 
     def _deltas(self, ops: tuple[tuple[int, int], ...]) -> Ops:
         out = [0] * self.k

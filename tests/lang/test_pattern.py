@@ -417,3 +417,33 @@ def test_random_patterns_agree_with_the_language(blocks: list[str], trace: list[
             assert word not in alive, (text, trace)
         if kind != "normal":
             break
+
+
+def test_the_thesis_machine_completes_exactly_one_step_later() -> None:
+    """specs/letterworld/anbcn.cra (hand-written, Figure 4.2) against the generated A^n B C^n:
+    on every label trace of length 7 both fail at the same step, and the thesis's machine
+    completes exactly one step after the generated one (on its `n == 0` edge, whatever the
+    label), or not at all when the trace ends first."""
+    from cra_lang.api import load_machine
+
+    thesis = load_machine("specs/letterworld/anbcn.cra")
+    mine = _machine(_spec_text(EXAMPLES["anbcn"]))
+    assert thesis.propositions == mine.propositions
+
+    def outcome(m, trace) -> tuple[str, int]:
+        u, c = m.initial()
+        for i, lab in enumerate(trace, 1):
+            u, c, _ = m.step(u, c, lab)
+            if m.kinds[u] != "normal":
+                return m.kinds[u], i
+        return "normal", len(trace)
+
+    n = 7
+    for trace in itertools.product(range(mine.alphabet.size), repeat=n):
+        got, want = outcome(mine, trace), outcome(thesis, trace)
+        if got[0] == "accept" and got[1] < n:
+            assert want == ("accept", got[1] + 1), trace
+        elif got[0] == "accept":
+            assert want == ("normal", n), trace
+        else:
+            assert want == got, trace
