@@ -354,7 +354,7 @@ def validate(pat: Pattern, propositions: Sequence[str], ignore: Sequence[str] = 
                 "error", f"the block '{clip(b.text)}' can match the empty word, so how many "
                 f"times it repeats is ambiguous; a block counted by a shared variable must "
                 f"read at least one step per repetition", b.loc, code="pattern"))
-    if not diags and all(b.var is None and nullable(b.regex) for b in pat.blocks):
+    if not diags and all(nullable(b.regex) for b in pat.blocks):
         diags.append(Diagnostic("error", "the pattern matches the empty word, so the task "
                                 "would be complete before any step", pat.loc, code="pattern"))
     if diags:
