@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from cra_lang.cli.main import main
-from tests.lang.test_pattern import EXAMPLES, Example, _prefixes
+from tests.lang.test_pattern import EXAMPLES, Example, prefixes
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -31,7 +31,7 @@ def _write(tmp_path: Path, ex: Example, *flags: str) -> Path:
 def _verdict(ex: Example, trace: list[str]) -> str:
     """The oracle's verdict after the whole trace (or at the step it ends)."""
     members = ex.members(ex.word_len)
-    alive = _prefixes(members)
+    alive = prefixes(members)
     word: tuple[str, ...] = ()
     for tok in trace:
         word = word if tok == "-" else (*word, tok)

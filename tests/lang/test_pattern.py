@@ -102,7 +102,7 @@ EXAMPLES = {
 }
 
 
-def _prefixes(words: Iterable[Word]) -> set[Word]:
+def prefixes(words: Iterable[Word]) -> set[Word]:
     return {w[:i] for w in words for i in range(len(w) + 1)}
 
 
@@ -136,7 +136,7 @@ def explore(m, ex: Example, ignore: Iterable[str] = ()) -> dict[str, int]:
     """Compare machine and oracle after every prefix of every label sequence up to length P;
     returns how many prefixes ended done / failed / open."""
     members = ex.members(ex.word_len)
-    alive = _prefixes(members)
+    alive = prefixes(members)
     labels = _labels(m, ignore)
     counts = {"done": 0, "failed": 0, "open": 0}
     stack: list[tuple[int, tuple[int, ...], Word, list[str]]] = [(*m.initial(), (), [])]
@@ -405,7 +405,7 @@ def test_random_patterns_agree_with_the_language(blocks: list[str], trace: list[
         return
     m = compile_spec(spec)
     members = _language(text, W)
-    alive = _prefixes(members)
+    alive = prefixes(members)
     u, c = m.initial()
     word: Word = ()
     for tok in trace:
