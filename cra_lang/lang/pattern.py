@@ -800,8 +800,6 @@ def expand(pat: Pattern, propositions: Sequence[str], *, exclusive: bool = False
 
 # ---------------------------------------------------------------------------- inside a spec
 
-_OWN = ("states", "counters", "transitions")
-
 
 def _conflicts(spec: ir.Spec) -> list[Diagnostic]:
     """A spec with a pattern gets its states, counters and rules from it: nothing else may
