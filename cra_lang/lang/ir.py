@@ -339,6 +339,22 @@ class Setting:
 
 
 @dataclass(frozen=True)
+class PatternDecl:
+    """`pattern BODY [ignore P, Q] [reward TERM]`: a counting pattern (lang/pattern.py).
+
+    `body` is the pattern's own text, parsed by `cra_lang.lang.pattern` (its positions are
+    offsets from `body_loc`); the parser expands the statement into states, counters and
+    transitions before any check (`Spec.patterns` holds it only when `parse` is asked not to).
+    """
+
+    body: str
+    body_loc: Location
+    ignore: tuple[PropositionDecl, ...]
+    reward: Term | None
+    loc: Location
+
+
+@dataclass(frozen=True)
 class Spec:
     """A whole spec as written.  Lists keep declaration order: it fixes every index later."""
 
@@ -356,6 +372,7 @@ class Spec:
     loc: Location
     continuing: Continuing | None = None
     params: tuple[ParamDecl, ...] = ()
+    patterns: tuple[PatternDecl, ...] = ()
 
     def setting(self, key: str) -> Setting | None:
         for s in self.settings:

@@ -36,6 +36,7 @@ _HUMAN = {
     "CMP_OP": "'==' or '!='",
     "EXCLUSIVE": "'exclusive'",
     "OTHERWISE": "'otherwise'",
+    "PATTERN_BODY": "a pattern",
     "$END": "end of file",
 }
 
@@ -233,6 +234,23 @@ class _ToIR(Transformer_NonRecursive):
     def reward(self, c):
         return ("reward", c[0])
 
+    # -- counting patterns (expanded by `cra_lang.lang.pattern` once the file is read)
+    @v_args(meta=True)
+    def pattern_decl(self, meta, c):
+        body = c[0]
+        ignore: tuple[ir.PropositionDecl, ...] = ()
+        reward = None
+        for item in c[1:]:
+            if item[0] == "ignore":
+                ignore = item[1]
+            elif item[0] == "reward":
+                reward = item[1]
+        return ("pattern", ir.PatternDecl(str(body), _tok_loc(self.file, body), ignore, reward,
+                                          self._loc(meta)))
+
+    def pattern_ignore(self, c):
+        return ("ignore", tuple(ir.PropositionDecl(str(t), _tok_loc(self.file, t)) for t in c))
+
     # -- guards
     @v_args(meta=True)
     def g_or(self, meta, c):
@@ -332,11 +350,14 @@ class _ToIR(Transformer_NonRecursive):
         transitions: list[ir.Transition] = []
         params: list[ir.ParamDecl] = []
         continuing: ir.Continuing | None = None
+        patterns: list[ir.PatternDecl] = []
         exclusive = False
         for item in items:
             tag = item[0]
             if tag == "param":
                 params.append(item[1])
+            elif tag == "pattern":
+                patterns.append(item[1])
             elif tag == "continuing":
                 continuing = continuing or item[1]
                 settings.append(item[2])
@@ -379,6 +400,7 @@ class _ToIR(Transformer_NonRecursive):
             loc=Location(self.file, 1, 1),
             continuing=continuing,
             params=tuple(params),
+            patterns=tuple(patterns),
         )
 
 
@@ -396,13 +418,16 @@ BOM = "\ufeff"
 
 
 def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = None, *,
-          resolve: bool = True) -> ir.Spec:
+          resolve: bool = True, expand_patterns: bool = True) -> ir.Spec:
     """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics.
 
     Parameters are substituted here (`params.resolve`, with `params` overriding declared
     values), so every later stage sees plain integers; an override naming no declared
     parameter raises `params.ParamUsageError`.  `resolve=False` keeps the `ParamRef`s (for
-    tools that print the spec back as written, e.g. a formatter).
+    tools that print the spec back as written, e.g. a formatter).  A `pattern` statement is
+    expanded into ordinary states, counters and rules (the result has no `patterns`);
+    `expand_patterns=False` keeps the statement unexpanded in `Spec.patterns` (for tools that
+    print the text back).
     """
     if text.startswith(BOM):  # editors on Windows write one; it is not part of the text
         text = text[len(BOM):]
@@ -418,6 +443,10 @@ def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = 
         if isinstance(inner, _GrammarLevelError):
             raise CraError([inner.diagnostic], {file: text}) from None
         raise
+    if spec.patterns and expand_patterns:  # into ordinary declarations, before any check
+        from cra_lang.lang.pattern import expand_spec
+
+        spec = expand_spec(spec, text)
     too_deep = _too_deep(spec)
     if too_deep:
         raise CraError(too_deep, {file: text})
