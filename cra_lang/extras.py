@@ -20,6 +20,7 @@ MODULES: dict[str, tuple[str, ...]] = {
     "deep": ("torch", "stable_baselines3"),
     "ray": ("ray",),
     "bench": ("pycrm",),
+    "lsp": ("pygls", "lsprotocol"),
 }
 # extras whose install line is more than `pip install 'cra-lang[extra]'`
 INSTALL = {"deep": "pip install torch==2.13.0 && pip install 'cra-lang[deep]'"}

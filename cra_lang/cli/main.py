@@ -15,7 +15,9 @@ import sys
 from cra_lang.lang.diagnostics import CraError
 
 COMMANDS = ("check", "compile", "simulate", "import_rm", "analyze", "report", "diff", "train",
-            "plot", "bench")
+            "plot", "bench",
+            "fmt",
+            "lsp")
 """Subcommands, each a module `cra_lang.cli.<name>` with HELP, add_arguments(parser) and
 run(args) -> exit code.  Heavy imports stay inside `run`, so building the parser is cheap."""
 

@@ -140,9 +140,9 @@ def format_updates(updates: Sequence[ir.Update]) -> str:
                      for u in updates)
 
 
-def transition_head(t: ir.Transition) -> str:
-    """`u -> v`."""
-    return f"{t.source} -> {t.target}"
+def transition_head(t: ir.Transition, width: int = 0) -> str:
+    """`u -> v`, the source padded to `width`."""
+    return f"{t.source.ljust(width)} -> {t.target}"
 
 
 def transition_body(t: ir.Transition, grouped: bool = False) -> str:
@@ -182,13 +182,15 @@ class Layout:
     transitions; `start_first`: `start` right after `states` rather than after `reject`;
     `align`: "none" (one space after the head), "head" (heads padded to one width) or
     "columns" (heads and bodies padded, so trailing comments form a column); `grouped`: see
-    `format_guard`.
+    `format_guard`; `pad_source`: sources padded to one width too, so that the arrows line up
+    (`cra fmt`).
     """
 
     sections: bool = False
     start_first: bool = False
     align: Literal["none", "head", "columns"] = "head"
     grouped: bool = False
+    pad_source: bool = False
 
 
 COMPACT = Layout()
@@ -233,7 +235,10 @@ def _state_lines(spec: ir.Spec, start_first: bool) -> list[str]:
 
 
 def _transition_lines(lines: Sequence[Line], layout: Layout) -> list[str]:
-    rows = [(transition_head(ln.transition), transition_body(ln.transition, layout.grouped))
+    width_s = max((len(ln.transition.source) for ln in lines if ln.transition is not None),
+                  default=0) if layout.pad_source else 0
+    rows = [(transition_head(ln.transition, width_s),
+             transition_body(ln.transition, layout.grouped))
             if ln.transition is not None else None for ln in lines]
     width_h = max((len(r[0]) for r in rows if r), default=0) if layout.align != "none" else 0
     width_b = max((len(r[1]) for r in rows if r), default=0) if layout.align == "columns" else 0
