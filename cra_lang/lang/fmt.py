@@ -315,11 +315,12 @@ def _reparse(spec: ir.Spec, text: str, printed: str) -> ir.Spec:
     path = _same(plain, plain_again)
     if path is not None:
         where = path.lstrip(".")
-        hint = ("; declare the normal states first, then accept, then reject"
-                if where.startswith("states") else "")
+        why = ("printing the declarations in canonical order would renumber the states "
+               f"({where}); declare the normal states first, then accept, then reject"
+               if where.startswith("states") else
+               f"the printed spec would read differently ({where}; a number out of range?)")
         element = elements(spec).get(re.sub(r"^([a-z_]+\[[^\]]*\]).*", r"\1", where))
-        raise _refuse(spec, text, f"printing in canonical order would change {where}{hint}",
-                      element.loc if element else None)
+        raise _refuse(spec, text, why, element.loc if element else None)
     return again
 
 
