@@ -9,4 +9,5 @@ PY=${PYTHON:-python3}
 .venv/bin/python -m pip install -q "torch==2.13.0"
 .venv/bin/python -m pip install -q -e ".[all,test]"
 .venv/bin/ruff check .
+.venv/bin/cra fmt --check specs  # every shipped spec is in canonical form (a diff if not)
 .venv/bin/python -m pytest -q -p no:cacheprovider
