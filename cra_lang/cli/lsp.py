@@ -13,6 +13,9 @@ HELP = "run the editor server (Language Server Protocol over stdio; needs the ls
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = ("The .cra editor server: diagnostics, hover, go to definition, completion "
+                     "and formatting over the Language Server Protocol (docs/language.md, "
+                     "'Editor support').")
     p.add_argument("--stdio", action="store_true",
                    help="talk over standard input and output (the default and only transport; "
                    "accepted because editors pass it)")

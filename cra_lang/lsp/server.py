@@ -1,0 +1,246 @@
+"""`cra lsp`: the Language Server Protocol server (pygls) over standard input and output.
+
+Features: diagnostics on open and change (those of `cra check`, from `language.diagnostics`),
+hover, go to definition, completion and document formatting (`lang.fmt.format_text`, the
+function behind `cra fmt`).  This module only translates between the protocol and
+`cra_lang.lsp.language`: positions (the protocol counts in the negotiated code units, UTF-16 by
+default; the language core counts code points), ranges, kinds and severities.
+
+While a document does not parse (mid-edit), hover, definition and completion use the last
+version that did, as long as the declaration they point at is still where it was.
+"""
+
+from __future__ import annotations
+
+import urllib.parse
+from dataclasses import dataclass, field
+
+from lsprotocol import types
+from pygls.lsp.server import LanguageServer
+
+from cra_lang.lang import ir
+from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
+from cra_lang.lang.fmt import format_text
+from cra_lang.lsp import language
+
+NAME = "cra-lsp"
+VERSION = "0.1.0"
+
+_SEVERITY = {"error": types.DiagnosticSeverity.Error,
+             "warning": types.DiagnosticSeverity.Warning,
+             "note": types.DiagnosticSeverity.Information}
+_KIND = {"proposition": types.CompletionItemKind.Constant,
+         "counter": types.CompletionItemKind.Variable,
+         "feature": types.CompletionItemKind.Field,
+         "state": types.CompletionItemKind.Class,
+         "keyword": types.CompletionItemKind.Keyword,
+         "function": types.CompletionItemKind.Function}
+
+
+def uri_to_file(uri: str) -> str:
+    """The file system path of a `file:` URI (the name diagnostics carry), else the URI."""
+    parsed = urllib.parse.urlparse(uri)
+    return urllib.parse.unquote(parsed.path) if parsed.scheme == "file" else uri
+
+
+def file_to_uri(path: str) -> str:
+    return "file://" + urllib.parse.quote(path) if path.startswith("/") else path
+
+
+# ---------------------------------------------------------------------------- positions
+
+
+def _units(text: str, encoding: str) -> int:
+    """Length of `text` in the protocol's code units."""
+    if encoding == types.PositionEncodingKind.Utf8:
+        return len(text.encode("utf-8"))
+    if encoding == types.PositionEncodingKind.Utf32:
+        return len(text)
+    return len(text.encode("utf-16-le")) // 2
+
+
+class Positions:
+    """Converts between `Location` (1-based, code points) and protocol positions of one text."""
+
+    def __init__(self, text: str, encoding: str):
+        self.lines = text.split("\n")
+        self.encoding = encoding
+
+    def to_client(self, line: int, column: int) -> types.Position:
+        if not 1 <= line <= len(self.lines):
+            return types.Position(max(line - 1, 0), 0)
+        src = self.lines[line - 1]
+        return types.Position(line - 1, _units(src[:max(column - 1, 0)], self.encoding))
+
+    def from_client(self, pos: types.Position) -> tuple[int, int]:
+        if pos.line >= len(self.lines):
+            return pos.line + 1, 1
+        src, units = self.lines[pos.line], 0
+        for i, ch in enumerate(src):
+            if units >= pos.character:
+                return pos.line + 1, i + 1
+            units += _units(ch, self.encoding)
+        return pos.line + 1, len(src) + 1
+
+    def range(self, loc: Location) -> types.Range:
+        start = self.to_client(loc.line, loc.column)
+        if loc.end_line is None or loc.end_column is None:
+            word = language.word_at("\n".join(self.lines), loc.line, loc.column)
+            end_col = word[1].end_column if word and word[1].column == loc.column else None
+            end = self.to_client(loc.line, (end_col or loc.column + 1))
+        else:
+            end = self.to_client(loc.end_line, loc.end_column)
+        return types.Range(start, end)
+
+
+# ---------------------------------------------------------------------------- the server
+
+
+@dataclass
+class Document:
+    """What the server keeps per open document: its last spec that parsed."""
+
+    spec: ir.Spec | None = None
+    symbols: dict[str, language.Symbol] = field(default_factory=dict)
+
+
+class CraServer(LanguageServer):
+    def __init__(self) -> None:
+        super().__init__(NAME, VERSION)
+        self.documents: dict[str, Document] = {}
+
+    def positions(self, text: str) -> Positions:
+        encoding = self.server_capabilities.position_encoding or types.PositionEncodingKind.Utf16
+        return Positions(text, str(encoding))
+
+    def text(self, uri: str) -> str:
+        return self.workspace.get_text_document(uri).source
+
+    def to_lsp(self, d: Diagnostic, uri: str, pos: Positions) -> types.Diagnostic:
+        """One diagnostic; one located in another file is shown at the top of this one."""
+        here = d.location.file == uri_to_file(uri)
+        rng = pos.range(d.location) if here else types.Range(types.Position(0, 0),
+                                                             types.Position(0, 0))
+        message = d.message if here else f"{d.location}: {d.message}"
+        related = [types.DiagnosticRelatedInformation(
+            types.Location(file_to_uri(loc.file), pos.range(loc) if loc.file == d.location.file
+                           and here else types.Range(types.Position(loc.line - 1, 0),
+                                                     types.Position(loc.line - 1, 0))), msg)
+                   for msg, loc in d.notes if loc is not None]
+        return types.Diagnostic(rng, message, severity=_SEVERITY[d.severity], code=d.code or None,
+                                source="cra", related_information=related or None)
+
+    def refresh(self, uri: str) -> None:
+        """Re-check a document and publish its diagnostics."""
+        text = self.text(uri)
+        spec, diags = language.diagnostics(text, uri_to_file(uri))
+        doc = self.documents.setdefault(uri, Document())
+        if spec is not None:
+            doc.spec, doc.symbols = spec, language.symbols(spec)
+        elif doc.spec is None:  # never parsed: the names on its declaration lines
+            doc.symbols = language.scan_symbols(text)
+        pos = self.positions(text)
+        self.text_document_publish_diagnostics(types.PublishDiagnosticsParams(
+            uri, [self.to_lsp(d, uri, pos) for d in diags]))
+
+    def symbol_at(self, uri: str, position: types.Position
+                  ) -> tuple[language.Symbol | None, str | None]:
+        """The declared name under the cursor (from the last spec that parsed), and the word."""
+        text = self.text(uri)
+        line, col = self.positions(text).from_client(position)
+        found = language.word_at(text, line, col)
+        if found is None:
+            return None, None
+        doc = self.documents.get(uri)
+        sym = doc.symbols.get(found[0]) if doc else None
+        if sym is not None and not language.still_declared(text, sym):
+            sym = None
+        return sym, found[0]
+
+
+def build_server() -> CraServer:
+    """The server with every feature registered (each a thin wrapper over `language`)."""
+    server = CraServer()
+
+    @server.feature(types.TEXT_DOCUMENT_DID_OPEN)
+    def did_open(params: types.DidOpenTextDocumentParams) -> None:
+        server.refresh(params.text_document.uri)
+
+    @server.feature(types.TEXT_DOCUMENT_DID_CHANGE)
+    def did_change(params: types.DidChangeTextDocumentParams) -> None:
+        server.refresh(params.text_document.uri)
+
+    @server.feature(types.TEXT_DOCUMENT_DID_CLOSE)
+    def did_close(params: types.DidCloseTextDocumentParams) -> None:
+        server.documents.pop(params.text_document.uri, None)
+        server.text_document_publish_diagnostics(
+            types.PublishDiagnosticsParams(params.text_document.uri, []))
+
+    @server.feature(types.TEXT_DOCUMENT_HOVER)
+    def hover(params: types.HoverParams) -> types.Hover | None:
+        return _hover(server, params)
+
+    @server.feature(types.TEXT_DOCUMENT_DEFINITION)
+    def definition(params: types.DefinitionParams) -> types.Location | None:
+        sym, _word = server.symbol_at(params.text_document.uri, params.position)
+        if sym is None:
+            return None
+        pos = server.positions(server.text(params.text_document.uri))
+        return types.Location(params.text_document.uri, pos.range(sym.loc))
+
+    @server.feature(types.TEXT_DOCUMENT_COMPLETION)
+    def completion(params: types.CompletionParams) -> types.CompletionList:
+        return _completion(server, params)
+
+    @server.feature(types.TEXT_DOCUMENT_FORMATTING)
+    def formatting(params: types.DocumentFormattingParams) -> list[types.TextEdit] | None:
+        return _formatting(server, params.text_document.uri)
+
+    return server
+
+
+def _hover(server: CraServer, params: types.HoverParams) -> types.Hover | None:
+    uri = params.text_document.uri
+    sym, word = server.symbol_at(uri, params.position)
+    doc = server.documents.get(uri)
+    if word is None or doc is None or doc.spec is None:
+        return None
+    text = server.text(uri)
+    if sym is None and word in doc.symbols:  # declared, but the declaration has moved
+        return None
+    value = language.hover(doc.spec, text if sym is not None else "", word)
+    if value is None:
+        return None
+    return types.Hover(types.MarkupContent(types.MarkupKind.Markdown, value))
+
+
+def _completion(server: CraServer, params: types.CompletionParams) -> types.CompletionList:
+    uri = params.text_document.uri
+    text = server.text(uri)
+    line, col = server.positions(text).from_client(params.position)
+    doc = server.documents.get(uri)
+    items = language.completions(text, line, col, doc.symbols if doc else {})
+    return types.CompletionList(is_incomplete=False, items=[
+        types.CompletionItem(c.label, kind=_KIND[c.kind], detail=c.detail) for c in items])
+
+
+def _formatting(server: CraServer, uri: str) -> list[types.TextEdit] | None:
+    """One edit replacing the whole document by `cra fmt`'s output; none when it is already
+    formatted; a warning (and no edit) when it cannot be formatted."""
+    text = server.text(uri)
+    try:
+        new = format_text(text, uri_to_file(uri))
+    except CraError as err:
+        d = err.diagnostics[0]
+        server.window_show_message(types.ShowMessageParams(
+            types.MessageType.Warning, f"cra fmt: {d.location}: {d.severity}: {d.message}"))
+        return None
+    if new == text:
+        return []
+    end = types.Position(text.count("\n") + 1, 0)
+    return [types.TextEdit(types.Range(types.Position(0, 0), end), new)]
+
+
+def serve() -> None:
+    """Run the server on standard input and output until the client says exit."""
+    build_server().start_io()
