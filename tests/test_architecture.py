@@ -15,9 +15,11 @@ import networkx as nx
 
 PKG = Path(__file__).resolve().parent.parent / "cra_lang"
 RANK = {"extras": 0, "lang": 0, "envs": 0, "grammars": 0, "machine": 1, "analysis": 2, "emit": 2,
-        "rl": 3, "experiments": 4, "bench": 5, "cli": 6}
+        "rl": 3, "experiments": 4, "bench": 5, "cli": 6, "lsp": 6}
 FACADE = {"cra_lang", "cra_lang.api"}
 FACADE_MAY_IMPORT = {"lang", "machine"}
+ONLY = {"lsp": {"lsp", "lang", "machine", "extras", "grammars"}}
+"""Front ends narrower than their rank: the editor server sees the language, not the RL stack."""
 
 
 def _module_name(path: Path) -> str:
@@ -91,3 +93,12 @@ def test_no_private_names_across_modules():
            for target, names, line in _imports(path, modules)
            for n in names if n.startswith("_") and target != name]
     assert not bad, "private names imported across modules:\n" + "\n".join(bad)
+
+
+def test_narrow_front_ends_import_only_their_layers():
+    modules = _modules()
+    bad = [f"{path.relative_to(PKG.parent)}:{line}: {name} imports {target}"
+           for name, path in modules.items() if _layer(name) in ONLY
+           for target, _names, line in _imports(path, modules)
+           if _layer(target) not in ONLY[_layer(name)]]
+    assert not bad, "imports outside the allowed layers:\n" + "\n".join(bad)
