@@ -30,6 +30,7 @@ line up two spaces after the longest commented line of their paragraph.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import re
 from collections.abc import Iterator
@@ -116,25 +117,36 @@ def comments(text: str) -> list[Comment]:
     return out
 
 
-def _trailing_target(c: Comment, elems: list[Element]) -> Element | None:
-    """The last element that starts before the comment and spans its line, else the next one
-    (a comment after a keyword whose names follow on the next lines)."""
-    spanning = [e for e in elems if e.start < (c.line, c.column) and e.end_line >= c.line]
-    if spanning:
-        return max(spanning, key=lambda e: e.start)
-    return _next_element(c, elems)
+class _ByPosition:
+    """The elements sorted by where they start, for finding a comment's statement by bisection
+    (a spec of 20,000 rules with a comment on each line stays linear-time)."""
 
+    def __init__(self, elems: list[Element]):
+        self.elems = sorted(elems, key=lambda e: e.start)
+        self.starts = [e.start for e in self.elems]
+        self.span = max((e.end_line - e.loc.line for e in self.elems), default=0)
 
-def _next_element(c: Comment, elems: list[Element]) -> Element | None:
-    after = [e for e in elems if e.start > (c.line, c.column)]
-    return min(after, key=lambda e: e.start) if after else None
+    def next_after(self, c: Comment) -> Element | None:
+        i = bisect.bisect_right(self.starts, (c.line, c.column))
+        return self.elems[i] if i < len(self.elems) else None
+
+    def trailed_by(self, c: Comment) -> Element | None:
+        """The last element that starts before the comment and spans its line, else the next
+        one (a comment after a keyword whose names follow on the next lines)."""
+        i = bisect.bisect_left(self.starts, (c.line, c.column)) - 1
+        while i >= 0 and self.elems[i].loc.line >= c.line - self.span:
+            if self.elems[i].end_line >= c.line:
+                return self.elems[i]
+            i -= 1
+        return self.next_after(c)
 
 
 def attach(cs: list[Comment], elems: list[Element]) -> list[Comment]:
     """Attach each comment to an element (filling `leading`/`trailing`); returns the footer."""
+    index = _ByPosition(elems)
     footer: list[Comment] = []
     for c in cs:
-        target = _trailing_target(c, elems) if c.trailing else _next_element(c, elems)
+        target = index.trailed_by(c) if c.trailing else index.next_after(c)
         if target is None:
             footer.append(c)
         elif c.trailing:
@@ -236,6 +248,7 @@ def _rows(printed: str, elems: dict[str, Element], again: dict[str, Element],
     trailing: dict[int, list[str]] = {}
     breaks: set[int] = set()
     first = min(elems.values(), key=lambda e: e.start)
+    content = _Content(elems)
     header: list[str] = []
     for e in sorted(elems.values(), key=lambda e: e.start):
         row = again[e.path].loc.line - 1
@@ -245,7 +258,7 @@ def _rows(printed: str, elems: dict[str, Element], again: dict[str, Element],
         leading.setdefault(row, []).extend(block)
         trailing.setdefault(row, []).extend(c.text for c in e.trailing)
         top = e.leading[0].line if e.leading else e.loc.line
-        if e.paragraph and e is not first and blanks.between(_content_before(top, elems), top):
+        if e.paragraph and e is not first and blanks.between(content.before(top), top):
             breaks.add(row)
     rows = [_Row(h) for h in header] + ([_Row("")] if header else [])
     for i, text in enumerate(lines):
@@ -256,11 +269,17 @@ def _rows(printed: str, elems: dict[str, Element], again: dict[str, Element],
     return rows
 
 
-def _content_before(line: int, elems: dict[str, Element]) -> int:
-    """The last source line before `line` holding an element or one of its comments."""
-    ends = [x for e in elems.values()
-            for x in (e.end_line, *(c.line for c in e.leading + e.trailing)) if x < line]
-    return max(ends, default=0)
+class _Content:
+    """The source lines that hold an element's end or a comment, to find what precedes a line."""
+
+    def __init__(self, elems: dict[str, Element]):
+        self.lines = sorted({x for e in elems.values()
+                             for x in (e.end_line, *(c.line for c in e.leading + e.trailing))})
+
+    def before(self, line: int) -> int:
+        """The last such line before `line` (0 when none)."""
+        i = bisect.bisect_left(self.lines, line)
+        return self.lines[i - 1] if i else 0
 
 
 # ---------------------------------------------------------------------------- the check
@@ -349,7 +368,7 @@ def format_text(text: str, file: str = "<string>") -> str:
     footer = attach(cs, list(elems.values()))
     rows = _rows(printed, elems, again, blanks)
     if footer:
-        if blanks.between(_content_before(footer[0].line, elems), footer[0].line):
+        if blanks.between(_Content(elems).before(footer[0].line), footer[0].line):
             rows.append(_Row(""))
         rows.extend(_Row(t) for t in _comment_lines(footer, blanks))
     return _render(rows)
