@@ -91,8 +91,7 @@ def test_spec_without_horizon_or_goal(tmp_path, capsys):
 
 def test_no_accepting_terminal_reachable_is_refused(tmp_path, capsys):
     # an accept state the rules never lead to: `cra check` refuses the spec first ...
-    text = ANBCN.read_text().replace("u1 -> done on n == 0                    reward 1",
-                                     "u1 -> fail on n == 0")
+    text = ANBCN.read_text().replace("u1 -> done on n == 0 reward 1", "u1 -> fail on n == 0")
     spec = tmp_path / "unreach.cra"
     spec.write_text(text)
     code = main(["analyze", str(spec)])
