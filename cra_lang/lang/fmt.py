@@ -36,6 +36,8 @@ import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+from lark.exceptions import UnexpectedInput
+
 from cra_lang.lang import ir
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
 from cra_lang.lang.parser import BOM, lark_parser, parse
@@ -357,7 +359,10 @@ def format_text(text: str, file: str = "<string>") -> str:
     if text.startswith(BOM):
         text = text[len(BOM):]
     spec = parse(text, file)
-    cs = comments(text)
+    try:
+        cs = comments(text)
+    except UnexpectedInput:  # the parser's own lexer accepted it; kept as a located error
+        raise _refuse(spec, text, "the comments of this spec could not be located") from None
     blanks = _Blanks(text)
     elems = elements(spec)
     if not elems:  # only comments (or nothing)
