@@ -156,9 +156,9 @@ def format_updates(updates: Sequence[ir.Update]) -> str:
                      for u in updates)
 
 
-def transition_head(t: ir.Transition) -> str:
-    """`u -> v`."""
-    return f"{t.source} -> {t.target}"
+def transition_head(t: ir.Transition, width: int = 0) -> str:
+    """`u -> v`, the source padded to `width`."""
+    return f"{t.source.ljust(width)} -> {t.target}"
 
 
 def transition_body(t: ir.Transition, grouped: bool = False) -> str:
@@ -198,13 +198,15 @@ class Layout:
     transitions; `start_first`: `start` right after `states` rather than after `reject`;
     `align`: "none" (one space after the head), "head" (heads padded to one width) or
     "columns" (heads and bodies padded, so trailing comments form a column); `grouped`: see
-    `format_guard`.
+    `format_guard`; `pad_source`: sources padded to one width too, so that the arrows line up
+    (`cra fmt`).
     """
 
     sections: bool = False
     start_first: bool = False
     align: Literal["none", "head", "columns"] = "head"
     grouped: bool = False
+    pad_source: bool = False
 
 
 COMPACT = Layout()
@@ -244,6 +246,19 @@ def _alphabet_lines(spec: ir.Spec) -> list[str]:
     return out
 
 
+def _pattern_lines(spec: ir.Spec) -> list[str]:
+    """Unexpanded `pattern` statements (parse(..., expand_patterns=False)), as written."""
+    out = []
+    for p in spec.patterns:
+        line = f"pattern {p.body.strip()}"
+        if p.ignore:
+            line += " ignore " + ", ".join(i.name for i in p.ignore)
+        if p.reward is not None:
+            line += f" reward {format_term(p.reward)}"
+        out.append(line)
+    return out
+
+
 def _state_lines(spec: ir.Spec, start_first: bool) -> list[str]:
     groups = {}
     for kind, kw in (("normal", "states"), ("accept", "accept"), ("reject", "reject")):
@@ -256,7 +271,10 @@ def _state_lines(spec: ir.Spec, start_first: bool) -> list[str]:
 
 
 def _transition_lines(lines: Sequence[Line], layout: Layout) -> list[str]:
-    rows = [(transition_head(ln.transition), transition_body(ln.transition, layout.grouped))
+    width_s = max((len(ln.transition.source) for ln in lines if ln.transition is not None),
+                  default=0) if layout.pad_source else 0
+    rows = [(transition_head(ln.transition, width_s),
+             transition_body(ln.transition, layout.grouped))
             if ln.transition is not None else None for ln in lines]
     width_h = max((len(r[0]) for r in rows if r), default=0) if layout.align != "none" else 0
     width_b = max((len(r[1]) for r in rows if r), default=0) if layout.align == "columns" else 0
@@ -278,7 +296,8 @@ def format_spec(spec: ir.Spec, header: str | None = None, *, layout: Layout = CO
     `lines` (default: the spec's transitions, without comments) the transition part.
     """
     head = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
-    states = _state_lines(spec, layout.start_first) + [f"# {r}".rstrip() for r in remarks]
+    states = (_pattern_lines(spec) + _state_lines(spec, layout.start_first)
+              + [f"# {r}".rstrip() for r in remarks])
     if lines is None:
         lines = [Line(t) for t in spec.transitions]
     body = _transition_lines(lines, layout)
