@@ -2,23 +2,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 from cra_lang.lang import ir
 from cra_lang.lang.diagnostics import CraError
 
 
-def load(source: str | Path, *, file: str | None = None, strict: bool = True) -> ir.Spec:
+def load(source: str | Path, *, file: str | None = None, strict: bool = True,
+         params: Mapping[str, int] | None = None) -> ir.Spec:
     """Parse and check a spec from a path or from spec text; raise `CraError` on any error.
 
     A string containing a newline or ending in something other than `.cra` is treated as text.
+    `params` override the values of the spec's `param` declarations.
     A composition (`import ... machine NAME = EXPR`) is compiled to its product spec, its
     imports read relative to the file (or the working directory for text without a file).
     """
-    return load_with_report(source, file=file, strict=strict)[0]
+    return load_with_report(source, file=file, strict=strict, params=params)[0]
 
 
-def load_with_report(source: str | Path, *, file: str | None = None, strict: bool = True):
+def load_with_report(source: str | Path, *, file: str | None = None, strict: bool = True,
+                     params: Mapping[str, int] | None = None):
     """`load`, and the composition's size report (`lang.compose.SizeReport`, None for a plain
     spec)."""
     from cra_lang.lang.check import check
@@ -28,10 +32,10 @@ def load_with_report(source: str | Path, *, file: str | None = None, strict: boo
     if isinstance(source, Path) or (
         isinstance(source, str) and "\n" not in source and source.endswith(".cra")
     ):
-        spec, text = parse_file(source)
+        spec, text = parse_file(source, params)
     else:
         text = str(source)
-        spec = parse(text, file or "<string>")
+        spec = parse(text, file or "<string>", params)
     sources, report = {spec.file: text}, None
     if is_composition(spec):
         composed = compose(spec, text)

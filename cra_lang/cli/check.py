@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 
+from cra_lang.cli.params import add_param_argument, overrides
 from cra_lang.lang.diagnostics import CraError, Diagnostic, render_all
 
 HELP = "parse and statically check specs"
@@ -18,9 +19,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", nargs="+", metavar="FILE")
     p.add_argument("--format", choices=["text", "json"], default="text")
     p.add_argument("--werror", action="store_true", help="treat warnings as errors")
+    add_param_argument(p)
 
 
-def _diagnose(path: str):
+def _diagnose(path: str, params: dict[str, int] | None = None):
     """(spec or None, sources, diagnostics, composition size report or None) of one file; a
     syntax error is a diagnostic too.  A composition is checked as its product spec."""
     from cra_lang.lang.check import check
@@ -28,7 +30,7 @@ def _diagnose(path: str):
     from cra_lang.lang.parser import parse_file
 
     try:
-        spec, text = parse_file(path)
+        spec, text = parse_file(path, params)
     except CraError as err:
         return None, err.sources, list(err.diagnostics), None
     if is_composition(spec):
@@ -60,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     results = []
     failed = False
     for path in args.files:
-        spec, sources, diags, report = _diagnose(path)
+        spec, sources, diags, report = _diagnose(path, overrides(args))
         if args.werror:
             diags = _as_errors(diags)
         errors = [d for d in diags if d.severity == "error"]

@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from cra_lang.cli.params import add_param_argument, overrides
+
 HELP = "compile a spec and emit it"
 
 
@@ -16,6 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    default="summary",
                    help="cra: the checked spec printed as .cra (a composition as its product)")
     p.add_argument("-o", "--output", metavar="OUT")
+    add_param_argument(p)
 
 
 def emit(m, kind: str) -> str:
@@ -55,6 +58,11 @@ def summary(m) -> str:
         f"{' (constant: CCRA)' if m.is_constant else ''}",
         f"  horizon      : {m.horizon if m.horizon is not None else '(not set)'}",
     ]
+    if m.continuing:
+        lines.append("  continuing   : success when the return "
+                     + (f">= {m.success_return:g}" if m.success_return is not None else "> 0"))
+    if m.params:
+        lines.append(f"  params       : {', '.join(f'{k} = {v}' for k, v in m.params.items())}")
     return "\n".join(lines) + "\n"
 
 
@@ -62,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from cra_lang.api import compile as compile_spec
     from cra_lang.api import load_with_report
 
-    spec, report = load_with_report(Path(args.file))
+    spec, report = load_with_report(Path(args.file), params=overrides(args))
     if args.emit == "cra":
         from cra_lang.lang.printer import format_spec
 

@@ -13,9 +13,10 @@ import os
 import sys
 
 from cra_lang.lang.diagnostics import CraError
+from cra_lang.lang.params import ParamUsageError
 
 COMMANDS = ("check", "compile", "simulate", "import_rm", "analyze", "report", "diff", "train",
-            "plot", "bench")
+            "plot", "bench", "from_pattern", "fmt", "lsp")
 """Subcommands, each a module `cra_lang.cli.<name>` with HELP, add_arguments(parser) and
 run(args) -> exit code.  Heavy imports stay inside `run`, so building the parser is cheap."""
 
@@ -42,6 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     except CraError as err:
         print(err.render(), file=sys.stderr)
         return 1
+    except ParamUsageError as err:  # a --param the spec does not declare: usage, like argparse
+        print(f"cra: error: {err}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

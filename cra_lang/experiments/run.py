@@ -37,9 +37,12 @@ def make_env(env_id: str, env_kwargs: dict[str, Any]):
     import gymnasium as gym
 
     import cra_lang.envs
+    from cra_lang.envs.labelling import LabellingError
 
     try:
         return gym.make(env_id, **env_kwargs).unwrapped
+    except LabellingError as err:
+        raise ExperimentError(str(err)) from None
     except gym.error.Error as err:
         known = ", ".join(sorted(cra_lang.envs.ENV_IDS))
         raise ExperimentError(f"unknown environment {env_id!r} ({err}); known: {known}") from None
@@ -47,12 +50,13 @@ def make_env(env_id: str, env_kwargs: dict[str, Any]):
         raise ExperimentError(f"environment {env_id!r} rejected its arguments: {err}") from None
 
 
-def load_task(spec_text: str, spec_path: str):
-    """The compiled machine of the spec (CraError, with locations, when it has errors)."""
+def load_task(spec_text: str, spec_path: str, params: dict[str, int] | None = None):
+    """The compiled machine of the spec with these parameter values (CraError, with locations,
+    when it has errors)."""
     from cra_lang.api import compile as compile_spec
     from cra_lang.api import load
 
-    return compile_spec(load(spec_text, file=spec_path))
+    return compile_spec(load(spec_text, file=spec_path, params=params))
 
 
 # ------------------------------------------------------------------------ validation
@@ -66,15 +70,17 @@ def validate(config: ExperimentConfig) -> None:
     deep = [a for a in config.algos if specs[a].family == DEEP]
     tabular = [a for a in config.algos if specs[a].family == TABULAR]
     env = make_env(config.env_id, config.env_kwargs)
-    task = load_task(config.spec_text, config.spec_path)
+    task = load_task(config.spec_text, config.spec_path, config.params)
     if deep and (msg := missing_extra(None, "deep", ", ".join(deep))):
         raise ExperimentError(msg)
     _check_propositions(config, env, task)
+    _probe_labelling(env)
     if tabular and not hasattr(env.observation_space, "n"):
         raise ExperimentError(f"{config.env_id} has a continuous observation space; the "
                               f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
                               f"use a deep algorithm ({', '.join(names(DEEP))})")
     _check_deep_hypers(config, deep)
+    _check_action_space(config, deep, env)
     _check_tabular_builds(config, [specs[a] for a in tabular], env, task)
     _check_engine(config, task)
 
@@ -118,6 +124,35 @@ def _check_propositions(config: ExperimentConfig, env: Any, task: Any) -> None:
         raise ExperimentError(
             f"spec {config.spec_path} uses proposition(s) {', '.join(missing)} that "
             f"{config.env_id} never reports (it reports: {', '.join(sorted(env_props))})")
+
+
+PROBE_STEPS = 200
+"""Random transitions a user's labelling function runs before any seed starts."""
+
+
+def _probe_labelling(env: Any) -> None:
+    """A faulty labelling function fails here, in one line, not in the middle of a study."""
+    from cra_lang.envs.labelling import LabelledGym, LabellingError
+
+    if isinstance(env, LabelledGym):
+        try:
+            env.probe(PROBE_STEPS)
+        except LabellingError as err:
+            raise ExperimentError(f"{err} (while probing {PROBE_STEPS} random steps "
+                                  f"before training)") from None
+
+
+def _check_action_space(config: ExperimentConfig, deep: list[str], env: Any) -> None:
+    """DQN's family needs Discrete actions, SAC/TD3 Box ones: say which before any run."""
+    from cra_lang.rl.registry import deep_variant
+
+    discrete = hasattr(env.action_space, "n")
+    wrong = [a for a in deep if deep_variant(a).continuous == discrete]
+    if wrong:
+        kind = "discrete" if discrete else "continuous"
+        fit = [n for n in names(DEEP) if deep_variant(n).continuous != discrete]
+        raise ExperimentError(f"{config.env_id} has {kind} actions ({env.action_space}); "
+                              f"{', '.join(wrong)} cannot act in it (use {', '.join(fit)})")
 
 
 def _check_deep_hypers(config: ExperimentConfig, deep: list[str]) -> None:
@@ -208,7 +243,7 @@ def _train_tabular_run(config: ExperimentConfig, spec: AlgorithmSpec, seed: int,
     hyper = TabularHyper(**config.hypers[spec.name])
     env = make_env(config.env_id, config.env_kwargs)
     eval_env = make_env(config.env_id, config.env_kwargs)
-    task = load_task(config.spec_text, config.spec_path)
+    task = load_task(config.spec_text, config.spec_path, config.params)
     labels = LabelReader(task)
     rng = np.random.default_rng(seed)
     agent = spec.factory(task, env, hyper, rng, config.steps)
@@ -235,7 +270,7 @@ def _interact(config: ExperimentConfig, env: Any, agent: Any, task: Any, labels:
         u, c, r = task.step(u, c, labels(info["labels"]), feats)
         ep_ret += r
         if done or terminated or truncated:
-            curve.episode(ep_ret, bool(task.accepting[u]))
+            curve.episode(ep_ret, bool(task.succeeded(u, ep_ret)))
             obs, _ = env.reset()
             agent.begin(obs)
             u, c = task.initial()
@@ -271,7 +306,7 @@ def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str,
 
     preset = replace(DeepHyper(**config.hypers[algo]), eval_every=config.eval_every,
                      eval_episodes=config.eval_episodes)
-    task = load_task(config.spec_text, config.spec_path)
+    task = load_task(config.spec_text, config.spec_path, config.params)
     c = deep_trainer()(algo, task, config.env_id, config.steps, seed, out_dir=None,
                        preset=preset, env_kwargs=config.env_kwargs)
     n = len(c.steps)

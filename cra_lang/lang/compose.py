@@ -537,6 +537,9 @@ def _shape_errors(spec: ir.Spec) -> list[Diagnostic]:
             first = items[0]
             err(f"a composed spec cannot declare {what}: its machine is the composition; "
                 f"declare them in the imported specs", first.loc)
+    if getattr(spec, "continuing", None) is not None:  # a composition's end is its parts'
+        err("a composed spec cannot be declared 'continuing': whether it ends is decided by "
+            "its parts and operators", spec.continuing.loc)  # type: ignore[attr-defined]
     for key in ("start",):
         s = spec.setting(key)
         if s is not None:

@@ -12,6 +12,7 @@ import functools
 import hashlib
 import pprint
 import sys
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from lark.lexer import TerminalDef
 from lark.visitors import Transformer_NonRecursive
 
 from cra_lang.lang import ir, lark_errors
+from cra_lang.lang import params as parameters
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
 
 _HUMAN = {
@@ -35,6 +37,7 @@ _HUMAN = {
     "EXCLUSIVE": "'exclusive'",
     "OTHERWISE": "'otherwise'",
     "STRING": "a quoted file name",
+    "PATTERN_BODY": "a pattern",
     "$END": "end of file",
 }
 
@@ -132,8 +135,33 @@ class _ToIR(Transformer_NonRecursive):
 
     @v_args(meta=True)
     def horizon_decl(self, meta, c):
-        _int(self.file, c[0])
+        if c[0].type == "INT":
+            _int(self.file, c[0])
         return ("setting", ir.Setting("horizon", str(c[0]), self._loc(meta)))
+
+    def _int_or_param(self, tok: Token, negate: bool = False) -> int | ir.ParamRef:
+        """An integer literal, or a reference to a parameter (resolved by `params.resolve`)."""
+        if tok.type == "NAME":
+            return ir.ParamRef(str(tok), negate, _tok_loc(self.file, tok))
+        value = _int(self.file, tok)
+        return -value if negate else value
+
+    @v_args(meta=True)
+    def continuing_decl(self, meta, c):
+        loc = self._loc(meta)
+        threshold = None
+        if c:
+            t = c[0]
+            threshold = (ir.ParamRef(str(t), False, _tok_loc(self.file, t))
+                         if isinstance(t, Token) else t)
+        return ("continuing", ir.Continuing(threshold, loc), ir.Setting("continuing", "", loc))
+
+    @v_args(meta=True)
+    def param_decl(self, meta, c):
+        name, value = c[0], _int(self.file, c[1])
+        low, high = (_int(self.file, c[2]), _int(self.file, c[3])) if len(c) == 4 else (None,
+                                                                                      None)
+        return ("param", ir.ParamDecl(str(name), value, low, high, _tok_loc(self.file, name)))
 
     @v_args(meta=True)
     def start_decl(self, meta, c):
@@ -151,7 +179,7 @@ class _ToIR(Transformer_NonRecursive):
 
     def counter_decl(self, c):
         name = c[0]
-        initial = _int(self.file, c[1]) if len(c) > 1 else 0
+        initial = self._int_or_param(c[1]) if len(c) > 1 else 0
         return ir.CounterDecl(str(name), initial, _tok_loc(self.file, name))
 
     def features_decl(self, c):
@@ -201,13 +229,28 @@ class _ToIR(Transformer_NonRecursive):
 
     @v_args(meta=True)
     def assignment(self, meta, c):
-        amount = _int(self.file, c[2])
-        if str(c[1]) == "-=":
-            amount = -amount
+        amount = self._int_or_param(c[2], negate=str(c[1]) == "-=")
         return ir.Update(str(c[0]), amount, self._loc(meta))
 
     def reward(self, c):
         return ("reward", c[0])
+
+    # -- counting patterns (expanded by `cra_lang.lang.pattern` once the file is read)
+    @v_args(meta=True)
+    def pattern_decl(self, meta, c):
+        body = c[0]
+        ignore: tuple[ir.PropositionDecl, ...] = ()
+        reward = None
+        for item in c[1:]:
+            if item[0] == "ignore":
+                ignore = item[1]
+            elif item[0] == "reward":
+                reward = item[1]
+        return ("pattern", ir.PatternDecl(str(body), _tok_loc(self.file, body), ignore, reward,
+                                          self._loc(meta)))
+
+    def pattern_ignore(self, c):
+        return ("ignore", tuple(ir.PropositionDecl(str(t), _tok_loc(self.file, t)) for t in c))
 
     # -- guards
     @v_args(meta=True)
@@ -340,12 +383,21 @@ class _ToIR(Transformer_NonRecursive):
         features: list[ir.FeatureDecl] = []
         states: list[ir.StateDecl] = []
         transitions: list[ir.Transition] = []
+        params: list[ir.ParamDecl] = []
+        continuing: ir.Continuing | None = None
+        patterns: list[ir.PatternDecl] = []
         exclusive = False
         imports: list[ir.Import] = []
         compositions: list[ir.Composition] = []
         for item in items:
             tag = item[0]
-            if tag == "import":
+            if tag == "param":
+                params.append(item[1])
+            elif tag == "pattern":
+                patterns.append(item[1])
+            elif tag == "continuing":
+                continuing = continuing or item[1]
+            elif tag == "import":
                 imports.append(item[1])
             elif tag == "composition":
                 compositions.append(item[1])
@@ -370,10 +422,14 @@ class _ToIR(Transformer_NonRecursive):
         name = first("machine")
         horizon = first("horizon")
         start = first("start")
+        hz: int | ir.ParamRef | None = None
+        if horizon is not None:
+            hz = (int(horizon.value) if horizon.value.isdigit()
+                  else ir.ParamRef(horizon.value, False, horizon.loc))
         return ir.Spec(
             file=self.file,
             name=name.value if name else None,
-            horizon=int(horizon.value) if horizon else None,
+            horizon=hz,
             start=start.value if start else None,
             exclusive=exclusive,
             propositions=tuple(props),
@@ -383,6 +439,9 @@ class _ToIR(Transformer_NonRecursive):
             transitions=tuple(transitions),
             settings=tuple(settings),
             loc=Location(self.file, 1, 1),
+            continuing=continuing,
+            params=tuple(params),
+            patterns=tuple(patterns),
             imports=tuple(imports),
             composition=compositions[0] if compositions else None,
         )
@@ -401,8 +460,18 @@ bounds the work and the size of the printed form (and what little stays recursiv
 BOM = "\ufeff"
 
 
-def parse(text: str, file: str = "<string>") -> ir.Spec:
-    """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics."""
+def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = None, *,
+          resolve: bool = True, expand_patterns: bool = True) -> ir.Spec:
+    """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics.
+
+    Parameters are substituted here (`params.resolve`, with `params` overriding declared
+    values), so every later stage sees plain integers; an override naming no declared
+    parameter raises `params.ParamUsageError`.  `resolve=False` keeps the `ParamRef`s (for
+    tools that print the spec back as written, e.g. a formatter).  A `pattern` statement is
+    expanded into ordinary states, counters and rules (the result has no `patterns`);
+    `expand_patterns=False` keeps the statement unexpanded in `Spec.patterns` (for tools that
+    print the text back).
+    """
     if text.startswith(BOM):  # editors on Windows write one; it is not part of the text
         text = text[len(BOM):]
     parser = lark_parser()
@@ -417,10 +486,19 @@ def parse(text: str, file: str = "<string>") -> ir.Spec:
         if isinstance(inner, _GrammarLevelError):
             raise CraError([inner.diagnostic], {file: text}) from None
         raise
+    if spec.patterns and expand_patterns:  # into ordinary declarations, before any check
+        from cra_lang.lang.pattern import expand_spec
+
+        spec = expand_spec(spec, text)
     too_deep = _too_deep(spec)
     if too_deep:
         raise CraError(too_deep, {file: text})
-    return spec
+    if not resolve:
+        return spec
+    try:
+        return parameters.resolve(spec, params)
+    except parameters.ParamError as err:
+        raise CraError(err.diagnostics, {file: text}) from None
 
 
 def _too_deep(spec: ir.Spec) -> list[Diagnostic]:
@@ -460,10 +538,11 @@ def read_spec(path: str | Path) -> str:
                    col) from None
 
 
-def parse_file(path: str | Path) -> tuple[ir.Spec, str]:
+def parse_file(path: str | Path, params: Mapping[str, int] | None = None
+               ) -> tuple[ir.Spec, str]:
     """Read and parse a file; returns the IR and the text (kept for rendering diagnostics)."""
     text = read_spec(path)
-    return parse(text, str(path)), text
+    return parse(text, str(path), params), text
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--write-tables"]:

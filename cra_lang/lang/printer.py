@@ -134,15 +134,31 @@ def format_term(t: ir.Term | Verbatim, parent: int = 0) -> str:
 # ---------------------------------------------------------------------------- transitions
 
 
+def _int_text(v: int | ir.ParamRef) -> str:
+    """An integer as written: a parameter reference (unresolved IR) prints as its name."""
+    if isinstance(v, ir.ParamRef):
+        return f"-{v.name}" if v.negate else v.name
+    return str(v)
+
+
+def _update_op(v: int | ir.ParamRef) -> str:
+    negative = v.negate if isinstance(v, ir.ParamRef) else v < 0
+    return "-=" if negative else "+="
+
+
+def _magnitude(v: int | ir.ParamRef) -> str:
+    return v.name if isinstance(v, ir.ParamRef) else str(abs(v))
+
+
 def format_updates(updates: Sequence[ir.Update]) -> str:
     """`n += 1, m -= 2`."""
-    return ", ".join(f"{u.counter} {'+=' if u.amount >= 0 else '-='} {abs(u.amount)}"
+    return ", ".join(f"{u.counter} {_update_op(u.amount)} {_magnitude(u.amount)}"
                      for u in updates)
 
 
-def transition_head(t: ir.Transition) -> str:
-    """`u -> v`."""
-    return f"{t.source} -> {t.target}"
+def transition_head(t: ir.Transition, width: int = 0) -> str:
+    """`u -> v`, the source padded to `width`."""
+    return f"{t.source.ljust(width)} -> {t.target}"
 
 
 def transition_body(t: ir.Transition, grouped: bool = False) -> str:
@@ -182,13 +198,15 @@ class Layout:
     transitions; `start_first`: `start` right after `states` rather than after `reject`;
     `align`: "none" (one space after the head), "head" (heads padded to one width) or
     "columns" (heads and bodies padded, so trailing comments form a column); `grouped`: see
-    `format_guard`.
+    `format_guard`; `pad_source`: sources padded to one width too, so that the arrows line up
+    (`cra fmt`).
     """
 
     sections: bool = False
     start_first: bool = False
     align: Literal["none", "head", "columns"] = "head"
     grouped: bool = False
+    pad_source: bool = False
 
 
 COMPACT = Layout()
@@ -206,8 +224,15 @@ def _name_lines(spec: ir.Spec) -> list[str]:
                    f"{format_composition(spec.composition.expr)}")
     elif spec.name:
         out.append(f"machine {spec.name}")
+    for p in spec.params:
+        rng = f" in {p.low}..{p.high}" if p.low is not None else ""
+        out.append(f"param {p.name} = {p.value}{rng}")
     if spec.horizon is not None:
-        out.append(f"horizon {spec.horizon}")
+        out.append(f"horizon {_int_text(spec.horizon)}")
+    if spec.continuing is not None:
+        c = spec.continuing.threshold
+        out.append("continuing" if c is None else "continuing success >= " + (
+            c.name if isinstance(c, ir.ParamRef) else format_number(c)))
     return out
 
 
@@ -217,13 +242,26 @@ def _alphabet_lines(spec: ir.Spec) -> list[str]:
         props = ", ".join(p.name for p in spec.propositions)
         out.append(f"propositions {props}{' exclusive' if spec.exclusive else ''}")
     if spec.counters:
-        cs = ", ".join(c.name if c.initial == 0 else f"{c.name} = {c.initial}"
+        cs = ", ".join(c.name if c.initial == 0 else f"{c.name} = {_int_text(c.initial)}"
                        for c in spec.counters)
         out.append(f"counters {cs}")
     if spec.features:
         fs = [f"{f.name}{'' if f.dim is None else f'[{f.dim}]'} in "
               f"[{format_number(f.low)}, {format_number(f.high)}]" for f in spec.features]
         out.append("features " + ", ".join(fs))
+    return out
+
+
+def _pattern_lines(spec: ir.Spec) -> list[str]:
+    """Unexpanded `pattern` statements (parse(..., expand_patterns=False)), as written."""
+    out = []
+    for p in spec.patterns:
+        line = f"pattern {p.body.strip()}"
+        if p.ignore:
+            line += " ignore " + ", ".join(i.name for i in p.ignore)
+        if p.reward is not None:
+            line += f" reward {format_term(p.reward)}"
+        out.append(line)
     return out
 
 
@@ -239,7 +277,10 @@ def _state_lines(spec: ir.Spec, start_first: bool) -> list[str]:
 
 
 def _transition_lines(lines: Sequence[Line], layout: Layout) -> list[str]:
-    rows = [(transition_head(ln.transition), transition_body(ln.transition, layout.grouped))
+    width_s = max((len(ln.transition.source) for ln in lines if ln.transition is not None),
+                  default=0) if layout.pad_source else 0
+    rows = [(transition_head(ln.transition, width_s),
+             transition_body(ln.transition, layout.grouped))
             if ln.transition is not None else None for ln in lines]
     width_h = max((len(r[0]) for r in rows if r), default=0) if layout.align != "none" else 0
     width_b = max((len(r[1]) for r in rows if r), default=0) if layout.align == "columns" else 0
@@ -277,7 +318,8 @@ def format_spec(spec: ir.Spec, header: str | None = None, *, layout: Layout = CO
     `lines` (default: the spec's transitions, without comments) the transition part.
     """
     head = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
-    states = _state_lines(spec, layout.start_first) + [f"# {r}".rstrip() for r in remarks]
+    states = (_pattern_lines(spec) + _state_lines(spec, layout.start_first)
+              + [f"# {r}".rstrip() for r in remarks])
     if lines is None:
         lines = [Line(t) for t in spec.transitions]
     body = _transition_lines(lines, layout)

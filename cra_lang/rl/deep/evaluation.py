@@ -37,21 +37,30 @@ def greedy_episodes(policy: Callable, env: gym.Env, episodes: int,
         obs, info = env.reset(seed=seed + ep)
         conf = (info["machine_state"], tuple(info["counters"]))
         done = False
+        ep_return = 0.0
         while not done:
             obs, r, term, trunc, info = env.step(policy(obs))
             total += r
+            ep_return += r
             done = term or trunc
             nxt = (info["machine_state"], tuple(info["counters"]))
             progress += nxt != conf and not m.rejecting[nxt[0]]
             conf = nxt
-        wins += bool(m.accepting[conf[0]])
+        wins += bool(m.succeeded(conf[0], ep_return))
     return total / episodes, wins / episodes, progress / episodes
 
 
 def greedy_evaluator(model, env: gym.Env, episodes: int, seed: int) -> Evaluate:
-    """Greedy episodes of an SB3 model on `env`, seeds 10,000 + 100·seed onwards."""
-    def policy(obs) -> int:
-        return int(model.predict(obs, deterministic=True)[0])
+    """Greedy episodes of an SB3 model on `env`, seeds 10,000 + 100·seed onwards.
+
+    Greedy is `deterministic=True`: the argmax for DQN, the mean action for SAC, the actor
+    without noise for TD3.
+    """
+    discrete = isinstance(env.action_space, gym.spaces.Discrete)
+
+    def policy(obs):
+        action = model.predict(obs, deterministic=True)[0]
+        return int(action) if discrete else action
 
     def evaluate() -> tuple[float, float, float]:
         return greedy_episodes(policy, env, episodes, 10_000 + seed * 100)
