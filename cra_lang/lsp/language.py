@@ -17,6 +17,7 @@ from typing import Literal
 
 from cra_lang.lang import ir
 from cra_lang.lang.check import check
+from cra_lang.lang.compose import compose, is_composition, product_warnings
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
 from cra_lang.lang.parser import lark_parser, parse
 from cra_lang.lang.printer import format_number, transition_body, transition_head
@@ -42,7 +43,32 @@ def diagnostics(text: str, file: str) -> tuple[ir.Spec | None, list[Diagnostic]]
         spec = parse(text, file)
     except CraError as err:
         return None, list(err.diagnostics)
+    if is_composition(spec):
+        return spec, _composition_diagnostics(spec, text, file)
     return spec, check(spec)
+
+
+def _composition_diagnostics(spec: ir.Spec, text: str, file: str) -> list[Diagnostic]:
+    """What `cra check` reports for a composition (its product), each diagnostic located in
+    this document: one in an imported file is shown at the import that brought it in."""
+    try:
+        composed = compose(spec, text)
+    except CraError as err:
+        diags = list(err.diagnostics)
+    else:
+        found = check(composed.spec)
+        diags = ([d for d in found if d.severity == "error"] + product_warnings(found)
+                 + composed.warnings)
+    out = []
+    for d in diags:
+        if d.location.file != file:
+            here = next((loc for _, loc in d.notes if loc is not None and loc.file == file),
+                        None)
+            if here is None:
+                continue
+            d = Diagnostic(d.severity, f"{d.location}: {d.message}", here, d.notes, d.code)
+        out.append(d)
+    return out
 
 
 # ---------------------------------------------------------------------------- names

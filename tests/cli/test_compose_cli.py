@@ -116,3 +116,18 @@ def test_a_bad_import_is_one_located_error_exit_1(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.startswith(f"{spec}:1:8: error: cannot import 'missing.cra'")
         assert "Traceback" not in err
+
+
+def test_the_editor_server_reports_what_cra_check_does():
+    """`cra lsp` diagnostics of a composition are its product's; a part's error is shown at
+    the import that brought it in."""
+    from cra_lang.lsp.language import diagnostics
+
+    path = str(COMPOSE / "errands.cra")
+    spec, diags = diagnostics((COMPOSE / "errands.cra").read_text(encoding="utf-8"), path)
+    assert spec is not None and spec.composition is not None and diags == []
+    broken = ROOT / "tests/golden/diagnostics/compose_part_has_error.cra"
+    _, diags = diagnostics(broken.read_text(encoding="utf-8"), str(broken))
+    (d,) = diags
+    assert d.location.file == str(broken) and d.location.line == 1
+    assert "unknown state 'dne'" in d.message and "broken_part.cra:7:7" in d.message
