@@ -397,6 +397,7 @@ class _ToIR(Transformer_NonRecursive):
                 patterns.append(item[1])
             elif tag == "continuing":
                 continuing = continuing or item[1]
+                settings.append(item[2])
             elif tag == "import":
                 imports.append(item[1])
             elif tag == "composition":
