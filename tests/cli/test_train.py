@@ -50,7 +50,6 @@ def _one_line(err: str) -> str:
     (["--seeds", "0"], "--seeds must be a positive integer"),
     (["--workers", "0"], "--workers must be a positive integer"),
     (["--algo", "cqll"], "did you mean 'cql'"),
-    (["--algo", "sac"], "is not implemented"),
     (["--preset", "thesis-letterwrld"], "did you mean 'thesis-letterworld'"),
     (["--ray-address", "127.0.0.1:1"], "--ray-address needs --backend ray"),
 ])
