@@ -1,0 +1,69 @@
+"""VectorPuckWorld equals PuckWorld-v0 lane by lane, step by step, on random action sequences."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import cra_lang.envs  # noqa: F401  (registers the ids)
+from cra_lang.envs.vector import mask_labels
+from cra_lang.envs.vector_puck import VectorPuckWorld
+
+
+def _compare(seeds: list[int], steps: int, max_steps: int, rng: np.random.Generator,
+             biased: bool) -> int:
+    """Drive the batch and one PuckWorld per lane with the same actions; count label hits."""
+    singles = [gym.make("PuckWorld-v0", max_steps=max_steps).unwrapped for _ in seeds]
+    vec = VectorPuckWorld(len(seeds), max_steps=max_steps)
+    obs = vec.reset(seeds=seeds)
+    for i, env in enumerate(singles):
+        o, _ = env.reset(seed=seeds[i])
+        np.testing.assert_array_equal(obs[i], o)
+    hits = 0
+    for _ in range(steps):
+        p = [0.3, 0.3, 0.1, 0.1, 0.2] if biased else None
+        actions = rng.choice(5, size=len(seeds), p=p)
+        obs, labels, term, trunc = vec.step(actions)
+        feats = vec.features()
+        done = trunc | (rng.random(len(seeds)) < 0.01)  # a machine may end episodes too
+        for i, env in enumerate(singles):
+            o, r, te, tr, info = env.step(int(actions[i]))
+            np.testing.assert_array_equal(obs[i], o)
+            assert (bool(term[i]), bool(trunc[i])) == (te, tr)
+            assert mask_labels(int(labels[i]), vec.propositions) == info["labels"]
+            for name, value in info["features"].items():
+                np.testing.assert_array_equal(feats[name][i], value)
+        hits += int((labels != 0).sum())
+        if done.any():
+            obs = vec.reset(mask=done)
+            for i in np.flatnonzero(done):
+                np.testing.assert_array_equal(obs[i], singles[i].reset()[0])
+    return hits
+
+
+@pytest.mark.parametrize("biased", [False, True])
+def test_equal_to_single_env_step_by_step(biased: bool) -> None:
+    rng = np.random.default_rng(7 + biased)
+    hits = _compare([0, 1, 2, 3, 11, 1000], steps=600, max_steps=150, rng=rng, biased=biased)
+    assert hits > 0  # labels were exercised, not only the empty set
+
+
+def test_walls_bounce_like_the_single_env() -> None:
+    vec = VectorPuckWorld(1)
+    single = gym.make("PuckWorld-v0").unwrapped
+    vec.reset(seeds=[5])
+    single.reset(seed=5)
+    for env_set in (lambda **b: vec.set_state(0, **b), single.set_state):
+        env_set(agent=[0.01, 0.99], agent_vel=[-0.05, 0.05])
+    for a in (3, 0, 3, 0, 4):
+        o, _, _, _ = vec.step(np.array([a]))
+        np.testing.assert_array_equal(o[0], single.step(a)[0])
+
+
+def test_bad_actions_and_seeds_are_refused() -> None:
+    vec = VectorPuckWorld(2)
+    with pytest.raises(ValueError):
+        vec.step(np.array([0, 5]))
+    with pytest.raises(ValueError):
+        vec.reset(seeds=[1])
