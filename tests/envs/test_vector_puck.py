@@ -28,7 +28,7 @@ def _compare(seeds: list[int], steps: int, max_steps: int, rng: np.random.Genera
         feats = vec.features()
         done = trunc | (rng.random(len(seeds)) < 0.01)  # a machine may end episodes too
         for i, env in enumerate(singles):
-            o, r, te, tr, info = env.step(int(actions[i]))
+            o, _, te, tr, info = env.step(int(actions[i]))
             np.testing.assert_array_equal(obs[i], o)
             assert (bool(term[i]), bool(trunc[i])) == (te, tr)
             assert mask_labels(int(labels[i]), vec.propositions) == info["labels"]

@@ -1,0 +1,119 @@
+"""Per-seed replay buffers of the deep lockstep trainer, stacked in one set of tensors.
+
+Seed k's buffer is row k of every tensor.  An env step adds N rows per seed (`rows.Rows`), all
+sharing the step's ground observations, so the buffer keeps the ground observation pair once
+per step and per row only the machine parts (state ids and counters, small integers), the
+reward and the terminal flag: ~40 bytes a row instead of SB3's 2 x 4 x obs_dim (CDQN on
+PuckWorld adds 33 rows a step).  A sampled batch is encoded into product observations (ground,
+one-hot state, counters / scale: `CRAEnv`'s Appendix C layout) on the device.
+
+The ring holds whole env steps: capacity = the row budget // N steps.  SB3's flat ring may
+split one step's rows at the wrap-around; this one drops a step's rows together.  Rows are
+sampled uniformly from everything stored, as SB3's `ReplayBuffer.sample`.
+
+`done` is the machine-terminal flag only: SB3 stores done = terminal or truncated with
+timeout = truncated and not terminal and trains on done * (1 - timeout), which is terminal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from cra_lang.rl.deep.rows import Rows
+
+
+class StackedReplay:
+    """K ring buffers of `capacity` env steps x `n` rows each (see the module doc).
+
+    On the CPU the tensors are views of numpy arrays, so adding a step is a few numpy slice
+    writes; on a GPU each step's arrays are copied to the device.  Sampling reads rows through
+    flat `index_select`s (one per column).
+    """
+
+    def __init__(self, k: int, capacity: int, n: int, ground_dim: int, n_states: int,
+                 n_counters: int, scale: float, device: torch.device | str = "cpu"):
+        self.k, self.cap, self.n = k, max(1, int(capacity)), n
+        self.n_states, self.n_counters, self.scale = n_states, n_counters, float(scale)
+        self.device = torch.device(device)
+        self.cpu = self.device.type == "cpu"
+        step, row = (k, self.cap), (k, self.cap, n)
+        self.cols: dict[str, torch.Tensor] = {}
+        self.host: dict[str, np.ndarray] = {}
+        for name, shape, dt in (
+                ("ground", (*step, ground_dim), np.float32),
+                ("next_ground", (*step, ground_dim), np.float32),
+                ("action", step, np.int64),
+                ("src_u", row, np.int64), ("dst_u", row, np.int64),
+                ("src_c", (*row, n_counters), np.int16), ("dst_c", (*row, n_counters), np.int16),
+                ("reward", row, np.float32), ("done", row, np.float32)):
+            if self.cpu:
+                self.host[name] = np.zeros(shape, dtype=dt)
+                self.cols[name] = torch.from_numpy(self.host[name])
+            else:
+                self.cols[name] = torch.zeros(shape, dtype=getattr(torch, np.dtype(dt).name),
+                                              device=self.device)
+        self.eye = torch.eye(n_states, dtype=torch.float32, device=self.device)
+        self.step_base = torch.arange(k, device=self.device)[:, None] * self.cap
+        self.row_base = self.step_base * n
+        self.pos, self.steps = 0, 0
+        self.rows_added = 0
+        self.reward_added = np.zeros(k)
+
+    @staticmethod
+    def bytes_per_step(n: int, ground_dim: int, n_counters: int) -> int:
+        """Memory of one seed's stored env step (what sizes chunks of seeds)."""
+        return 2 * 4 * ground_dim + 8 + n * (2 * 8 + 2 * 2 * n_counters + 4 + 4)
+
+    def size(self) -> int:
+        """Rows stored per seed."""
+        return min(self.steps, self.cap) * self.n
+
+    def add(self, ground: np.ndarray, action: np.ndarray, next_ground: np.ndarray,
+            rows: Rows) -> None:
+        """One env step of every seed: ground (K, G), action (K,), next ground, rows (K, N)."""
+        p = self.pos
+        values = {"ground": ground, "next_ground": next_ground, "action": action,
+                  "src_u": rows.src_u, "dst_u": rows.dst_u, "src_c": rows.src_c,
+                  "dst_c": rows.dst_c, "reward": rows.reward, "done": rows.terminal}
+        for name, v in values.items():
+            if self.cpu:
+                self.host[name][:, p] = v
+            else:
+                col = self.cols[name]
+                col[:, p] = torch.as_tensor(np.asarray(v)).to(self.device, col.dtype)
+        self.pos = (p + 1) % self.cap
+        self.steps += 1
+        self.rows_added += self.n
+        self.reward_added += rows.reward.sum(axis=1)
+
+    def encode(self, ground: torch.Tensor, u: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
+        """Product observations (K, B, G + |U| + k) from ground, state ids and counters."""
+        parts = [ground, self.eye[u]]
+        if self.n_counters:
+            parts.append(c.to(torch.float32) / np.float32(self.scale))
+        return torch.cat(parts, dim=-1)
+
+    def sample(self, index: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """(obs, action, reward, next_obs, done) of rows `index` (K, B) in [0, size())."""
+        k, b = index.shape
+        step = (self.step_base + index // self.n).reshape(-1)
+        row = (self.row_base + index).reshape(-1)
+        c = self.cols
+
+        def per_step(name: str) -> torch.Tensor:
+            col = c[name]
+            return col.view(k * self.cap, *col.shape[2:]).index_select(0, step).view(
+                k, b, *col.shape[2:])
+
+        def per_row(name: str) -> torch.Tensor:
+            col = c[name]
+            return col.view(k * self.cap * self.n, *col.shape[3:]).index_select(0, row).view(
+                k, b, *col.shape[3:])
+
+        obs = self.encode(per_step("ground"), per_row("src_u"), per_row("src_c"))
+        nxt = self.encode(per_step("next_ground"), per_row("dst_u"), per_row("dst_c"))
+        return obs, per_step("action"), per_row("reward"), nxt, per_row("done")
+
+
+__all__ = ["StackedReplay"]
