@@ -97,6 +97,7 @@ class StackedQ:
         self.w_target = layout.views(self.target)
         self.g = layout.views(self.grad)
         self.last_loss = torch.zeros(params.shape[0])
+        self.last_grad_norm = torch.zeros(params.shape[0])  # before clipping
 
     @property
     def k(self) -> int:
@@ -164,6 +165,7 @@ class StackedQ:
         """clip_grad_norm_ per seed (coefficient max/(norm + 1e-6), at most 1), then Adam."""
         c = self.cfg
         norm = torch.linalg.vector_norm(self.grad, dim=1, keepdim=True)
+        self.last_grad_norm = norm[:, 0]
         self.grad.mul_(torch.clamp(c.max_grad_norm / (norm + 1e-6), max=1.0))
         b1, b2 = c.adam_betas
         self.steps += 1
