@@ -65,9 +65,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="override a hyperparameter of every algorithm that has it (e.g. "
                         "lr=0.1; typed and range-checked, 'none' where allowed)")
     p.add_argument("--engine", choices=["auto", "lockstep", "process"], default="auto",
-                   help="auto (default): tabular algorithms run many seeds in lockstep in one "
-                        "process (constant-reward specs), the rest one process per seed; "
+                   help="auto (default): tabular algorithms (constant-reward specs) and the "
+                        "flat deep algorithms (dqn, crm-dqn, cdqn, +rs; on PuckWorld-v0) run "
+                        "many seeds in lockstep in one process, the rest one process per seed; "
                         "lockstep/process force one")
+    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
+                   help="where the deep lockstep trainer runs its networks (auto: a CUDA GPU "
+                        "when present, else the CPU)")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
     p.add_argument("--ray-address", default=None, help="join this Ray cluster (HOST:PORT)")
@@ -235,7 +239,7 @@ def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
         eval_every=args.eval_every if args.eval_every is not None else first.eval_every,
         eval_episodes=(args.eval_episodes if args.eval_episodes is not None
                        else first.eval_episodes),
-        env_kwargs=env_kwargs, versions=versions(), engine=args.engine,
+        env_kwargs=env_kwargs, versions=versions(), engine=args.engine, device=args.device,
         created=datetime.now(timezone.utc).isoformat(timespec="seconds"))
 
 

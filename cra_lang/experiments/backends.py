@@ -28,7 +28,13 @@ from typing import Any
 
 from cra_lang.experiments.config import ExperimentConfig, ExperimentError
 from cra_lang.experiments.results import atomic_write_json, curve_path, pending_runs, prepare_out
-from cra_lang.experiments.run import load_task, train_run, uses_lockstep, validate
+from cra_lang.experiments.run import (
+    load_task,
+    train_deep_lockstep_runs,
+    train_run,
+    uses_lockstep,
+    validate,
+)
 from cra_lang.experiments.summary import summarize
 from cra_lang.extras import missing_extra
 
@@ -96,9 +102,12 @@ def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
 
 def chunk_size(config: ExperimentConfig, algo: str, wanted: int, workers: int) -> int:
     """`wanted` seeds per chunk, fewer when the engine's memory bound would not fit a share."""
+    from cra_lang.rl.registry import DEEP, get_algorithm
     from cra_lang.rl.tabular.lockstep import memory_model, seeds_that_fit
 
     budget = int(_physical_memory() * MEMORY_SHARE / max(workers, 1))
+    if get_algorithm(algo).family == DEEP:
+        return _deep_chunk(config, algo, wanted, budget)
     model = memory_model(config, algo)  # compiles the learning machine: once per algorithm
     need = model[0] + wanted * model[1]
     if need <= budget:
@@ -112,6 +121,19 @@ def chunk_size(config: ExperimentConfig, algo: str, wanted: int, workers: int) -
     return max(fit, 1)
 
 
+def _deep_chunk(config: ExperimentConfig, algo: str, wanted: int, budget: int) -> int:
+    """Deep lockstep: seeds per chunk whose replay buffers fit the memory share."""
+    from cra_lang.rl.deep.memory import buffer_bytes_per_seed
+
+    per_seed = buffer_bytes_per_seed(config, algo)
+    fit = max(1, budget // max(per_seed, 1))
+    if fit < wanted:
+        print(f"warning: {algo}: {wanted} seeds per chunk need {wanted * per_seed / 2**30:.1f} "
+              f"GiB of replay buffers, over the {budget / 2**30:.1f} GiB share per worker; "
+              f"running chunks of {fit}", file=sys.stderr)
+    return min(wanted, fit)
+
+
 def _physical_memory() -> int:
     try:
         return int(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
@@ -123,7 +145,11 @@ def run_unit(config: ExperimentConfig, unit: Unit,
              progress: Callable[[int], None] | None) -> list[dict[str, Any]]:
     """Train a unit: its seeds in lockstep, or its one seed in this process."""
     if unit.lockstep:
+        from cra_lang.rl.registry import DEEP, get_algorithm
         from cra_lang.rl.tabular.lockstep import train_lockstep
+
+        if get_algorithm(unit.algo).family == DEEP:
+            return train_deep_lockstep_runs(config, unit.algo, unit.seeds, progress)
 
         return train_lockstep(config, unit.algo, unit.seeds, progress)
     return [train_run(config, unit.algo, seed, progress) for seed in unit.seeds]

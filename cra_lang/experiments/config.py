@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-IDENTITY_EXCLUDE = ("versions", "created")
+IDENTITY_EXCLUDE = ("versions", "created", "device")  # where it ran is not what it is
 EXTENDABLE = ("algos", "seeds", "hypers")  # what --resume may grow in an existing directory
 
 
@@ -45,6 +45,9 @@ class ExperimentConfig:
     # draw different random streams, so their curves differ (configs written before the
     # engine existed have no key and mean "process").
     engine: str = "process"
+    # where the deep lockstep trainer puts its networks: "cpu", "cuda" or "auto" (cuda when
+    # present).  Not part of the identity: a resumed experiment may run on another device.
+    device: str = "auto"
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

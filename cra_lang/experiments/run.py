@@ -83,25 +83,60 @@ ENGINES = ("auto", "lockstep", "process")
 
 
 def uses_lockstep(config: ExperimentConfig, algo: str, constant_rewards: bool) -> bool:
-    """Whether `algo`'s seeds run in the lockstep engine under `config.engine`."""
+    """Whether `algo`'s seeds run in the lockstep engine under `config.engine`.
+
+    Tabular: the built-in algorithms on constant-reward specs.  Deep: DQN, CRM-DQN, CDQN and
+    their +RS variants on an environment with a batched implementation (`deep_lockstep`).
+    """
     from cra_lang.rl.tabular.lockstep import lockstep_variant
 
     if config.engine == "process":
         return False
+    if get_algorithm(algo).family == DEEP:
+        return deep_lockstep(algo, config.env_id)
     return lockstep_variant(algo) is not None and constant_rewards
+
+
+def deep_lockstep(algo: str, env_id: str) -> bool:
+    """Whether the deep lockstep trainer runs `algo` on `env_id` (imports no torch)."""
+    from cra_lang.rl.registry import deep_variant
+
+    return not deep_variant(algo).hierarchical and env_id in DEEP_LOCKSTEP_ENVS
+
+
+DEEP_LOCKSTEP_ENVS = ("PuckWorld-v0",)  # cra_lang.rl.deep.lockstep.BATCHED_ENVS
 
 
 def _check_engine(config: ExperimentConfig, task: Any) -> None:
     if config.engine not in ENGINES:
         raise ExperimentError(f"unknown engine {config.engine!r} ({', '.join(ENGINES)})")
+    _check_device(config, task)
     if config.engine != "lockstep":
         return
     refused = [a for a in config.algos if not uses_lockstep(config, a, task.is_constant)]
     if refused:
         why = ("its reward terms read features" if not task.is_constant
                else "they are not tabular algorithms")
+        if all(get_algorithm(a).family == DEEP for a in refused):
+            why = (f"the deep lockstep trainer runs the flat deep algorithms on "
+                   f"{', '.join(DEEP_LOCKSTEP_ENVS)}")
         raise ExperimentError(f"--engine lockstep cannot run {', '.join(refused)} ({why}); "
                               f"use --engine process or auto")
+
+
+def _check_device(config: ExperimentConfig, task: Any) -> None:
+    """--device cuda needs a GPU when some run will use it (torch is imported only then)."""
+    if config.device not in ("auto", "cpu", "cuda"):
+        raise ExperimentError(f"unknown device {config.device!r} (auto, cpu, cuda)")
+    if config.device != "cuda":
+        return
+    if any(get_algorithm(a).family == DEEP and uses_lockstep(config, a, task.is_constant)
+           for a in config.algos):
+        import torch
+
+        if not torch.cuda.is_available():
+            raise ExperimentError("--device cuda: no CUDA device is available here (use "
+                                  "--device auto or cpu)")
 
 
 def _algorithms(algos: tuple[str, ...]) -> dict[str, AlgorithmSpec]:
@@ -260,6 +295,39 @@ def _tabular_result(algo: str, seed: int, curve: _Curve, steps: int) -> dict[str
         "auc": area_under_curve(s["steps"], s["success"]),
         "wall_time": wall, "steps_per_second": steps / wall if wall > 0 else None,
         "agent": curve.agent.stats(),
+    }
+
+
+def train_deep_lockstep_runs(config: ExperimentConfig, algo: str, seeds: tuple[int, ...],
+                             progress: Callable[[int], None] | None = None
+                             ) -> list[dict[str, Any]]:
+    """The deep lockstep trainer's seeds (`cra_lang.rl.deep.lockstep`) as run curves."""
+    from importlib import import_module
+
+    train = import_module("cra_lang.rl.deep.lockstep").train_deep_lockstep
+    return [_deep_result(algo, c["seed"], c["steps"], c["success"], c["returns"],
+                         c["progress"], c["wall_s"], c["env_steps_per_s"], c["facts"])
+            for c in train(config, algo, seeds, progress)]
+
+
+def _deep_result(algo: str, seed: int, steps: list, success: list, returns: list,
+                 progress: list, wall: float, rate: float,
+                 facts: dict[str, Any]) -> dict[str, Any]:
+    """A deep run's curve in the tabular runs' layout."""
+    from cra_lang.rl.evaluation import area_under_curve, steps_to_solve
+
+    n = len(steps)
+    curve = {"steps": list(steps), "success": list(success), "eval_return": list(returns),
+             "progress": list(progress)}
+    for key in CURVE_SERIES:
+        curve.setdefault(key, [None] * n)
+    return {
+        "algo": algo, "seed": seed, "complete": True, "family": "deep", **curve,
+        "steps_to_solve": steps_to_solve(curve["steps"], curve["success"]),
+        "final_success": curve["success"][-1],
+        "auc": area_under_curve(curve["steps"], curve["success"]),
+        "wall_time": wall, "steps_per_second": rate,
+        "agent": {"configurations": None, "q_bytes": None, **facts},
     }
 
 

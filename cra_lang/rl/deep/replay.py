@@ -60,11 +60,6 @@ class StackedReplay:
         self.rows_added = 0
         self.reward_added = np.zeros(k)
 
-    @staticmethod
-    def bytes_per_step(n: int, ground_dim: int, n_counters: int) -> int:
-        """Memory of one seed's stored env step (what sizes chunks of seeds)."""
-        return 2 * 4 * ground_dim + 8 + n * (2 * 8 + 2 * 2 * n_counters + 4 + 4)
-
     def size(self) -> int:
         """Rows stored per seed."""
         return min(self.steps, self.cap) * self.n

@@ -1,0 +1,48 @@
+"""How much memory a deep lockstep seed needs, without importing torch (chunk planning).
+
+The replay buffer dominates: `replay.StackedReplay` keeps per env step the ground observation
+pair and per counterfactual row the machine parts, reward and terminal flag.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from cra_lang.rl.presets import DeepHyper
+from cra_lang.rl.registry import deep_variant
+
+GROUND_DIM = {"PuckWorld-v0": 12}
+
+
+def rows_per_step(algo: str, machine: Any, env_id: str, env_kwargs: dict[str, Any]) -> int:
+    """Counterfactual rows one env step adds for `algo` (the SB3 path's `rows_per_step`)."""
+    from cra_lang.machine.counterfactual import configuration_set
+
+    a = deep_variant(algo)
+    if a.counterfactuals == "none":
+        return 1
+    if a.counterfactuals == "states":
+        return max(1, int((~machine.terminal).sum()))
+    return max(1, len(configuration_set(machine, "reachable-or-seen").live_ids()))
+
+
+def step_bytes(rows: int, ground_dim: int, n_counters: int) -> int:
+    """Bytes of one stored env step of one seed (`replay.StackedReplay`'s columns)."""
+    return 2 * 4 * ground_dim + 8 + rows * (2 * 8 + 2 * 2 * n_counters + 4 + 4)
+
+
+def buffer_bytes_per_seed(config: Any, algo: str) -> int:
+    """Upper bound on one seed's replay buffer under an `ExperimentConfig`."""
+    from cra_lang.api import compile as compile_spec
+    from cra_lang.api import load
+
+    machine = compile_spec(load(config.spec_text, file=config.spec_path))
+    a = deep_variant(algo)
+    hyper = DeepHyper(**config.hypers[algo])
+    rows = rows_per_step(algo, machine, config.env_id, config.env_kwargs)
+    u = max(1, int((~machine.terminal).sum())) if a.scale else 1
+    steps = min(config.steps, hyper.buffer_size * u // rows + 1)
+    return steps * step_bytes(rows, GROUND_DIM.get(config.env_id, 12), machine.num_counters)
+
+
+__all__ = ["buffer_bytes_per_seed", "rows_per_step", "step_bytes"]
