@@ -141,8 +141,8 @@ class StackedQ:
             x = keep[j]
             gw.copy_(torch.bmm(x.transpose(1, 2), g))
             gb.copy_(g.sum(dim=1, keepdim=True))
-            if j > 0:
-                g = torch.bmm(g, w.transpose(1, 2)) * (x > 0)  # x is relu output: mask by x > 0
+            if j > 0:  # x is the previous layer's ReLU output: its gradient passes where x > 0
+                g = torch.ops.aten.threshold_backward(torch.bmm(g, w.transpose(1, 2)), x, 0.0)
 
     def update(self, obs: Tensor, action: Tensor, reward: Tensor, next_obs: Tensor,
                done: Tensor) -> None:

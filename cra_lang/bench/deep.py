@@ -1,0 +1,162 @@
+"""`cra bench deep`: the deep lockstep trainer vs pycrm's CounterfactualDQN, one run, same work.
+
+Both sides train CDQN on PuckWorld with the same MLP (64, 64), batch 96 (ours: 32 × |U| = 3
+live states), β = 4 gradient steps per train_freq = 4 env steps, learning_starts 1000, and 33
+counterfactual rows per env step (ours: the reachable live configurations of
+t1t2t3_sparse.cra; pycrm: 3 states × 11 counter configurations, `cra_lang.bench.cdqn`).  The
+work settings of both built models are compared before timing.  Timed, in interleaved rounds
+(medians reported): pycrm's `learn(steps)`; our trainer's loop with 1 seed and with K seeds
+(greedy evaluations excluded).  Reported: env steps/s of one seed and the aggregate over K
+seeds (K × steps / time), each as a ratio to pycrm's from the same rounds.
+
+`--kernels` instead times one gradient step of K networks four ways (our hand-written batched
+backward; autograd over the same stacked tensors; `torch.func` vmap over
+`stack_module_state`; K separate SB3-style modules), eager and under `torch.compile`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from types import SimpleNamespace
+from typing import Any
+
+from cra_lang.bench.common import BenchError, environment, spec_path
+from cra_lang.bench.timing import interleaved_runs
+
+SPEC = "specs/puckworld/t1t2t3_sparse.cra"
+HYPER = {"learning_rate": 1e-4, "learning_starts": 1000, "batch_size": 32, "train_freq": 4,
+         "gradient_steps": 1, "beta": 4, "target_update_interval": 10_000, "tau": 1.0,
+         "exploration_fraction": 0.1, "exploration_final_eps": 0.01, "net_arch": [64, 64]}
+
+
+def _config(steps: int, device: str) -> SimpleNamespace:
+    from pathlib import Path
+
+    from cra_lang.rl.presets import deep_hyper
+
+    path = spec_path(SPEC)
+    h = deep_hyper("a3-sparse", **{k: tuple(v) if k == "net_arch" else v
+                                   for k, v in HYPER.items()}).to_dict()
+    h["net_arch"] = list(h["net_arch"])
+    return SimpleNamespace(spec_text=Path(path).read_text(encoding="utf-8"), spec_path=str(path),
+                           env_id="PuckWorld-v0", env_kwargs={}, hypers={"cdqn": h},
+                           steps=steps, eval_every=steps, eval_episodes=1, device=device)
+
+
+def build_ours(steps: int, seeds: list[int], device: str) -> Any:
+    from cra_lang.rl.deep.lockstep import build, resolve_device
+
+    return build(_config(steps, device), "cdqn", seeds, resolve_device(device))
+
+
+def our_work(agent: Any) -> dict[str, Any]:
+    h = agent.hyper
+    return {"batch_size": agent.plan.batch, "gradient_steps": agent.plan.gradient_steps,
+            "train_freq": h.train_freq, "learning_starts": h.learning_starts,
+            "target_update_interval": h.target_update_interval, "tau": h.tau,
+            "net_arch": list(h.net_arch), "counterfactuals_per_step": agent.gen.n}
+
+
+def pycrm_work(steps: int) -> dict[str, Any]:
+    from cra_lang.bench.cdqn import _work, build_pycrm, work_settings
+
+    w = _work(*build_pycrm(steps, work_settings(True)))
+    w.pop("device")
+    return w
+
+
+def verify_equal_work(steps: int, device: str) -> dict[str, Any]:
+    ours, theirs = our_work(build_ours(steps, [0], device)), pycrm_work(steps)
+    differ = {k: (ours[k], theirs.get(k)) for k in ours if ours[k] != theirs.get(k)}
+    if differ:
+        raise BenchError(f"the two CDQN setups do not do the same work (ours, pycrm): {differ}")
+    return ours
+
+
+def _ours_run(steps: int, k: int, device: str):
+    def run(round_: int) -> float:
+        from cra_lang.rl.deep.lockstep import run as train
+
+        agent = build_ours(steps, [100 * round_ + i for i in range(k)], device)
+        _, wall, eval_s = train(agent, steps, 1)
+        return (wall - eval_s) / steps
+    return run
+
+
+def _pycrm_run(steps: int):
+    def run(round_: int) -> float:
+        from cra_lang.bench.cdqn import build_pycrm, work_settings
+
+        model, _ = build_pycrm(steps, work_settings(True))
+        t0 = time.perf_counter()
+        model.learn(steps)
+        return (time.perf_counter() - t0) / steps
+    return run
+
+
+def run_benchmark(repeats: int = 3, steps: int = 3000, seeds: int = 10,
+                  device: str = "cpu") -> dict[str, Any]:
+    if repeats < 1 or steps < 1 or seeds < 1:
+        raise BenchError("--repeats, --steps and --seeds must be >= 1")
+    import torch
+
+    torch.set_num_threads(1)
+    work = verify_equal_work(steps, device)
+    t = interleaved_runs({"pycrm": _pycrm_run(steps), "ours_1": _ours_run(steps, 1, device),
+                          f"ours_{seeds}": _ours_run(steps, seeds, device)}, repeats)
+    p, o1, ok = t["pycrm"], t["ours_1"], t[f"ours_{seeds}"]
+    return {"benchmark": "deep", "steps": steps, "repeats": repeats, "seeds": seeds,
+            "device": device, "verified": work,
+            "pycrm_steps_per_s": p.rate, "ours_1_steps_per_s": o1.rate,
+            "ours_k_aggregate_steps_per_s": seeds * ok.rate,
+            "ratio_1": p.median / o1.median, "ratio_k_aggregate": seeds * p.median / ok.median,
+            "rounds": {n: [1 / s for s in x.samples] for n, x in t.items()},
+            "environment": environment()}
+
+
+def format_report(r: dict[str, Any]) -> str:
+    v = r["verified"]
+    return "\n".join([
+        f"deep benchmark: CDQN on PuckWorld, {r['steps']} env steps per run, median of "
+        f"{r['repeats']} interleaved rounds, device {r['device']}",
+        f"verified equal work: batch {v['batch_size']}, {v['gradient_steps']} gradient steps "
+        f"per {v['train_freq']} env steps, net {v['net_arch']}, "
+        f"{v['counterfactuals_per_step']} counterfactuals per step",
+        f"pycrm CounterfactualDQN: {r['pycrm_steps_per_s']:.0f} env steps/s",
+        f"ours, 1 seed:           {r['ours_1_steps_per_s']:.0f} env steps/s "
+        f"({r['ratio_1']:.2f}x pycrm)",
+        f"ours, {r['seeds']} seeds:         {r['ours_k_aggregate_steps_per_s']:.0f} env steps/s "
+        f"aggregate ({r['ratio_k_aggregate']:.2f}x pycrm)",
+        "rounds: " + "; ".join(f"{n}: {', '.join(f'{x:.0f}' for x in xs)}"
+                               for n, xs in r["rounds"].items())])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="cra bench deep", description=__doc__.split("\n")[0])
+    ap.add_argument("--steps", type=int, default=3000, help="env steps per run")
+    ap.add_argument("--repeats", type=int, default=3, help="interleaved rounds (median)")
+    ap.add_argument("--seeds", type=int, default=10, help="K of the many-seed run")
+    ap.add_argument("--device", default="cpu", choices=["cpu", "cuda", "auto"])
+    ap.add_argument("--kernels", action="store_true",
+                    help="instead, time one gradient step of K networks four ways")
+    ap.add_argument("--json", action="store_true", help="print the full JSON result")
+    args = ap.parse_args(argv)
+    try:
+        if args.kernels:
+            from cra_lang.bench.deep_kernels import format_kernels, time_kernels
+
+            res = time_kernels(repeats=args.repeats, seeds=args.seeds, device=args.device)
+            print(json.dumps(res, indent=2) if args.json else format_kernels(res))
+            return 0
+        res = run_benchmark(args.repeats, args.steps, args.seeds, args.device)
+    except BenchError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(json.dumps(res, indent=2) if args.json else format_report(res))
+    return 0
+
+
+__all__ = ["main", "run_benchmark"]
