@@ -259,6 +259,10 @@ _RM = TabularHyper(gamma=0.9, lr=0.5, eps_start=0.1, eps_end=0.1, eps_decay_frac
                    q_init=2.0, shaping_gamma=0.9)
 A3_SPARSE = DeepHyper("a3-sparse")
 A4_DENSE = DeepHyper("a4-dense")
+# the issue-13 evidence (one seed): dense reward with a 10x faster target network and a 10x
+# larger learning rate is the first setting under which CDQN completes PuckWorld episodes;
+# docs/deep.md ("Searching for a PuckWorld setup that learns") has the search and its budget
+PUCK_TUNED = DeepHyper("puck-tuned", learning_rate=1e-3, target_update_interval=1000)
 SMOKE = DeepHyper("smoke", learning_starts=200, learning_rate=1e-3, exploration_fraction=0.3,
                   exploration_final_eps=0.05, buffer_size=50_000, target_update_interval=250,
                   train_freq=2, beta=2, eval_every=400, eval_episodes=10)
@@ -278,6 +282,8 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
            "tabular", 100_000, 1_000, 5, default=_RM),
     _deep(A3_SPARSE, "Bester 2024, Table A.3 (sparse PuckWorld)"),
     _deep(A4_DENSE, "Bester 2024, Table A.4 (dense PuckWorld)"),
+    _deep(PUCK_TUNED, "A.4 with target_update_interval 1000 and learning_rate 1e-3 "
+          "(docs/deep.md: the PuckWorld search)"),
     _deep(SMOKE, "tests only: tiny budgets, faster learning"),
 )}
 
