@@ -10,4 +10,9 @@ One concept per module, imports in this order (no cycles):
     dqn           build_dqn: DQN, CRM-DQN, CDQN and their +RS variants
     hierarchical  build_hierarchical: HCRA-DQN and HRM-DQN (options from cra_lang.rl.options)
     train         train_deep: a variant name to a learning curve
+    memory        replay memory per seed of the lockstep trainer (no torch: chunk planning)
+    rows          BatchedRows: K envs' counterfactual rows in one batched machine step
+    replay        StackedReplay: K per-seed replay buffers in one set of tensors
+    stacked       StackedQ: K Q-networks, SB3's DQN gradient step for all of them at once
+    lockstep      the deep lockstep trainer: K seeds of DQN/CRM-DQN/CDQN(+RS) in one process
 """
