@@ -1,0 +1,34 @@
+"""`cra bench deep`: its own flags, and the equal-work check that precedes any timing."""
+
+from __future__ import annotations
+
+import pytest
+
+from cra_lang.cli.main import main
+
+
+def test_deep_benchmark_help_is_its_own(capsys):
+    assert main(["bench", "deep", "--", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "--seeds" in out and "--kernels" in out
+
+
+def test_both_sides_do_the_same_work():
+    pytest.importorskip("pycrm")
+    pytest.importorskip("stable_baselines3")
+    from cra_lang.bench.deep import verify_equal_work
+
+    work = verify_equal_work(50, "cpu")
+    assert work["counterfactuals_per_step"] == 33
+    assert (work["batch_size"], work["gradient_steps"], work["train_freq"]) == (96, 4, 4)
+
+
+def test_the_kernels_compute_one_step_each_way():
+    pytest.importorskip("torch")
+    import torch
+
+    from cra_lang.bench.deep_kernels import WAYS
+
+    for name, make in WAYS.items():
+        if name != "manual+compile":  # compiling takes minutes on a loaded host
+            make(2, torch.device("cpu"))()
