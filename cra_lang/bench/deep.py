@@ -61,11 +61,13 @@ def our_work(agent: Any) -> dict[str, Any]:
 
 
 def pycrm_work(steps: int) -> dict[str, Any]:
-    from cra_lang.bench.cdqn import _work, build_pycrm, work_settings
+    from cra_lang.bench.cdqn import build_pycrm, work_settings
 
-    w = _work(*build_pycrm(steps, work_settings(True)))
-    w.pop("device")
-    return w
+    model, counterfactuals = build_pycrm(steps, work_settings(True))
+    return {"batch_size": model.batch_size, "gradient_steps": model.gradient_steps,
+            "train_freq": model.train_freq.frequency, "learning_starts": model.learning_starts,
+            "target_update_interval": model.target_update_interval, "tau": model.tau,
+            "net_arch": list(model.policy.net_arch), "counterfactuals_per_step": counterfactuals}
 
 
 def verify_equal_work(steps: int, device: str) -> dict[str, Any]:
