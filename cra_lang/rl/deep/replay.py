@@ -76,7 +76,8 @@ class StackedReplay:
                 self.host[name][:, p] = v
             else:
                 col = self.cols[name]
-                col[:, p] = torch.as_tensor(np.asarray(v)).to(self.device, col.dtype)
+                host = np.ascontiguousarray(v)  # broadcast views are read-only
+                col[:, p] = torch.from_numpy(host).to(self.device, col.dtype)
         self.pos = (p + 1) % self.cap
         self.steps += 1
         self.rows_added += self.n
