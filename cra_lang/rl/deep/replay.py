@@ -32,11 +32,14 @@ class StackedReplay:
     """
 
     def __init__(self, k: int, capacity: int, n: int, ground_dim: int, n_states: int,
-                 n_counters: int, scale: float, device: torch.device | str = "cpu"):
+                 n_counters: int, scale: float, device: torch.device | str = "cpu",
+                 host_arrays: bool | None = None):
         self.k, self.cap, self.n = k, max(1, int(capacity)), n
         self.n_states, self.n_counters, self.scale = n_states, n_counters, float(scale)
         self.device = torch.device(device)
-        self.cpu = self.device.type == "cpu"
+        # numpy-backed columns on the CPU; device tensors elsewhere (False forces the device
+        # path on the CPU, which is how the tests cover it without a GPU)
+        self.cpu = self.device.type == "cpu" if host_arrays is None else host_arrays
         step, row = (k, self.cap), (k, self.cap, n)
         self.cols: dict[str, torch.Tensor] = {}
         self.host: dict[str, np.ndarray] = {}
