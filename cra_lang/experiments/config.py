@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-IDENTITY_EXCLUDE = ("versions", "created")
+IDENTITY_EXCLUDE = ("versions", "created", "device")  # where it ran is not what it is
 EXTENDABLE = ("algos", "seeds", "hypers")  # what --resume may grow in an existing directory
 
 
@@ -49,6 +49,9 @@ class ExperimentConfig:
     # Left out of config.json when empty, so experiments written before parameters existed
     # keep their identity.
     params: dict[str, int] = field(default_factory=dict)
+    # where the deep lockstep trainer puts its networks: "cpu", "cuda" or "auto" (cuda when
+    # present).  Not part of the identity: a resumed experiment may run on another device.
+    device: str = "auto"
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
