@@ -8,6 +8,7 @@ grammar.
 
 from __future__ import annotations
 
+import copy
 import functools
 import hashlib
 import pprint
@@ -15,10 +16,11 @@ import sys
 from importlib import resources
 from pathlib import Path
 
-from lark import Lark, Token, Tree, v_args
+from lark import Lark, Token, v_args
 from lark.exceptions import UnexpectedInput
 from lark.grammar import Rule
-from lark.lexer import TerminalDef
+from lark.lexer import LexerThread, TerminalDef
+from lark.parsers.lalr_analysis import Reduce
 from lark.visitors import Transformer_NonRecursive
 
 from cra_lang.lang import ir, lark_errors
@@ -357,22 +359,151 @@ bounds the work and the size of the printed form (and what little stays recursiv
 BOM = "\ufeff"
 
 
+class _Val:
+    """A reduced value on the LALR value stack with the span of its text, Lark-`Meta`-shaped.
+
+    `line`.. are the *container* span (what a parent's position is computed from: for `( g )`
+    the parentheses); `line is None` when the rule matched no text.  It is also passed as the
+    `meta` of `@v_args(meta=True)` methods, which read the rule's own span.
+    """
+
+    __slots__ = ("column", "end_column", "end_line", "end_pos", "line", "start_pos", "value")
+
+    def __init__(self, value, first, last):
+        self.value = value
+        if first is None:
+            self.line = None
+            return
+        self.line, self.column, self.start_pos = first.line, first.column, first.start_pos
+        self.end_line, self.end_column = last.end_line, last.end_column
+        self.end_pos = last.end_pos
+
+    @property
+    def empty(self) -> bool:
+        return self.line is None
+
+
+def _span(children: list) -> tuple:
+    """(first, last) children that carry a position, as Lark's `propagate_positions` finds
+    them: Tokens always do, a reduced value when its rule matched some text."""
+    first = last = None
+    for c in children:
+        if c.line is not None:
+            first = c
+            break
+    if first is not None:
+        for c in reversed(children):
+            if c.line is not None:
+                last = c
+                break
+    return first, last
+
+
+def _rule_callback(rule: Rule, transformer: Transformer_NonRecursive, failed: list):
+    """The LALR reduce callback of one rule: Lark's tree shaping (`_rule` inlining, anonymous
+    tokens filtered, `?rule` expanded) and `propagate_positions`, with the transformer's method
+    called on the spot, so no parse tree is built and no second pass walks one.
+
+    The first `_GrammarLevelError` is kept in `failed` and no method runs after it: the parse
+    goes on, so a syntax error anywhere in the file is still reported first, as when the tree
+    was transformed after parsing (reductions run in the transformer's postfix order)."""
+    include = [(i, not sym.is_term and sym.name.startswith("_"))
+               for i, sym in enumerate(rule.expansion)
+               if rule.options.keep_all_tokens or not (sym.is_term and sym.filter_out)]
+    name = rule.alias or rule.options.template_source or rule.origin.name
+    expand1 = rule.options.expand1 and not rule.alias
+    if expand1 and len(rule.expansion) == 1 and include and not include[0][1]:
+        # `?a: b`: the child is the value, its span unchanged
+        return lambda children: children[0]
+    if name.startswith("_"):
+        user = None  # inlined into the parent: its value is the list of its children
+    else:
+        f = getattr(transformer, name, None)
+        wrapper = getattr(f, "visit_wrapper", None)
+        if f is None:
+            def user(children, meta, name=name):
+                return transformer.__default__(name, children, _lark_meta(meta))
+        elif wrapper is not None:
+            def user(children, meta, f=f, wrapper=wrapper, name=name):
+                return wrapper(f, name, children, meta)
+        else:
+            def user(children, meta, f=f):
+                return f(children)
+
+    def callback(children: list):
+        filtered: list = []
+        for i, expand in include:
+            c = children[i]
+            if expand:
+                if filtered:
+                    filtered += c.value
+                else:  # left recursion (`a*`): extend the child's list in place, as Lark does
+                    filtered = c.value
+            else:
+                filtered.append(c.value if c.__class__ is _Val else c)
+        first, last = _span(children)
+        if expand1 and len(filtered) == 1:
+            only = filtered[0]
+            return only if only.__class__ is Token else _Val(only, first, last)
+        out = _Val(None, first, last)
+        if user is None:
+            out.value = filtered
+        elif not failed:
+            try:
+                out.value = user(filtered, out)
+            except _GrammarLevelError as err:
+                failed.append(err)
+        return out
+
+    return callback
+
+
+def _lark_meta(span: _Val):
+    """A real Lark `Meta` for a rule without a method (its default result is a `Tree`)."""
+    from lark.tree import Meta
+
+    meta = Meta()
+    if span.line is not None:
+        for key in ("line", "column", "start_pos", "end_line", "end_column", "end_pos"):
+            setattr(meta, key, getattr(span, key))
+        meta.empty = False
+    return meta
+
+
+@functools.cache
+def _ir_rules(name: str = "cra.lark") -> tuple[Rule, ...]:
+    """The rules as the parse table holds them: the callbacks are keyed by these very objects,
+    so the reduce loop's dict lookup is an identity hit (Lark's own deserialised `rules` are
+    equal copies, and `Rule.__eq__` on every reduction is slow)."""
+    table = lark_parser(name).parser.parser.parser.parse_table
+    rules = {arg for actions in table.states.values() for action, arg in actions.values()
+             if action is Reduce}
+    return tuple(sorted(rules, key=str))
+
+
+def _parse_to_ir(parser: Lark, text: str, transformer: _ToIR):
+    """Run the LALR parser with `transformer`'s methods as the reduce callbacks."""
+    failed: list[_GrammarLevelError] = []
+    callbacks = {rule: _rule_callback(rule, transformer, failed) for rule in _ir_rules()}
+    lalr = copy.copy(parser.parser.parser.parser)  # Lark's table-driven loop, our callbacks
+    lalr.callbacks = callbacks
+    out = lalr.parse(LexerThread.from_text(parser.parser.lexer, text), "start")
+    if failed:
+        raise failed[0]
+    return out.value if out.__class__ is _Val else out
+
+
 def parse(text: str, file: str = "<string>") -> ir.Spec:
     """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics."""
     if text.startswith(BOM):  # editors on Windows write one; it is not part of the text
         text = text[len(BOM):]
     parser = lark_parser()
     try:
-        tree: Tree = parser.parse(text)
+        spec = _parse_to_ir(parser, text, _ToIR(file))
     except UnexpectedInput as err:
         raise CraError([syntax_diagnostic(err, file, parser)], {file: text}) from None
-    try:
-        spec = _ToIR(file).transform(tree)
-    except Exception as err:  # lark wraps transformer errors in VisitError
-        inner = getattr(err, "orig_exc", err)
-        if isinstance(inner, _GrammarLevelError):
-            raise CraError([inner.diagnostic], {file: text}) from None
-        raise
+    except _GrammarLevelError as err:
+        raise CraError([err.diagnostic], {file: text}) from None
     too_deep = _too_deep(spec)
     if too_deep:
         raise CraError(too_deep, {file: text})
