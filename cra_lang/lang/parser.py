@@ -472,25 +472,116 @@ def _lark_meta(span: _Val):
 
 @functools.cache
 def _ir_rules(name: str = "cra.lark") -> tuple[Rule, ...]:
-    """The rules as the parse table holds them: the callbacks are keyed by these very objects,
-    so the reduce loop's dict lookup is an identity hit (Lark's own deserialised `rules` are
-    equal copies, and `Rule.__eq__` on every reduction is slow)."""
+    """The grammar's rules, one per distinct rule of the parse table (which holds an equal copy
+    per cell); `_drive` resolves every cell to an index into this tuple once, so no reduction
+    pays for `Rule.__eq__`."""
     table = lark_parser(name).parser.parser.parser.parse_table
     rules = {arg for actions in table.states.values() for action, arg in actions.values()
              if action is Reduce}
     return tuple(sorted(rules, key=str))
 
 
-def _parse_to_ir(parser: Lark, text: str, transformer: _ToIR):
-    """Run the LALR parser with `transformer`'s methods as the reduce callbacks."""
+def _parse_to_ir(parser: Lark, text: str, transformer: _ToIR, fast: bool = True):
+    """Run the LALR parser with `transformer`'s methods as the reduce callbacks.
+
+    `fast`: `_drive`'s loop over the same tables and scanners; on any syntax error Lark's own
+    loop parses again, so the error (and its diagnostic) is exactly Lark's.
+    """
+    rules = _ir_rules()
     failed: list[_GrammarLevelError] = []
-    callbacks = {rule: _rule_callback(rule, transformer, failed) for rule in _ir_rules()}
-    lalr = copy.copy(parser.parser.parser.parser)  # Lark's table-driven loop, our callbacks
-    lalr.callbacks = callbacks
-    out = lalr.parse(LexerThread.from_text(parser.parser.lexer, text), "start")
+    callbacks = [_rule_callback(rule, transformer, failed) for rule in rules]
+    out = _drive(parser, text, callbacks) if fast else _FAILED
+    if out is _FAILED:
+        failed.clear()
+        lalr = copy.copy(parser.parser.parser.parser)  # Lark's table-driven loop
+        lalr.callbacks = dict(zip(rules, callbacks, strict=True))
+        out = lalr.parse(LexerThread.from_text(parser.parser.lexer, text), "start")
     if failed:
         raise failed[0]
     return out.value if out.__class__ is _Val else out
+
+
+_FAILED = object()
+
+
+@functools.cache
+def _driver_tables(name: str = "cra.lark"):
+    """Lark's parse table with every reduce resolved to (rule index, length, origin) once, and
+    per parser state the contextual lexer's scanner (regexes, ignored and newline types,
+    token callbacks: keywords are NAMEs retyped by Lark's `UnlessCallback`)."""
+    parser = lark_parser(name)
+    table = parser.parser.parser.parser.parse_table
+    index = {rule: i for i, rule in enumerate(_ir_rules(name))}
+    states = {
+        st: {tok: (None, arg) if action is not Reduce
+             else (index[arg], (len(arg.expansion), arg.origin.name))
+             for tok, (action, arg) in actions.items()}
+        for st, actions in table.states.items()}
+    scanners = {}
+    for st, lexer in parser.parser.lexer.lexers.items():
+        scanners[st] = ([m for m in lexer.scanner._mres], frozenset(lexer.ignore_types),
+                        frozenset(lexer.newline_types), dict(lexer.callback))
+    return states, scanners, table.start_states["start"], table.end_states["start"]
+
+
+def _drive(parser: Lark, text: str, callbacks: list):
+    """The LALR loop of Lark's `ParserState.feed_token` and contextual lexer's `next_token`,
+    fused: one Python loop per token instead of a generator, a lexer object and a line counter.
+    Same tables, same regexes, same tokens and positions; `_FAILED` at the first error."""
+    states, scanners, start, end_state = _driver_tables()
+    state_stack, value_stack = [start], []
+    pos, line, line_start, n = 0, 1, 0, len(text)
+    last = None
+    while True:
+        if pos < n:
+            mres, ignore, newlines, token_callbacks = scanners[state_stack[-1]]
+            for mre in mres:
+                m = mre.match(text, pos)
+                if m:
+                    break
+            else:
+                return _FAILED
+            value, type_, end = m.group(0), m.lastgroup, m.end()
+            end_line, end_start = line, line_start
+            if type_ in newlines:
+                nl = value.count("\n")
+                if nl:
+                    end_line, end_start = line + nl, pos + value.rindex("\n") + 1
+            if type_ in ignore and type_ not in token_callbacks:
+                pos, line, line_start = end, end_line, end_start
+                continue
+            tok = Token(type_, value, pos, line, pos - line_start + 1, end_line,
+                        end - end_start + 1, end)
+            pos, line, line_start = end, end_line, end_start
+            if type_ in token_callbacks:
+                tok = token_callbacks[type_](tok)
+                if type_ in ignore:
+                    continue
+            last = tok
+        else:
+            tok = Token.new_borrow_pos("$END", "", last) if last else Token("$END", "", 0, 1, 1)
+        while True:
+            try:
+                rule, arg = states[state_stack[-1]][tok.type]
+            except KeyError:
+                return _FAILED
+            if rule is None:  # shift
+                if tok.type == "$END":
+                    return _FAILED
+                state_stack.append(arg)
+                value_stack.append(tok)
+                break
+            size, origin = arg
+            if size:
+                children = value_stack[-size:]
+                del state_stack[-size:]
+                del value_stack[-size:]
+            else:
+                children = []
+            value_stack.append(callbacks[rule](children))
+            state_stack.append(states[state_stack[-1]][origin][1])
+            if tok.type == "$END" and state_stack[-1] == end_state:
+                return value_stack[-1]
 
 
 def parse(text: str, file: str = "<string>") -> ir.Spec:
