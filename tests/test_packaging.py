@@ -42,3 +42,20 @@ def test_check_and_compile_do_not_import_the_heavy_stack():
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, check=True).stdout
     assert "HEAVY []" in out
+
+
+def test_check_does_not_import_numpy():
+    """`cra check` decides symbolically (BDDs, interval bounds): numpy, about half of its
+    start-up, stays unimported (lang/lazy.py); `compile` still uses it."""
+    code = (
+        "import sys\n"
+        "from cra_lang.cli.main import main\n"
+        "main(['check', 'specs/letterworld/anbcn.cra'])\n"
+        "main(['check', 'specs/officeworld/mail_coffee.cra'])\n"
+        "print('NUMPY', 'numpy' in sys.modules)\n"
+        "main(['compile', 'specs/letterworld/anbcn.cra', '--emit', 'json'])\n"
+        "print('NUMPY', 'numpy' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, check=True).stdout
+    assert "NUMPY False" in out and out.rstrip().endswith("NUMPY True")

@@ -9,8 +9,14 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import numpy as np
+from cra_lang.lang.lazy import lazy_import
+
+np = lazy_import("numpy", globals())  # `cra check` needs no numpy (lang/lazy.py)
+
+if TYPE_CHECKING:
+    import numpy as np
 
 MAX_FULL_PROPOSITIONS = 16
 

@@ -12,13 +12,17 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable, Iterable
-from typing import TypeVar
-
-import numpy as np
+from typing import TYPE_CHECKING, TypeVar
 
 from cra_lang.lang import ir
 from cra_lang.lang.alphabet import Alphabet
 from cra_lang.lang.bdd import BDD, FALSE, TRUE
+from cra_lang.lang.lazy import lazy_import
+
+np = lazy_import("numpy", globals())  # `cra check` needs no numpy (lang/lazy.py)
+
+if TYPE_CHECKING:
+    import numpy as np
 
 MAX_COUNTERS = 16
 # The compiled machine's tables ([state, label, pattern] for the next state, the k counter

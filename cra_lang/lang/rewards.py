@@ -10,12 +10,18 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from cra_lang.lang.ir import fold
+from cra_lang.lang.lazy import lazy_import
 
-Features = Mapping[str, np.ndarray]
+np = lazy_import("numpy", globals())  # `cra check` needs no numpy (lang/lazy.py)
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    Features = Mapping[str, np.ndarray]
+    OPS: dict[str, Callable[..., np.ndarray]]
 
 
 class Node:
@@ -93,20 +99,30 @@ def _dist(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum(d * d, axis=-1))
 
 
-OPS: dict[str, Callable[..., np.ndarray]] = {
-    "neg": np.negative,
-    "+": np.add,
-    "-": np.subtract,
-    "*": np.multiply,
-    "/": np.divide,
-    "^": np.power,
-    "abs": np.abs,
-    "sqrt": np.sqrt,
-    "min": np.minimum,
-    "max": np.maximum,
-    "norm": _norm,
-    "dist": _dist,
-}
+def _lazy_globals() -> dict[str, object]:
+    """`Features` and `OPS` (numpy objects), made on first use: see `__getattr__`."""
+    return {"Features": Mapping[str, np.ndarray], "OPS": {
+        "neg": np.negative,
+        "+": np.add,
+        "-": np.subtract,
+        "*": np.multiply,
+        "/": np.divide,
+        "^": np.power,
+        "abs": np.abs,
+        "sqrt": np.sqrt,
+        "min": np.minimum,
+        "max": np.maximum,
+        "norm": _norm,
+        "dist": _dist,
+    }}
+
+
+def __getattr__(name: str) -> object:
+    """Module attributes built from numpy on first use (PEP 562), then cached as globals."""
+    if name in ("Features", "OPS"):
+        globals().update(_lazy_globals())
+        return globals()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)

@@ -11,12 +11,17 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from cra_lang.lang import ir, rewards
 from cra_lang.lang.diagnostics import Diagnostic, did_you_mean
+from cra_lang.lang.lazy import lazy_import
 from cra_lang.lang.printer import format_term
+
+np = lazy_import("numpy", globals())  # `cra check` needs no numpy (lang/lazy.py)
+
+if TYPE_CHECKING:
+    import numpy as np
 
 FUNCTIONS: dict[str, tuple[int, int]] = {  # name -> (min arity, max arity)
     "abs": (1, 1),
@@ -73,6 +78,8 @@ class _Compiler:
         self.features = features
 
     def run(self, t: ir.Term) -> _Typed:
+        if not ir.children(t):  # a number or a feature: no numpy operation runs
+            return ir.fold(t, ir.children, self._node, self._enter)
         with np.errstate(all="ignore"):  # overflow is caught below, by the finite-bounds check
             return ir.fold(t, ir.children, self._node, self._enter)
 
