@@ -502,6 +502,7 @@ def _parse_to_ir(parser: Lark, text: str, transformer: _ToIR, fast: bool = True)
 
 
 _FAILED = object()
+_new_str = str.__new__
 
 
 @functools.cache
@@ -550,8 +551,12 @@ def _drive(parser: Lark, text: str, callbacks: list):
             if type_ in ignore and type_ not in token_callbacks:
                 pos, line, line_start = end, end_line, end_start
                 continue
-            tok = Token(type_, value, pos, line, pos - line_start + 1, end_line,
-                        end - end_start + 1, end)
+            # `Token(...)` field by field: Lark's constructor (deprecated-argument handling)
+            # costs ~6x more, and this is once per token
+            tok = _new_str(Token, value)
+            tok.type, tok.value, tok.start_pos, tok.line = type_, value, pos, line
+            tok.column, tok.end_line = pos - line_start + 1, end_line
+            tok.end_column, tok.end_pos = end - end_start + 1, end
             pos, line, line_start = end, end_line, end_start
             if type_ in token_callbacks:
                 tok = token_callbacks[type_](tok)
