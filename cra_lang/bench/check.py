@@ -9,14 +9,17 @@ Three families, each the shape that broke an earlier checker (issue 10, items 3-
 * disjuncts D: a reward machine with one D-disjunct formula, imported with `cra import-rm`.
 
 The first figure is the median wall time of `python -m cra_lang.cli check FILE` in a subprocess
-(start-up and parsing included), over `--repeat` runs; the next two split it in-process into
-parsing and `check()` (the static checks alone).  `main(argv)` prints a Markdown table.
+(start-up and parsing included), over `--repeat` runs, the second its CPU time (what load
+distorts least); the next two split it in-process into parsing and `check()` (the static checks
+alone).  The load average is printed before and after.  `main(argv)` prints a Markdown table.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import random
+import resource
 import statistics
 import subprocess
 import sys
@@ -83,16 +86,24 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
                           text=True, check=False)
 
 
-def time_check(path: Path, repeat: int) -> tuple[float, str]:
-    """Median wall seconds of `cra check PATH` and the first line of its verdict."""
-    times, verdict = [], ""
+def _children_cpu() -> float:
+    use = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return use.ru_utime + use.ru_stime
+
+
+def time_check(path: Path, repeat: int) -> tuple[float, float, str]:
+    """Median wall and CPU seconds of `cra check PATH` and the first line of its verdict.
+
+    CPU (user + system of the child) is what a loaded shared machine distorts least."""
+    times, cpu, verdict = [], [], ""
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _children_cpu()
         res = _cli("check", str(path))
         times.append(time.perf_counter() - t0)
+        cpu.append(_children_cpu() - c0)
         text = (res.stdout + res.stderr).strip().splitlines()
         verdict = f"exit {res.returncode}: " + (text[0] if text else "")
-    return statistics.median(times), verdict
+    return statistics.median(times), statistics.median(cpu), verdict
 
 
 def time_in_process(path: Path, repeat: int) -> tuple[float, float]:
@@ -155,18 +166,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     with tempfile.TemporaryDirectory() as d:
         cases = _cases(Path(d), families)
-        print(f"| spec | `cra check`, median of {args.repeat} (s) | parse (s) | `check()` (s) "
-              f"| verdict |")
-        print("|---|---:|---:|---:|---|")
+        print(f"load average {os.getloadavg()[0]:.1f}")
+        print(f"| spec | `cra check`, median of {args.repeat} (s) | its CPU (s) | parse (s) "
+              f"| `check()` (s) | verdict |")
+        print("|---|---:|---:|---:|---:|---|")
         for name, path in cases:
-            secs, verdict = time_check(path, args.repeat)
+            secs, cpu, verdict = time_check(path, args.repeat)
             try:
                 parse_s, check_s = (f"{x:.2f}" for x in time_in_process(path, args.repeat))
             except RecursionError:
                 parse_s, check_s = "RecursionError", "-"
             verdict = verdict.replace(str(path), path.name).replace("|", "\\|")
-            print(f"| {name} | {secs:.2f} | {parse_s} | {check_s} | {verdict[:120]} |",
+            print(f"| {name} | {secs:.2f} | {cpu:.2f} | {parse_s} | {check_s} | {verdict[:120]} |",
                   flush=True)
+        print(f"load average {os.getloadavg()[0]:.1f}")
     return 0
 
 
