@@ -8,6 +8,7 @@ grammar.
 
 from __future__ import annotations
 
+import copy
 import functools
 import hashlib
 import pprint
@@ -16,10 +17,11 @@ from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 
-from lark import Lark, Token, Tree, v_args
+from lark import Lark, Token, v_args
 from lark.exceptions import UnexpectedInput
 from lark.grammar import Rule
-from lark.lexer import TerminalDef
+from lark.lexer import LexerThread, TerminalDef
+from lark.parsers.lalr_analysis import Reduce
 from lark.visitors import Transformer_NonRecursive
 
 from cra_lang.lang import ir, lark_errors
@@ -461,6 +463,236 @@ bounds the work and the size of the printed form (and what little stays recursiv
 BOM = "\ufeff"
 
 
+class _Val:
+    """A reduced value on the LALR value stack with the span of its text, Lark-`Meta`-shaped.
+
+    `line`.. are the *container* span (what a parent's position is computed from: for `( g )`
+    the parentheses); `line is None` when the rule matched no text.  It is also passed as the
+    `meta` of `@v_args(meta=True)` methods, which read the rule's own span.
+    """
+
+    __slots__ = ("column", "end_column", "end_line", "end_pos", "line", "start_pos", "value")
+
+    def __init__(self, value, first, last):
+        self.value = value
+        if first is None:
+            self.line = None
+            return
+        self.line, self.column, self.start_pos = first.line, first.column, first.start_pos
+        self.end_line, self.end_column = last.end_line, last.end_column
+        self.end_pos = last.end_pos
+
+    @property
+    def empty(self) -> bool:
+        return self.line is None
+
+
+def _span(children: list) -> tuple:
+    """(first, last) children that carry a position, as Lark's `propagate_positions` finds
+    them: Tokens always do, a reduced value when its rule matched some text."""
+    first = last = None
+    for c in children:
+        if c.line is not None:
+            first = c
+            break
+    if first is not None:
+        for c in reversed(children):
+            if c.line is not None:
+                last = c
+                break
+    return first, last
+
+
+def _rule_callback(rule: Rule, transformer: Transformer_NonRecursive, failed: list):
+    """The LALR reduce callback of one rule: Lark's tree shaping (`_rule` inlining, anonymous
+    tokens filtered, `?rule` expanded) and `propagate_positions`, with the transformer's method
+    called on the spot, so no parse tree is built and no second pass walks one.
+
+    The first `_GrammarLevelError` is kept in `failed` and no method runs after it: the parse
+    goes on, so a syntax error anywhere in the file is still reported first, as when the tree
+    was transformed after parsing (reductions run in the transformer's postfix order)."""
+    include = [(i, not sym.is_term and sym.name.startswith("_"))
+               for i, sym in enumerate(rule.expansion)
+               if rule.options.keep_all_tokens or not (sym.is_term and sym.filter_out)]
+    name = rule.alias or rule.options.template_source or rule.origin.name
+    expand1 = rule.options.expand1 and not rule.alias
+    if expand1 and len(rule.expansion) == 1 and include and not include[0][1]:
+        # `?a: b`: the child is the value, its span unchanged
+        return lambda children: children[0]
+    if name.startswith("_"):
+        user = None  # inlined into the parent: its value is the list of its children
+    else:
+        f = getattr(transformer, name, None)
+        wrapper = getattr(f, "visit_wrapper", None)
+        if f is None:
+            def user(children, meta, name=name):
+                return transformer.__default__(name, children, _lark_meta(meta))
+        elif wrapper is not None:
+            def user(children, meta, f=f, wrapper=wrapper, name=name):
+                return wrapper(f, name, children, meta)
+        else:
+            def user(children, meta, f=f):
+                return f(children)
+
+    def callback(children: list):
+        filtered: list = []
+        for i, expand in include:
+            c = children[i]
+            if expand:
+                if filtered:
+                    filtered += c.value
+                else:  # left recursion (`a*`): extend the child's list in place, as Lark does
+                    filtered = c.value
+            else:
+                filtered.append(c.value if c.__class__ is _Val else c)
+        first, last = _span(children)
+        if expand1 and len(filtered) == 1:
+            only = filtered[0]
+            return only if only.__class__ is Token else _Val(only, first, last)
+        out = _Val(None, first, last)
+        if user is None:
+            out.value = filtered
+        elif not failed:
+            try:
+                out.value = user(filtered, out)
+            except _GrammarLevelError as err:
+                failed.append(err)
+        return out
+
+    return callback
+
+
+def _lark_meta(span: _Val):
+    """A real Lark `Meta` for a rule without a method (its default result is a `Tree`)."""
+    from lark.tree import Meta
+
+    meta = Meta()
+    if span.line is not None:
+        for key in ("line", "column", "start_pos", "end_line", "end_column", "end_pos"):
+            setattr(meta, key, getattr(span, key))
+        meta.empty = False
+    return meta
+
+
+@functools.cache
+def _ir_rules(name: str = "cra.lark") -> tuple[Rule, ...]:
+    """The grammar's rules, one per distinct rule of the parse table (which holds an equal copy
+    per cell); `_drive` resolves every cell to an index into this tuple once, so no reduction
+    pays for `Rule.__eq__`."""
+    table = lark_parser(name).parser.parser.parser.parse_table
+    rules = {arg for actions in table.states.values() for action, arg in actions.values()
+             if action is Reduce}
+    return tuple(sorted(rules, key=str))
+
+
+def _parse_to_ir(parser: Lark, text: str, transformer: _ToIR, fast: bool = True):
+    """Run the LALR parser with `transformer`'s methods as the reduce callbacks.
+
+    `fast`: `_drive`'s loop over the same tables and scanners; on any syntax error Lark's own
+    loop parses again, so the error (and its diagnostic) is exactly Lark's.
+    """
+    rules = _ir_rules()
+    failed: list[_GrammarLevelError] = []
+    callbacks = [_rule_callback(rule, transformer, failed) for rule in rules]
+    out = _drive(parser, text, callbacks) if fast else _FAILED
+    if out is _FAILED:
+        failed.clear()
+        lalr = copy.copy(parser.parser.parser.parser)  # Lark's table-driven loop
+        lalr.callbacks = dict(zip(rules, callbacks, strict=True))
+        out = lalr.parse(LexerThread.from_text(parser.parser.lexer, text), "start")
+    if failed:
+        raise failed[0]
+    return out.value if out.__class__ is _Val else out
+
+
+_FAILED = object()
+_new_str = str.__new__
+
+
+@functools.cache
+def _driver_tables(name: str = "cra.lark"):
+    """Lark's parse table with every reduce resolved to (rule index, length, origin) once, and
+    per parser state the contextual lexer's scanner (regexes, ignored and newline types,
+    token callbacks: keywords are NAMEs retyped by Lark's `UnlessCallback`)."""
+    parser = lark_parser(name)
+    table = parser.parser.parser.parser.parse_table
+    index = {rule: i for i, rule in enumerate(_ir_rules(name))}
+    states = {
+        st: {tok: (None, arg) if action is not Reduce
+             else (index[arg], (len(arg.expansion), arg.origin.name))
+             for tok, (action, arg) in actions.items()}
+        for st, actions in table.states.items()}
+    scanners = {}
+    for st, lexer in parser.parser.lexer.lexers.items():
+        scanners[st] = ([m for m in lexer.scanner._mres], frozenset(lexer.ignore_types),
+                        frozenset(lexer.newline_types), dict(lexer.callback))
+    return states, scanners, table.start_states["start"], table.end_states["start"]
+
+
+def _drive(parser: Lark, text: str, callbacks: list):
+    """The LALR loop of Lark's `ParserState.feed_token` and contextual lexer's `next_token`,
+    fused: one Python loop per token instead of a generator, a lexer object and a line counter.
+    Same tables, same regexes, same tokens and positions; `_FAILED` at the first error."""
+    states, scanners, start, end_state = _driver_tables()
+    state_stack, value_stack = [start], []
+    pos, line, line_start, n = 0, 1, 0, len(text)
+    last = None
+    while True:
+        if pos < n:
+            mres, ignore, newlines, token_callbacks = scanners[state_stack[-1]]
+            for mre in mres:
+                m = mre.match(text, pos)
+                if m:
+                    break
+            else:
+                return _FAILED
+            value, type_, end = m.group(0), m.lastgroup, m.end()
+            end_line, end_start = line, line_start
+            if type_ in newlines:
+                nl = value.count("\n")
+                if nl:
+                    end_line, end_start = line + nl, pos + value.rindex("\n") + 1
+            if type_ in ignore and type_ not in token_callbacks:
+                pos, line, line_start = end, end_line, end_start
+                continue
+            # `Token(...)` field by field: Lark's constructor (deprecated-argument handling)
+            # costs ~6x more, and this is once per token
+            tok = _new_str(Token, value)
+            tok.type, tok.value, tok.start_pos, tok.line = type_, value, pos, line
+            tok.column, tok.end_line = pos - line_start + 1, end_line
+            tok.end_column, tok.end_pos = end - end_start + 1, end
+            pos, line, line_start = end, end_line, end_start
+            if type_ in token_callbacks:
+                tok = token_callbacks[type_](tok)
+                if type_ in ignore:
+                    continue
+            last = tok
+        else:
+            tok = Token.new_borrow_pos("$END", "", last) if last else Token("$END", "", 0, 1, 1)
+        while True:
+            try:
+                rule, arg = states[state_stack[-1]][tok.type]
+            except KeyError:
+                return _FAILED
+            if rule is None:  # shift
+                if tok.type == "$END":
+                    return _FAILED
+                state_stack.append(arg)
+                value_stack.append(tok)
+                break
+            size, origin = arg
+            if size:
+                children = value_stack[-size:]
+                del state_stack[-size:]
+                del value_stack[-size:]
+            else:
+                children = []
+            value_stack.append(callbacks[rule](children))
+            state_stack.append(states[state_stack[-1]][origin][1])
+            if tok.type == "$END" and state_stack[-1] == end_state:
+                return value_stack[-1]
+
+
 def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = None, *,
           resolve: bool = True, expand_patterns: bool = True) -> ir.Spec:
     """Parse spec text into the IR; raises `CraError` with file:line:col diagnostics.
@@ -477,16 +709,11 @@ def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = 
         text = text[len(BOM):]
     parser = lark_parser()
     try:
-        tree: Tree = parser.parse(text)
+        spec = _parse_to_ir(parser, text, _ToIR(file))
     except UnexpectedInput as err:
         raise CraError([syntax_diagnostic(err, file, parser)], {file: text}) from None
-    try:
-        spec = _ToIR(file).transform(tree)
-    except Exception as err:  # lark wraps transformer errors in VisitError
-        inner = getattr(err, "orig_exc", err)
-        if isinstance(inner, _GrammarLevelError):
-            raise CraError([inner.diagnostic], {file: text}) from None
-        raise
+    except _GrammarLevelError as err:
+        raise CraError([err.diagnostic], {file: text}) from None
     if spec.patterns and expand_patterns:  # into ordinary declarations, before any check
         from cra_lang.lang.pattern import expand_spec
 
