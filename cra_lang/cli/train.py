@@ -205,8 +205,9 @@ def _apply_overrides(plan: Plan, overrides: list[str]) -> None:
 
     for item in overrides:
         key, sep, val = item.partition("=")
-        targets = [a for a, h in plan.hypers.items()
-                   if key in h and key in schema(plan.families[a])]
+        # the schema, not the preset's dict: fields added later are left out of that at their
+        # defaults (TabularHyper.to_dict)
+        targets = [a for a in plan.hypers if key in schema(plan.families[a])]
         if not sep or not targets:
             known = sorted({k for a in plan.hypers for k in schema(plan.families[a])})
             raise TrainError(f"--set {item!r}: not KEY=VALUE with a known hyperparameter"

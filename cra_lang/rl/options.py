@@ -85,14 +85,16 @@ class Options:
 
 
 def configuration_options(machine: Machine, states: np.ndarray, counters: np.ndarray,
-                          ids: np.ndarray, ids_of: Callable[[np.ndarray, np.ndarray], np.ndarray]
+                          ids: np.ndarray, ids_of: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                          reject_options: bool = True
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The options of configurations `ids` (rows `states`, `counters`): one per successor.
 
     Every configuration is stepped on every label in one `Machine.table_step`; `ids_of` maps
     successors to node ids (a growing set adds them, in row order).  Returns (source ids,
     target ids, target states, target counters), sorted by source then target; terminal
-    sources, self-loops and successors outside the set (-1) own no option.
+    sources, self-loops and successors outside the set (-1) own no option, nor (unless
+    `reject_options`) rejecting successors.
     """
     states = np.asarray(states, dtype=np.int64)
     counters = np.asarray(counters, dtype=np.int64).reshape(states.shape[0], -1)
@@ -102,20 +104,26 @@ def configuration_options(machine: Machine, states: np.ndarray, counters: np.nda
     ns, nc, _ = machine.table_step(states[rep], counters[rep], np.tile(np.arange(n_l), ids.size))
     dst, src = ids_of(ns, nc), ids[rep]
     keep = (dst != src) & (dst >= 0) & ~machine.terminal[states[rep]]
+    if not reject_options:
+        keep &= ~machine.rejecting[ns]
     pairs, first = np.unique(np.stack([src[keep], dst[keep]], 1), axis=0, return_index=True)
     return pairs[:, 0], pairs[:, 1], ns[keep][first], nc[keep][first]
 
 
-def state_options(machine: Machine) -> tuple[np.ndarray, np.ndarray]:
+def state_options(machine: Machine, reject_options: bool = True
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """The options between machine states (HRM): (source states, target states), sorted.
 
     A state's targets are its successors under any label and any zero pattern of the counters:
     the machine's transition graph, read from `next_state` (no configuration is stepped).
+    Unless `reject_options`, rejecting targets own no option.
     """
     n_cells = machine.num_labels * machine.next_state.shape[2]
     src = np.repeat(np.arange(machine.num_states), n_cells)
     dst = machine.next_state.reshape(-1)
     keep = (dst != src) & ~machine.terminal[src]
+    if not reject_options:
+        keep &= ~machine.rejecting[dst]
     pairs = np.unique(np.stack([src[keep], dst[keep]], 1), axis=0)
     return pairs[:, 0], pairs[:, 1]
 

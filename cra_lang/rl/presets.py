@@ -112,6 +112,11 @@ TABULAR_SCHEMA: dict[str, Param] = _schema(
     Param("trap_penalty", "float", doc="RS-CRA trap-state reward p"),
     Param("rm_horizon", "int", 1, allow_none=True,
           doc="emulating-RM and potential horizon (none: the spec's horizon)"),
+    _unit("high_lr", "HCRA/HRM: learning rate of the policy over options (none: lr)",
+          low_open=True, allow_none=True),
+    Param("reject_options", "int", 0, 1,
+          doc="HCRA/HRM: 1 = options into rejecting terminals exist (every configuration "
+              "change, Algorithm 5); 0 = none (reward_machines' HRM: falling off is no edge)"),
 )
 
 DEEP_SCHEMA: dict[str, Param] = _schema(
@@ -159,12 +164,23 @@ class TabularHyper:
     shaping_gamma: float | None = None  # None: the learning γ
     trap_penalty: float = -1.0  # RS-CRA trap-state reward p
     rm_horizon: int | None = None  # emulating-RM horizon (None: the spec's horizon)
+    high_lr: float | None = None  # HCRA/HRM policy over options (None: lr)
+    reject_options: int = 1  # HCRA/HRM: 1 options into rejecting terminals, 0 none
 
     def __post_init__(self) -> None:
         check_hyper(self, TABULAR_SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The fields, leaving out later additions at their defaults: a directory written
+        before they existed keeps its identity, so `--resume` still extends it."""
+        d = asdict(self)
+        for name, default in _LATER_FIELDS.items():
+            if d[name] == default:
+                del d[name]
+        return d
+
+
+_LATER_FIELDS: dict[str, Any] = {"high_lr": None, "reject_options": 1}
 
 
 @dataclass(frozen=True)

@@ -165,7 +165,7 @@ def build_tabular(variant: TabularVariant, task: Machine, env: Any, hyper: Tabul
     n_obs, n_act = int(env.observation_space.n), int(env.action_space.n)
     if variant.hierarchical:
         hp = HParams(hyper.gamma, hyper.lr, eps, hyper.q_init, hyper.r_plus, hyper.r_minus,
-                     hyper.shaping_gamma)
+                     hyper.shaping_gamma, hyper.high_lr, bool(hyper.reject_options))
         return HierarchicalQ(machine, n_obs, n_act, hp, rng, pot)
     qp = QParams(hyper.gamma, hyper.lr, eps, hyper.q_init, variant.counterfactual,
                  "reachable" if variant.emulating else "seen", machine.horizon or task.horizon,

@@ -74,6 +74,13 @@ def test_set_values_are_typed_in_the_config(tmp_path):
     assert hyper["lr"] == 1.0 and isinstance(hyper["lr"], float) and hyper["rm_horizon"] is None
 
 
+def test_set_reaches_fields_the_preset_leaves_out(tmp_path):
+    """high_lr / reject_options are not in a preset's dict at their defaults, yet settable."""
+    assert _train(tmp_path, "--set", "reject_options=0", "--set", "high_lr=0.1") == 0
+    hyper = json.loads((tmp_path / "o" / "config.json").read_text())["hypers"]["ql"]
+    assert hyper["reject_options"] == 0 and hyper["high_lr"] == 0.1
+
+
 @pytest.mark.parametrize("module, algo, extra", [
     ("gymnasium", "ql", "rl"), ("rich", "ql", "rl"), ("torch", "dqn", "deep"),
     ("stable_baselines3", "cdqn", "deep")])

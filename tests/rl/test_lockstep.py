@@ -142,13 +142,14 @@ def test_same_transitions_give_the_single_learners_q(algo):
     assert abs(engine.flux[0] - agent.flux) < 1e-9
 
 
-def _drive(algo: str, steps: int, seed: int = 3, q_init: float = 0.5):
+def _drive(algo: str, steps: int, seed: int = 3, q_init: float = 0.5, **extra):
     """Feed one seed of the engine and the registry agent the same random experience."""
-    cfg = config(algo, steps, lr=0.5, q_init=q_init)
+    cfg = config(algo, steps, lr=0.5, q_init=q_init, **extra)
     setup = build_setup(cfg, algo)
     venv = make_vector_env("LetterWorld-v0", {}, 1)
     env = gym.make("LetterWorld-v0").unwrapped
-    hyper = replace(get_preset("thesis-letterworld").hyper(algo), lr=0.5, q_init=q_init)
+    hyper = replace(get_preset("thesis-letterworld").hyper(algo), lr=0.5, q_init=q_init,
+                    **extra)
     agent = get_algorithm(algo).factory(setup.task, env, hyper, np.random.default_rng(0), steps)
     engine = LockstepHierarchical(setup, [seed], venv, steps)
     obs = venv.reset(seeds=[seed])
@@ -194,11 +195,17 @@ def _follow_option(engine, agent, obs: int) -> None:
     engine.opt_ret[0], engine.opt_t[0] = 0.0, 0
 
 
-@pytest.mark.parametrize("algo", ["hcra", "hrm", "hcra+rs", "hrm+rs"])
-def test_same_transitions_give_the_single_learners_option_q(algo):
+@pytest.mark.parametrize(("algo", "extra"), [
+    ("hcra", {}), ("hrm", {}), ("hcra+rs", {}), ("hrm+rs", {}),
+    ("hrm", {"reject_options": 0, "high_lr": 0.1}), ("hcra", {"reject_options": 0})])
+def test_same_transitions_give_the_single_learners_option_q(algo, extra):
     """Fed the same experience and option choices, one seed's option Q-tables (within options
-    and over options) equal the registry agent's."""
-    engine, agent, hyper = _drive(algo, 1500)
+    and over options) equal the registry agent's, also with reward_machines' options (none
+    into `fail`) and its separate learning rate of the policy over options."""
+    engine, agent, hyper = _drive(algo, 1500, **extra)
+    if extra.get("reject_options") == 0:
+        dst = engine.index.states[engine.opt_dst]
+        assert not setup_rejecting(engine)[dst].any()
     ix, rix = engine.index, agent.configs.index
 
     def key(index, ids):
@@ -219,6 +226,10 @@ def test_same_transitions_give_the_single_learners_option_q(algo):
         high += int(np.any(engine.q_high[0, o] != hyper.q_init))
     assert moved >= 3 and high >= 2
     assert abs(engine.flux[0] - agent.flux) < 1e-9
+
+
+def setup_rejecting(engine: LockstepHierarchical) -> np.ndarray:
+    return engine.setup.machine.rejecting
 
 
 def test_a_seed_never_learns_from_configurations_it_has_not_seen():

@@ -54,3 +54,23 @@ def test_option_reward_is_r_plus_on_the_target_r_minus_elsewhere():
     r, ended = option_reward(np.array([0.5, 0.5, 0.5]), np.array([1, 1, 1]),
                              np.array([2, 3, 1]), np.array([2, 2, 2]), 1.0, -1.0)
     assert r.tolist() == [1.5, -0.5, 0.5] and ended.tolist() == [True, True, False]
+
+
+def test_without_reject_options_no_option_targets_a_rejecting_terminal():
+    """reward_machines' HRM reading: falling off (the spec's `fail`) is no option; every other
+    option stays."""
+    m = load_machine(SPEC)
+    cfg = ReachableConfigurations(m)
+    ids = np.arange(len(cfg))
+    every = configuration_options(m, cfg.states, cfg.counters, ids, cfg.ids_of)
+    src, dst, dst_s, _ = configuration_options(m, cfg.states, cfg.counters, ids, cfg.ids_of,
+                                               reject_options=False)
+    rejecting = m.rejecting[every[2]]
+    assert rejecting.any() and not m.rejecting[dst_s].any()
+    assert set(zip(src.tolist(), dst.tolist(), strict=True)) == set(
+        zip(every[0][~rejecting].tolist(), every[1][~rejecting].tolist(), strict=True))
+    s_src, s_dst = state_options(m)
+    k_src, k_dst = state_options(m, reject_options=False)
+    keep = ~m.rejecting[s_dst]
+    assert (~keep).any() and k_src.tolist() == s_src[keep].tolist()
+    assert k_dst.tolist() == s_dst[keep].tolist()

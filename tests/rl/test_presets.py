@@ -80,3 +80,17 @@ def test_a_hyperparameter_set_out_of_range_cannot_be_built():
 def test_unknown_preset_suggests_a_name():
     with pytest.raises(KeyError, match=r"did you mean 'a3-sparse'"):
         get_preset("a3-spars")
+
+
+def test_later_fields_are_written_only_when_set():
+    """high_lr / reject_options (HRM as reward_machines has it) leave a preset's dict as it was
+    before they existed unless set, so directories written then still resume."""
+    h = TabularHyper()
+    d = h.to_dict()
+    assert "high_lr" not in d and "reject_options" not in d
+    assert TabularHyper(**d) == h
+    d2 = replace(h, high_lr=0.1, reject_options=0).to_dict()
+    assert d2["high_lr"] == 0.1 and d2["reject_options"] == 0
+    assert TabularHyper(**d2).reject_options == 0
+    with pytest.raises(ValueError):
+        TabularHyper(reject_options=2)

@@ -42,6 +42,12 @@ class HParams:
     r_plus: float = 1.0
     r_minus: float = -1.0
     shaping_gamma: float | None = None
+    high_lr: float | None = None  # α of the policy over options (None: lr)
+    reject_options: bool = True  # options into rejecting terminals (False: reward_machines')
+
+    @property
+    def lr_high(self) -> float:
+        return self.lr if self.high_lr is None else self.high_lr
 
 
 class ExpandedConfigurations(IndexedConfigurations):
@@ -52,8 +58,8 @@ class ExpandedConfigurations(IndexedConfigurations):
     options (`cra_lang.rl.options.Options`, nodes = configuration ids) grow with the set.
     """
 
-    def __init__(self, machine: Machine):
-        self.machine = machine
+    def __init__(self, machine: Machine, reject_options: bool = True):
+        self.machine, self.reject_options = machine, reject_options
         self.index = ConfigurationIndex(machine)
         self._expanded = np.zeros(0, dtype=bool)
         self._live = np.empty(0, dtype=np.int64)
@@ -88,7 +94,8 @@ class ExpandedConfigurations(IndexedConfigurations):
                 continue
             src, dst, _, _ = configuration_options(m, self.states[cid:cid + 1],
                                                    self.counters[cid:cid + 1],
-                                                   np.array([cid]), self.ids_of)
+                                                   np.array([cid]), self.ids_of,
+                                                   self.reject_options)
             self.options.add(src, dst)
             self._live = np.concatenate([self._live, [cid]])
         return ids
@@ -100,7 +107,7 @@ class HierarchicalQ(ConfigurationLearner):
     def __init__(self, machine: Machine, n_obs: int, n_actions: int, params: HParams,
                  rng: np.random.Generator, potential: Potential | None = None):
         self.setup_learner(machine, n_obs, n_actions, params, rng, potential,
-                    ExpandedConfigurations(machine))
+                    ExpandedConfigurations(machine, params.reject_options))
         self.q_opt = GrowingTable((n_obs, n_actions), params.q_init, 16)  # [option, s, a]
         self.q_high = GrowingTable((n_obs,), params.q_init, 16)  # [option, s]
         self.begin(0)
@@ -198,7 +205,7 @@ class HierarchicalQ(ConfigurationLearner):
             nxt = self.configs.options.span(nid)
             boot = float(qh[nxt, next_obs].max()) if nxt.stop > nxt.start else 0.0
         target = ret + p.gamma ** (self.opt_t + 1) * boot
-        qh[self.option, self.opt_obs] += p.lr * (target - qh[self.option, self.opt_obs])
+        qh[self.option, self.opt_obs] += p.lr_high * (target - qh[self.option, self.opt_obs])
         self.option = -1
 
     def policy(self, rng: np.random.Generator) -> GreedyOptionPolicy:

@@ -41,6 +41,8 @@ class LockstepHierarchical:
         self.S, self.O, self.A, self.L = len(self.seeds), env.n_obs, env.n_actions, m.num_labels
         self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
         self.r_plus, self.r_minus = float(h.r_plus), float(h.r_minus)
+        self.lr_high = float(h.lr if h.high_lr is None else h.high_lr)
+        self.reject_options = bool(h.reject_options)
         self.eps = EpsilonSchedule(float(h.eps_start), float(h.eps_end),
                                    int(h.eps_decay_fraction * total_steps))
         self.sg = float(h.gamma if h.shaping_gamma is None else h.shaping_gamma)
@@ -113,6 +115,8 @@ class LockstepHierarchical:
                                         labels, with_rewards=False)
             succ = np.unique(self.index.add(ns, nc))
             succ = succ[succ != cid]
+            if not self.reject_options:  # reward_machines' HRM: falling off is no option
+                succ = succ[~m.rejecting[self.index.states[succ]]]
             order = np.argsort(self.index.keys(self.index.states[succ],
                                                self.index.counters[succ]), kind="stable")
             succ = succ[order]
@@ -231,7 +235,7 @@ class LockstepHierarchical:
         target = ret[ends] + self.gamma ** (self.opt_t[e] + 1) * boot
         hi = (e * self.ocap + opt) * self.O + self.opt_obs[e]
         cur = self.qh_f[hi]
-        self.qh_f[hi] = cur + self.lr * (target - cur)
+        self.qh_f[hi] = cur + self.lr_high * (target - cur)
         self.option[e] = -1
 
     def begin(self, lanes: np.ndarray) -> None:
