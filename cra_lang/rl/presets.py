@@ -117,6 +117,10 @@ TABULAR_SCHEMA: dict[str, Param] = _schema(
     Param("reject_options", "int", 0, 1,
           doc="HCRA/HRM: 1 = options into rejecting terminals exist (every configuration "
               "change, Algorithm 5); 0 = none (reward_machines' HRM: falling off is no edge)"),
+    Param("eager_options", "int", 0, 1,
+          doc="HCRA/HRM: 1 = the options of every configuration reachable within the horizon "
+              "exist and learn from the first step (reward_machines' HRM: every RM edge); "
+              "0 = a configuration's options appear when it is first entered"),
 )
 
 DEEP_SCHEMA: dict[str, Param] = _schema(
@@ -166,6 +170,7 @@ class TabularHyper:
     rm_horizon: int | None = None  # emulating-RM horizon (None: the spec's horizon)
     high_lr: float | None = None  # HCRA/HRM policy over options (None: lr)
     reject_options: int = 1  # HCRA/HRM: 1 options into rejecting terminals, 0 none
+    eager_options: int = 0  # HCRA/HRM: 1 all reachable configurations' options from step 1
 
     def __post_init__(self) -> None:
         check_hyper(self, TABULAR_SCHEMA)
@@ -180,7 +185,7 @@ class TabularHyper:
         return d
 
 
-_LATER_FIELDS: dict[str, Any] = {"high_lr": None, "reject_options": 1}
+_LATER_FIELDS: dict[str, Any] = {"high_lr": None, "reject_options": 1, "eager_options": 0}
 
 
 @dataclass(frozen=True)

@@ -164,8 +164,9 @@ def build_tabular(variant: TabularVariant, task: Machine, env: Any, hyper: Tabul
                           int(hyper.eps_decay_fraction * total_steps))
     n_obs, n_act = int(env.observation_space.n), int(env.action_space.n)
     if variant.hierarchical:
+        eager = (machine.horizon or task.horizon) if hyper.eager_options else None
         hp = HParams(hyper.gamma, hyper.lr, eps, hyper.q_init, hyper.r_plus, hyper.r_minus,
-                     hyper.shaping_gamma, hyper.high_lr, bool(hyper.reject_options))
+                     hyper.shaping_gamma, hyper.high_lr, bool(hyper.reject_options), eager)
         return HierarchicalQ(machine, n_obs, n_act, hp, rng, pot)
     qp = QParams(hyper.gamma, hyper.lr, eps, hyper.q_init, variant.counterfactual,
                  "reachable" if variant.emulating else "seen", machine.horizon or task.horizon,

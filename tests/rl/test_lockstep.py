@@ -197,7 +197,8 @@ def _follow_option(engine, agent, obs: int) -> None:
 
 @pytest.mark.parametrize(("algo", "extra"), [
     ("hcra", {}), ("hrm", {}), ("hcra+rs", {}), ("hrm+rs", {}),
-    ("hrm", {"reject_options": 0, "high_lr": 0.1}), ("hcra", {"reject_options": 0})])
+    ("hrm", {"reject_options": 0, "high_lr": 0.1}), ("hcra", {"reject_options": 0}),
+    ("hrm", {"eager_options": 1})])
 def test_same_transitions_give_the_single_learners_option_q(algo, extra):
     """Fed the same experience and option choices, one seed's option Q-tables (within options
     and over options) equal the registry agent's, also with reward_machines' options (none
@@ -206,6 +207,9 @@ def test_same_transitions_give_the_single_learners_option_q(algo, extra):
     if extra.get("reject_options") == 0:
         dst = engine.index.states[engine.opt_dst]
         assert not setup_rejecting(engine)[dst].any()
+    if extra.get("eager_options"):  # every RM state's options, entered or not
+        live = ~engine.setup.machine.terminal[engine.index.states[: len(engine.index)]]
+        assert engine.expanded[0, : len(engine.index)][live].all()
     ix, rix = engine.index, agent.configs.index
 
     def key(index, ids):

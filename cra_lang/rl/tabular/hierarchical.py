@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.machine.configurations import ConfigurationIndex, reachable
 from cra_lang.machine.counterfactual import IndexedConfigurations, counterfactual_outcomes
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.options import Options, configuration_options, option_reward
@@ -44,6 +44,7 @@ class HParams:
     shaping_gamma: float | None = None
     high_lr: float | None = None  # α of the policy over options (None: lr)
     reject_options: bool = True  # options into rejecting terminals (False: reward_machines')
+    eager_horizon: int | None = None  # set: every configuration reachable within it has options
 
     @property
     def lr_high(self) -> float:
@@ -111,6 +112,17 @@ class HierarchicalQ(ConfigurationLearner):
         self.q_opt = GrowingTable((n_obs, n_actions), params.q_init, 16)  # [option, s, a]
         self.q_high = GrowingTable((n_obs,), params.q_init, 16)  # [option, s]
         self.begin(0)
+        if params.eager_horizon is not None:
+            self._observe_reachable(params.eager_horizon)
+
+    def _observe_reachable(self, horizon: int) -> None:
+        """Options of every configuration reachable within `horizon`, from the first step
+        (reward_machines' HRM: every RM edge is an option); ids in BFS order after u0's."""
+        reach = reachable(self.machine, horizon)
+        if not reach.complete:
+            raise ValueError("eager_options: too many reachable configurations")
+        for u, c in zip(reach.states.tolist(), reach.counters.tolist(), strict=True):
+            self.config_id(int(u), tuple(int(x) for x in c))
 
     def grow_tables(self) -> None:
         n = len(self.configs.options)

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.machine.configurations import ConfigurationIndex, reachable
 from cra_lang.rl.tabular.common import EpsilonSchedule
 from cra_lang.rl.tabular.lockstep_tables import (
     PURPOSE_ACT,
@@ -74,6 +74,8 @@ class LockstepHierarchical:
         self.updates = np.zeros(self.S, dtype=np.int64)
         self._sync()
         self._observe(self._ar_s, self.cur)
+        if h.eager_options:
+            self._observe_reachable(setup.horizon)
         self._random = StepUniforms(stream_keys(self.seeds, PURPOSE_ACT), 4)
 
     # ------------------------------------------------------------------ storage
@@ -127,6 +129,19 @@ class LockstepHierarchical:
             self.opt_table[cid, : succ.size] = np.arange(start, start + succ.size)
             self.n_opts[cid] = succ.size
         self._sync()
+
+    def _observe_reachable(self, horizon: int | None) -> None:
+        """Every seed owns the options of every configuration reachable within `horizon` from
+        the start (reward_machines' HRM: every RM edge is an option that learns from step 1)."""
+        m = self.setup.machine
+        if horizon is None:
+            raise ValueError(f"eager_options needs a horizon; machine {m.name!r} has none")
+        reach = reachable(m, int(horizon))
+        if not reach.complete:
+            raise ValueError("eager_options: too many reachable configurations")
+        cids = self.index.add(reach.states, reach.counters)
+        self._sync()
+        self._observe(np.repeat(self._ar_s, cids.size), np.tile(cids, self.S))
 
     def _observe(self, seeds: np.ndarray, cids: np.ndarray) -> None:
         """Seeds entered configurations: those new to a seed give it their options."""
