@@ -278,6 +278,12 @@ def _thesis(lr_flat: float, lr_h: float) -> dict[str, TabularHyper]:
 
 _RM = TabularHyper(gamma=0.9, lr=0.5, eps_start=0.1, eps_end=0.1, eps_decay_fraction=0.0,
                    q_init=2.0, shaping_gamma=0.9)
+# reward_machines' tabular HRM (rl_agents/hrm/hrm.py, HierarchicalRMWrapper): an option per RM
+# edge, all of them learning from the first step; no edge (so no option) for falling off the
+# RM; option reward r_max = 1 / r_min = 0 (its command-line defaults); the controller's own
+# learning rate hrm_lr = 0.1.  HCRA keeps Algorithm 5's reading (options of entered
+# configurations, r− = −1, one α), which the thesis presets use for HRM too (Theorem 9).
+_RM_HRM = replace(_RM, eager_options=1, reject_options=0, r_minus=0.0, high_lr=0.1)
 A3_SPARSE = DeepHyper("a3-sparse")
 A4_DENSE = DeepHyper("a4-dense")
 SMOKE = DeepHyper("smoke", learning_starts=200, learning_rate=1e-3, exploration_fraction=0.3,
@@ -295,8 +301,9 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
            1_000, 10, _thesis(0.001, 0.01)),
     Preset("thesis-officeworld", "Bester 2024, Table A.2 (OfficeWorld), linear ε 1.0 -> 0.01",
            "tabular", 1_000_000, 10_000, 5, _thesis(0.0001, 0.0001)),
-    Preset("reward-machines", "reward_machines tabular defaults: lr 0.5, ε 0.1, Q0 2.0, γ 0.9",
-           "tabular", 100_000, 1_000, 5, default=_RM),
+    Preset("reward-machines", "reward_machines tabular defaults: lr 0.5, ε 0.1, Q0 2.0, γ 0.9; "
+           "HRM as its hrm.py", "tabular", 100_000, 1_000, 5,
+           {"hrm": _RM_HRM, "hrm+rs": _RM_HRM}, default=_RM),
     _deep(A3_SPARSE, "Bester 2024, Table A.3 (sparse PuckWorld)"),
     _deep(A4_DENSE, "Bester 2024, Table A.4 (dense PuckWorld)"),
     _deep(SMOKE, "tests only: tiny budgets, faster learning"),

@@ -3,7 +3,9 @@
 Reads DIR/config.json and the curves, so the table is recomputed from raw data, never typed in.
 With --optimal L it adds steps-to-optimal (Experiment 1: the greedy policy completes the task in
 the BFS-optimal L steps on every later evaluation) and writes DIR/optimal.json.
-Usage: .venv/bin/python scripts/experiments/table.py DIR [--optimal L]
+With --no-speed it leaves out steps/s (the lockstep engine's per-seed figure is the chunk's
+wall time shared by its seeds, not one seed's speed).
+Usage: .venv/bin/python scripts/experiments/table.py DIR [--optimal L] [--no-speed]
 """
 
 from __future__ import annotations
@@ -27,10 +29,11 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("dir", type=Path)
     ap.add_argument("--optimal", type=float, default=None)
+    ap.add_argument("--no-speed", action="store_true")
     args = ap.parse_args()
     config = ExperimentConfig.from_dict(json.loads((args.dir / "config.json").read_text()))
     head = ["algo", "runs", "solved", "steps to solve (censored)", "solved only",
-            "final success", "final return", "AUC", "steps/s"]
+            "final success", "final return", "AUC"] + ([] if args.no_speed else ["steps/s"])
     if args.optimal is not None:
         head += [f"steps to optimal ({args.optimal:g})", "optimal runs"]
     print("| " + " | ".join(head) + " |")
@@ -48,8 +51,9 @@ def main() -> int:
                fmt(bootstrap_ci(solved).to_dict()) if solved else "-",
                fmt(bootstrap_ci([c["final_success"] for c in curves]).to_dict(), 2),
                fmt(bootstrap_ci([c["eval_return"][-1] for c in curves]).to_dict(), 2),
-               fmt(bootstrap_ci([c["auc"] for c in curves]).to_dict(), 3),
-               f"{sum(c['steps_per_second'] for c in curves) / len(curves):.0f}"]
+               fmt(bootstrap_ci([c["auc"] for c in curves]).to_dict(), 3)]
+        if not args.no_speed:
+            row.append(f"{sum(c['steps_per_second'] for c in curves) / len(curves):.0f}")
         if args.optimal is not None:
             sto = [steps_to_optimal(c["steps"], c["success"], c["eval_success_length"],
                                     args.optimal) for c in curves]
