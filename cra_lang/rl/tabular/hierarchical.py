@@ -6,7 +6,9 @@ ground step updates *all* options at once from one batched machine step (lines 1
 option reward r_τ = r_base + r+ (changed to the target) / r− (changed elsewhere) / 0.  A
 Q-learning policy over options (Sutton et al. 1999, lines 31-36) picks which option to run.
 HRM is this class given the emulating reward machine (Theorem 9: the same options).
-+RS variants shape the high-level reward with a configuration potential.
++RS variants shape the high-level reward with a configuration potential.  reward_machines' HRM
+reading is selectable (`HParams`): every reachable configuration's options from the first step
+(`eager_horizon`), no option into a rejecting terminal, and the controller's own α (`high_lr`).
 """
 
 from __future__ import annotations

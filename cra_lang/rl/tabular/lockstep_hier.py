@@ -10,7 +10,8 @@ configuration; the options of a configuration are the same for every seed, order
 packed configuration key so that the order does not depend on which seeds share the batch),
 while each seed owns the (seed, option) pairs of the configurations *it* has entered: a seed
 never learns options it does not have.  Q tables are stacked [seed, option, obs, action] and
-[seed, option, obs] (float64).
+[seed, option, obs] (float64).  With `eager_options` every seed owns the options of every
+configuration reachable within the horizon from the start (reward_machines' HRM).
 """
 
 from __future__ import annotations
