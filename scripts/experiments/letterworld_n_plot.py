@@ -13,7 +13,7 @@ import argparse
 import re
 from pathlib import Path
 
-from cra_lang.experiments.plots import load_curves
+from cra_lang.experiments.plots import PlotError, load_curves
 from cra_lang.experiments.results import atomic_write_json
 from cra_lang.experiments.stats import bootstrap_ci
 
@@ -25,7 +25,10 @@ def collect(root: Path) -> dict[str, dict[int, dict]]:
         m = re.fullmatch(r"N(\d+)", d.name)
         if not (m and (d / "config.json").is_file()):
             continue
-        config, curves = load_curves(d)
+        try:
+            config, curves = load_curves(d)
+        except PlotError:  # started, nothing finished yet
+            continue
         for algo, runs in curves.items():
             sts = [c["steps_to_solve"] for c in runs]
             out.setdefault(algo, {})[int(m.group(1))] = {
