@@ -8,6 +8,9 @@
 #   The committed 20-seed directories were run one process per seed (ENGINE=process); the
 #   100-seed study (docs/results/letterworld_100) ran in the lockstep engine (ENGINE=auto),
 #   whose random streams differ, so the two kinds of run do not share a directory.
+#   LetterWorldMarkov-v0 at 100 seeds (docs/results/letterworld_markov_100, QL/CQL/HCRA/HRM):
+#   OUT=docs/results/letterworld_markov_100 ENGINE=auto WORKERS=2 \
+#     scripts/experiments/letterworld.sh 100 ql,cql,hcra,hrm markov
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SEEDS=${1:-20}
