@@ -112,6 +112,15 @@ TABULAR_SCHEMA: dict[str, Param] = _schema(
     Param("trap_penalty", "float", doc="RS-CRA trap-state reward p"),
     Param("rm_horizon", "int", 1, allow_none=True,
           doc="emulating-RM and potential horizon (none: the spec's horizon)"),
+    _unit("high_lr", "HCRA/HRM: learning rate of the policy over options (none: lr)",
+          low_open=True, allow_none=True),
+    Param("reject_options", "int", 0, 1,
+          doc="HCRA/HRM: 1 = options into rejecting terminals exist (every configuration "
+              "change, Algorithm 5); 0 = none (reward_machines' HRM: falling off is no edge)"),
+    Param("eager_options", "int", 0, 1,
+          doc="HCRA/HRM: 1 = the options of every configuration reachable within the horizon "
+              "exist and learn from the first step (reward_machines' HRM: every RM edge); "
+              "0 = a configuration's options appear when it is first entered"),
 )
 
 DEEP_SCHEMA: dict[str, Param] = _schema(
@@ -159,12 +168,24 @@ class TabularHyper:
     shaping_gamma: float | None = None  # None: the learning γ
     trap_penalty: float = -1.0  # RS-CRA trap-state reward p
     rm_horizon: int | None = None  # emulating-RM horizon (None: the spec's horizon)
+    high_lr: float | None = None  # HCRA/HRM policy over options (None: lr)
+    reject_options: int = 1  # HCRA/HRM: 1 options into rejecting terminals, 0 none
+    eager_options: int = 0  # HCRA/HRM: 1 all reachable configurations' options from step 1
 
     def __post_init__(self) -> None:
         check_hyper(self, TABULAR_SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The fields, leaving out later additions at their defaults: a directory written
+        before they existed keeps its identity, so `--resume` still extends it."""
+        d = asdict(self)
+        for name, default in _LATER_FIELDS.items():
+            if d[name] == default:
+                del d[name]
+        return d
+
+
+_LATER_FIELDS: dict[str, Any] = {"high_lr": None, "reject_options": 1, "eager_options": 0}
 
 
 @dataclass(frozen=True)
@@ -276,6 +297,12 @@ def _thesis(lr_flat: float, lr_h: float) -> dict[str, TabularHyper]:
 
 _RM = TabularHyper(gamma=0.9, lr=0.5, eps_start=0.1, eps_end=0.1, eps_decay_fraction=0.0,
                    q_init=2.0, shaping_gamma=0.9)
+# reward_machines' tabular HRM (rl_agents/hrm/hrm.py, HierarchicalRMWrapper): an option per RM
+# edge, all of them learning from the first step; no edge (so no option) for falling off the
+# RM; option reward r_max = 1 / r_min = 0 (its command-line defaults); the controller's own
+# learning rate hrm_lr = 0.1.  HCRA keeps Algorithm 5's reading (options of entered
+# configurations, r− = −1, one α), which the thesis presets use for HRM too (Theorem 9).
+_RM_HRM = replace(_RM, eager_options=1, reject_options=0, r_minus=0.0, high_lr=0.1)
 A3_SPARSE = DeepHyper("a3-sparse")
 A4_DENSE = DeepHyper("a4-dense")
 # the issue-13 evidence (one seed): dense reward with a 10x faster target network and a 10x
@@ -301,8 +328,9 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
            1_000, 10, _thesis(0.001, 0.01)),
     Preset("thesis-officeworld", "Bester 2024, Table A.2 (OfficeWorld), linear ε 1.0 -> 0.01",
            "tabular", 1_000_000, 10_000, 5, _thesis(0.0001, 0.0001)),
-    Preset("reward-machines", "reward_machines tabular defaults: lr 0.5, ε 0.1, Q0 2.0, γ 0.9",
-           "tabular", 100_000, 1_000, 5, default=_RM),
+    Preset("reward-machines", "reward_machines tabular defaults: lr 0.5, ε 0.1, Q0 2.0, γ 0.9; "
+           "HRM as its hrm.py", "tabular", 100_000, 1_000, 5,
+           {"hrm": _RM_HRM, "hrm+rs": _RM_HRM}, default=_RM),
     _deep(A3_SPARSE, "Bester 2024, Table A.3 (sparse PuckWorld)"),
     _deep(A4_DENSE, "Bester 2024, Table A.4 (dense PuckWorld)"),
     _deep(PUCK_TUNED, "A.4 with target_update_interval 1000 and learning_rate 1e-3 "

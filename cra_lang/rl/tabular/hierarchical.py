@@ -6,7 +6,9 @@ ground step updates *all* options at once from one batched machine step (lines 1
 option reward r_τ = r_base + r+ (changed to the target) / r− (changed elsewhere) / 0.  A
 Q-learning policy over options (Sutton et al. 1999, lines 31-36) picks which option to run.
 HRM is this class given the emulating reward machine (Theorem 9: the same options).
-+RS variants shape the high-level reward with a configuration potential.
++RS variants shape the high-level reward with a configuration potential.  reward_machines' HRM
+reading is selectable (`HParams`): every reachable configuration's options from the first step
+(`eager_horizon`), no option into a rejecting terminal, and the controller's own α (`high_lr`).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.machine.configurations import ConfigurationIndex, reachable
 from cra_lang.machine.counterfactual import IndexedConfigurations, counterfactual_outcomes
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.options import Options, configuration_options, option_reward
@@ -42,6 +44,13 @@ class HParams:
     r_plus: float = 1.0
     r_minus: float = -1.0
     shaping_gamma: float | None = None
+    high_lr: float | None = None  # α of the policy over options (None: lr)
+    reject_options: bool = True  # options into rejecting terminals (False: reward_machines')
+    eager_horizon: int | None = None  # set: every configuration reachable within it has options
+
+    @property
+    def lr_high(self) -> float:
+        return self.lr if self.high_lr is None else self.high_lr
 
 
 class ExpandedConfigurations(IndexedConfigurations):
@@ -52,8 +61,8 @@ class ExpandedConfigurations(IndexedConfigurations):
     options (`cra_lang.rl.options.Options`, nodes = configuration ids) grow with the set.
     """
 
-    def __init__(self, machine: Machine):
-        self.machine = machine
+    def __init__(self, machine: Machine, reject_options: bool = True):
+        self.machine, self.reject_options = machine, reject_options
         self.index = ConfigurationIndex(machine)
         self._expanded = np.zeros(0, dtype=bool)
         self._live = np.empty(0, dtype=np.int64)
@@ -88,7 +97,8 @@ class ExpandedConfigurations(IndexedConfigurations):
                 continue
             src, dst, _, _ = configuration_options(m, self.states[cid:cid + 1],
                                                    self.counters[cid:cid + 1],
-                                                   np.array([cid]), self.ids_of)
+                                                   np.array([cid]), self.ids_of,
+                                                   self.reject_options)
             self.options.add(src, dst)
             self._live = np.concatenate([self._live, [cid]])
         return ids
@@ -100,10 +110,21 @@ class HierarchicalQ(ConfigurationLearner):
     def __init__(self, machine: Machine, n_obs: int, n_actions: int, params: HParams,
                  rng: np.random.Generator, potential: Potential | None = None):
         self.setup_learner(machine, n_obs, n_actions, params, rng, potential,
-                    ExpandedConfigurations(machine))
+                    ExpandedConfigurations(machine, params.reject_options))
         self.q_opt = GrowingTable((n_obs, n_actions), params.q_init, 16)  # [option, s, a]
         self.q_high = GrowingTable((n_obs,), params.q_init, 16)  # [option, s]
         self.begin(0)
+        if params.eager_horizon is not None:
+            self._observe_reachable(params.eager_horizon)
+
+    def _observe_reachable(self, horizon: int) -> None:
+        """Options of every configuration reachable within `horizon`, from the first step
+        (reward_machines' HRM: every RM edge is an option); ids in BFS order after u0's."""
+        reach = reachable(self.machine, horizon)
+        if not reach.complete:
+            raise ValueError("eager_options: too many reachable configurations")
+        for u, c in zip(reach.states.tolist(), reach.counters.tolist(), strict=True):
+            self.config_id(int(u), tuple(int(x) for x in c))
 
     def grow_tables(self) -> None:
         n = len(self.configs.options)
@@ -198,7 +219,7 @@ class HierarchicalQ(ConfigurationLearner):
             nxt = self.configs.options.span(nid)
             boot = float(qh[nxt, next_obs].max()) if nxt.stop > nxt.start else 0.0
         target = ret + p.gamma ** (self.opt_t + 1) * boot
-        qh[self.option, self.opt_obs] += p.lr * (target - qh[self.option, self.opt_obs])
+        qh[self.option, self.opt_obs] += p.lr_high * (target - qh[self.option, self.opt_obs])
         self.option = -1
 
     def policy(self, rng: np.random.Generator) -> GreedyOptionPolicy:

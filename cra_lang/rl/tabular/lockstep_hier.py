@@ -10,7 +10,8 @@ configuration; the options of a configuration are the same for every seed, order
 packed configuration key so that the order does not depend on which seeds share the batch),
 while each seed owns the (seed, option) pairs of the configurations *it* has entered: a seed
 never learns options it does not have.  Q tables are stacked [seed, option, obs, action] and
-[seed, option, obs] (float64).
+[seed, option, obs] (float64).  With `eager_options` every seed owns the options of every
+configuration reachable within the horizon from the start (reward_machines' HRM).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from cra_lang.machine.configurations import ConfigurationIndex
+from cra_lang.machine.configurations import ConfigurationIndex, reachable
 from cra_lang.rl.tabular.common import EpsilonSchedule
 from cra_lang.rl.tabular.lockstep_tables import (
     PURPOSE_ACT,
@@ -41,6 +42,8 @@ class LockstepHierarchical:
         self.S, self.O, self.A, self.L = len(self.seeds), env.n_obs, env.n_actions, m.num_labels
         self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
         self.r_plus, self.r_minus = float(h.r_plus), float(h.r_minus)
+        self.lr_high = float(h.lr if h.high_lr is None else h.high_lr)
+        self.reject_options = bool(h.reject_options)
         self.eps = EpsilonSchedule(float(h.eps_start), float(h.eps_end),
                                    int(h.eps_decay_fraction * total_steps))
         self.sg = float(h.gamma if h.shaping_gamma is None else h.shaping_gamma)
@@ -72,6 +75,8 @@ class LockstepHierarchical:
         self.updates = np.zeros(self.S, dtype=np.int64)
         self._sync()
         self._observe(self._ar_s, self.cur)
+        if h.eager_options:
+            self._observe_reachable(setup.horizon)
         self._random = StepUniforms(stream_keys(self.seeds, PURPOSE_ACT), 4)
 
     # ------------------------------------------------------------------ storage
@@ -113,6 +118,8 @@ class LockstepHierarchical:
                                         labels, with_rewards=False)
             succ = np.unique(self.index.add(ns, nc))
             succ = succ[succ != cid]
+            if not self.reject_options:  # reward_machines' HRM: falling off is no option
+                succ = succ[~m.rejecting[self.index.states[succ]]]
             order = np.argsort(self.index.keys(self.index.states[succ],
                                                self.index.counters[succ]), kind="stable")
             succ = succ[order]
@@ -123,6 +130,19 @@ class LockstepHierarchical:
             self.opt_table[cid, : succ.size] = np.arange(start, start + succ.size)
             self.n_opts[cid] = succ.size
         self._sync()
+
+    def _observe_reachable(self, horizon: int | None) -> None:
+        """Every seed owns the options of every configuration reachable within `horizon` from
+        the start (reward_machines' HRM: every RM edge is an option that learns from step 1)."""
+        m = self.setup.machine
+        if horizon is None:
+            raise ValueError(f"eager_options needs a horizon; machine {m.name!r} has none")
+        reach = reachable(m, int(horizon))
+        if not reach.complete:
+            raise ValueError("eager_options: too many reachable configurations")
+        cids = self.index.add(reach.states, reach.counters)
+        self._sync()
+        self._observe(np.repeat(self._ar_s, cids.size), np.tile(cids, self.S))
 
     def _observe(self, seeds: np.ndarray, cids: np.ndarray) -> None:
         """Seeds entered configurations: those new to a seed give it their options."""
@@ -231,7 +251,7 @@ class LockstepHierarchical:
         target = ret[ends] + self.gamma ** (self.opt_t[e] + 1) * boot
         hi = (e * self.ocap + opt) * self.O + self.opt_obs[e]
         cur = self.qh_f[hi]
-        self.qh_f[hi] = cur + self.lr * (target - cur)
+        self.qh_f[hi] = cur + self.lr_high * (target - cur)
         self.option[e] = -1
 
     def begin(self, lanes: np.ndarray) -> None:
