@@ -17,6 +17,12 @@ Three constructions, all returning a vectorised `Potential`:
     positive cycles included (where the longest simple path is NP-hard and (a) silently
     computes something else), respects the steps left in the episode, and with κ = c and
     enough steps it equals (a) — which is how the tests pin (a) down.  See docs/analysis.md.
+(d) `rs_cra_longest_potential` — the reading of Section 6.3.1's text ("the length of the longest
+    simple path" to a desirable terminal, Figure 6.3's caption) over Algorithm 8's *shifted*
+    weights c - w ≥ 0: Φ = -ω·λ with λ the longest simple path.  Within the horizon the trap-state
+    configuration graph has no cycles but self-loops (counters move one way per machine state on
+    the shipped specs), which no simple path uses, so λ is exact by one reverse topological pass;
+    a graph with another cycle is refused (the longest simple path is NP-hard there).
 
 A `Potential` is defined on every configuration: terminal configurations get 0 (potential-based
 shaping needs all terminals equal), a configuration outside the computed set (beyond the
@@ -122,6 +128,68 @@ def rs_cra_potential(machine: Machine, horizon: int, penalty: float = DEFAULT_PE
     ell = np.full(rm.num_states, np.inf)
     ell[np.fromiter(dist.keys(), dtype=np.int64)] = np.fromiter(dist.values(), dtype=np.float64)
     return _finish("rs-cra", rm.cra, rm.index, rm.states, -omega * ell, abs(omega))
+
+
+# ---------------------------------------------------------------------------- (d) longest path
+class NotADag(ValueError):
+    """The configuration graph has a cycle other than a self-loop: no exact longest path."""
+
+
+def _in_edges(ptr: np.ndarray, frontier: np.ndarray) -> np.ndarray:
+    """Edge positions (in target-sorted order) of every in-edge of `frontier`, no Python loop."""
+    starts, counts = ptr[frontier], ptr[frontier + 1] - ptr[frontier]
+    total = int(counts.sum())
+    offsets = np.repeat(starts - (np.cumsum(counts) - counts), counts)
+    return np.arange(total, dtype=np.int64) + offsets
+
+
+def dag_longest_to(n: int, source: np.ndarray, target: np.ndarray, cost: np.ndarray,
+                   goal: np.ndarray) -> np.ndarray:
+    """λ(v) = max Σ cost over paths v -> goal (-inf where none), for a DAG without self-loops.
+
+    Kahn's algorithm run backwards, one frontier at a time: a vertex joins the frontier once all
+    its successors are final, then relaxes its in-edges with one `np.maximum.at`.  The Python
+    loop is per topological level (about 2H on A^N B C^N), not per configuration.
+    """
+    order = np.argsort(target, kind="stable")
+    src, dst, w = source[order], target[order], cost[order]
+    ptr = np.searchsorted(dst, np.arange(n + 1))
+    outdeg = np.bincount(src, minlength=n)
+    best = np.full(n, -np.inf)
+    best[goal] = 0.0
+    frontier = np.flatnonzero(outdeg == 0)
+    done = 0
+    while frontier.size:
+        done += frontier.size
+        idx = _in_edges(ptr, frontier)
+        if idx.size == 0:
+            break
+        np.maximum.at(best, src[idx], w[idx] + best[dst[idx]])
+        outdeg -= np.bincount(src[idx], minlength=n)
+        touched = np.unique(src[idx])
+        frontier = touched[outdeg[touched] == 0]
+    if done < n:
+        raise NotADag(f"the configuration graph has a cycle through {n - done} configurations "
+                      f"that is not a self-loop: the longest simple path is NP-hard there "
+                      f"(use rs-cra or the horizon-bounded potential)")
+    return best
+
+
+def rs_cra_longest_potential(machine: Machine, horizon: int, penalty: float = DEFAULT_PENALTY,
+                             omega: float = 1.0,
+                             max_states: int = DEFAULT_MAX_STATES) -> Potential:
+    """Φ = -ω·λ, λ the longest simple path to an accepting terminal over the shifted weights.
+
+    Same graph and shift as `rs_cra_potential` (Algorithm 8's c - w with c = |min(-w)|), the
+    longest instead of the shortest path.  Terminals get 0; the trap (only self-loops, so no
+    path to the goal) gets the lowest finite potential - |ω|.
+    """
+    rm, e, goal = _trap_graph(machine, horizon, penalty, max_states)
+    neg = -e.weight
+    cost = neg + (abs(float(neg.min())) if neg.size else 0.0)
+    keep = e.source != e.target  # a simple path never takes a self-loop
+    lam = dag_longest_to(rm.num_states, e.source[keep], e.target[keep], cost[keep], goal)
+    return _finish("rs-cra-longest", rm.cra, rm.index, rm.states, -omega * lam, abs(omega))
 
 
 # ---------------------------------------------------------------------------- (c) horizon DP

@@ -252,6 +252,9 @@ def _thesis(lr_flat: float, lr_h: float) -> dict[str, TabularHyper]:
         "cql+rs": replace(base, gamma=1.0, omega=1.0),
         "hrm": hier, "hrm+rs": hier, "hcra": hier,
         "hcra+rs": replace(hier, gamma=1.0, omega=1.0),
+        # the longest-path reading of RS-CRA (issue 15): the same settings as its +RS twin
+        "cql+rs-longest": replace(base, gamma=1.0, omega=1.0),
+        "hcra+rs-longest": replace(hier, gamma=1.0, omega=1.0),
     }
 
 

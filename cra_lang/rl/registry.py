@@ -52,7 +52,7 @@ class TabularVariant:
     hierarchical: bool  # HierarchicalQ (options) instead of QLearning
     counterfactual: bool  # update every counterfactual configuration, not only the real one
     emulating: bool  # learn on the emulating reward machine (Theorem 5) instead of the CRA
-    shaping: str | None  # potential: "automated" (Algorithm 7), "rs-cra" (Section 6.3) or None
+    shaping: str | None  # "automated" (Algorithm 7), "rs-cra" / "rs-cra-longest" (6.3) or None
 
 
 @dataclass(frozen=True)
@@ -210,6 +210,10 @@ for _spec in (
          True, True, False, "rs-cra"),
     _tab("hrm+rs", "HRM with automated shaping of the policy over options",
          True, True, True, "automated"),
+    _tab("cql+rs-longest", "CQL with RS-CRA shaping, longest-simple-path reading (6.3.1)",
+         False, True, False, "rs-cra-longest"),
+    _tab("hcra+rs-longest", "HCRA with RS-CRA shaping, longest-simple-path reading (6.3.1)",
+         True, True, False, "rs-cra-longest"),
     _deep("dqn", "DQN on the product MDP (baseline)", "none", False, False),
     _deep("crm-dqn", "Algorithm 3: counterfactuals over machine states, batch and buffer × the "
           "number of states", "states", True, False),

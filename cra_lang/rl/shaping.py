@@ -12,11 +12,15 @@ from cra_lang.analysis.emulating_rm import TooLarge, emulate
 from cra_lang.analysis.potentials import (
     Potential,
     emulating_rm_value_potential,
+    rs_cra_longest_potential,
     rs_cra_potential,
     value_iteration_potential,
 )
 from cra_lang.analysis.trap_state import trap_state_machine
 from cra_lang.machine.machine import Machine
+
+# The two readings of RS-CRA's potential (Section 6.3.1), by the shaping name a variant names.
+RS_CRA_POTENTIALS = {"rs-cra": rs_cra_potential, "rs-cra-longest": rs_cra_longest_potential}
 
 
 class MissingAnalysis(RuntimeError):
@@ -44,14 +48,16 @@ def potential(kind: str, machine: Machine, gamma: float, omega: float,
     "automated": Algorithm 7 (Φ = -V*) on the machine if it has no counters, else on its
     emulating RM.  "rs-cra": learn on the trap-state CRA (Definition 4), whose failing
     transitions lead to a non-terminal trap, with the RS-CRA potential (Section 6.3.1).
+    "rs-cra-longest": the same trap-state CRA, Φ = -ω · the longest simple path to the goal over
+    Algorithm 8's shifted weights (the text's reading of Section 6.3.1; docs/analysis.md).
     """
     if kind == "automated":
         if machine.num_counters == 0:
             return machine, value_iteration_potential(machine, gamma)
         return machine, emulating_rm_value_potential(machine, _horizon(machine, horizon), gamma)
-    if kind == "rs-cra":
+    if kind in RS_CRA_POTENTIALS:
         trap = trap_state_machine(machine, trap_penalty)
-        pot = rs_cra_potential(machine, _horizon(machine, horizon), trap_penalty, omega)
+        pot = RS_CRA_POTENTIALS[kind](machine, _horizon(machine, horizon), trap_penalty, omega)
         return trap, pot
     raise ValueError(f"unknown shaping {kind!r}")
 
