@@ -33,7 +33,7 @@ def test_every_deep_algorithm_has_its_trainer_flags():
 
 def test_tabular_variants_are_distinct():
     variants = [get_algorithm(n).variant for n in names(TABULAR)]
-    assert len(set(variants)) == len(variants) == 10
+    assert len(set(variants)) == len(variants) == 12
 
 
 def test_unknown_and_reserved_names():
