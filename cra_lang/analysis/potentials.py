@@ -1,6 +1,6 @@
 """Reward-shaping potentials Φ(u, c) for learning code (Bester 2024, Sections 6.2-6.3).
 
-Three constructions, all returning a vectorised `Potential`:
+Four constructions, all returning a vectorised `Potential`:
 
 (a) `rs_cra_potential` — RS-CRA as the thesis describes it (Section 6.3.1, Algorithm 8): the
     configuration graph (Definition 5) of the trap-state CRA (Definition 4), weights negated and
