@@ -45,11 +45,12 @@ def _curves(root: Path, config: ExperimentConfig, algo: str) -> dict[int, dict]:
 def env_rows(folder: Path) -> list[dict]:
     config = ExperimentConfig.from_dict(json.loads((folder / "config.json").read_text()))
     budget = config.steps
+    runs = {a: _curves(folder, config, a) for a in config.algos}  # read once: runs may land
     censored = {a: {s: (budget if c["steps_to_solve"] is None else c["steps_to_solve"])
-                    for s, c in _curves(folder, config, a).items()} for a in config.algos}
+                    for s, c in cs.items()} for a, cs in runs.items()}
     rows = []
     for algo in config.algos:
-        curves = _curves(folder, config, algo)
+        curves = runs[algo]
         if not curves:
             continue
         sts = [c["steps_to_solve"] for c in curves.values()]
