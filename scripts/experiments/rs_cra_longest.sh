@@ -9,6 +9,10 @@
 #        scripts/experiments/rs_cra_longest.sh
 # Results: docs/results/rs_cra_longest/{letterworld,letterworld_markov,officeworld_mail}/,
 # then scripts/experiments/rs_cra_longest_summary.py writes summary.csv/summary.json and plots.
+# What the committed folders hold (docs/results.md, section 4): not every run of this script
+# finished by the sprint's deadline; LetterWorld-v0's cql+rs/hcra/hcra+rs and OfficeWorldMail's
+# 3-seed cql/cql+rs/hcra/hcra+rs were copied from docs/results/letterworld_100 and
+# docs/results/officeworld_mail_thesis-officeworld (identical settings; cql rerun bit-identical).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}

@@ -20,6 +20,10 @@ from cra_lang.experiments.results import atomic_write_json, curve_path, read_cur
 from cra_lang.experiments.stats import bootstrap_ci
 
 ENVS = ("letterworld", "letterworld_markov", "officeworld_mail")
+# The study's algorithms, in table order.  A folder's curves are read for each of these that has
+# seed files, whether or not its config.json lists it: runs copied from an earlier identical
+# experiment (same spec, env, preset, engine, budget, evaluation) sit beside the new ones.
+ALGOS = ("cql", "cql+rs", "cql+rs-longest", "hcra", "hcra+rs", "hcra+rs-longest")
 
 
 def _ci(values) -> dict | None:
@@ -45,11 +49,12 @@ def _curves(root: Path, config: ExperimentConfig, algo: str) -> dict[int, dict]:
 def env_rows(folder: Path) -> list[dict]:
     config = ExperimentConfig.from_dict(json.loads((folder / "config.json").read_text()))
     budget = config.steps
-    runs = {a: _curves(folder, config, a) for a in config.algos}  # read once: runs may land
+    algos = [a for a in ALGOS if (folder / a).is_dir()]
+    runs = {a: _curves(folder, config, a) for a in algos}  # read once: runs may still land
     censored = {a: {s: (budget if c["steps_to_solve"] is None else c["steps_to_solve"])
                     for s, c in cs.items()} for a, cs in runs.items()}
     rows = []
-    for algo in config.algos:
+    for algo in algos:
         curves = runs[algo]
         if not curves:
             continue
