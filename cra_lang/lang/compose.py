@@ -21,13 +21,14 @@ import os
 import time
 from dataclasses import dataclass, field, replace
 
-import numpy as np
-
 from cra_lang.lang import ir
 from cra_lang.lang.alphabet import MAX_FULL_PROPOSITIONS, Alphabet
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location, did_you_mean
 from cra_lang.lang.guards import GuardSpace
+from cra_lang.lang.lazy import lazy_import
 from cra_lang.lang.printer import format_composition
+
+np = lazy_import("numpy", globals())  # `cra check` of a plain spec needs no numpy
 
 SEP = "__"
 """Namespace separator: counter `n` of the part imported as `coffee` is `coffee__n`."""
@@ -392,7 +393,7 @@ def pair_product(op: str, a: Operand, b: Operand, n_labels: int,
             j = out.get((ta, tb), f"{a.states[ta]}{SEP}{b.states[tb]}",
                         _pair_kind(op, a.kinds[ta], b.kinds[tb]))
             rule = PRule(guard, j, p.updates + q.updates, _sum(p.reward, q.reward, loc),
-                         _NO_LABELS, _NO_LABELS)
+                         None, None)  # type: ignore[arg-type]  (set below, batched)
             out.rules[i].append(rule)
             made.append(rule)
     xa, xb = np.concatenate(rows_a), np.concatenate(rows_b)
@@ -402,9 +403,6 @@ def pair_product(op: str, a: Operand, b: Operand, n_labels: int,
         rule.labels, rule.sure = labels[k], sure[k]
     horizon = None if a.horizon is None or b.horizon is None else max(a.horizon, b.horizon)
     return Operand(out.states, out.kinds, start, out.rules, horizon), len(rows_a)
-
-
-_NO_LABELS = np.zeros(0, dtype=bool)
 
 
 def then_product(a: Operand, b: Operand) -> tuple[Operand, int]:

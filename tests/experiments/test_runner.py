@@ -82,7 +82,6 @@ def _train(tmp_path, *extra, spec=None):
 
 @pytest.mark.parametrize("extra, message", [
     (["--algo", "sarsa"], "unknown algorithm 'sarsa'"),
-    (["--algo", "sac"], "is not implemented"),
     (["--algo", "ql", "--preset", "fast"], "unknown preset 'fast'"),
     (["--algo", "ql", "--env", "NoSuchEnv-v0"], "unknown environment"),
     (["--algo", "ql", "--set", "nope=1"], "known hyperparameter"),

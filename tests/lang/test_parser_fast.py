@@ -36,7 +36,7 @@ def _reference(text: str, file: str) -> tuple:
 
 def _fast(text: str, file: str) -> tuple:
     try:
-        return ("ok", repr(P.parse(text, file)))
+        return ("ok", repr(P.parse(text, file, resolve=False, expand_patterns=False)))
     except CraError as err:
         (diag,) = err.diagnostics
         kind = "syntax" if diag.code == "syntax" else "grammar"
