@@ -369,7 +369,6 @@ def _deep_result(algo: str, seed: int, steps: list, success: list, returns: list
 
 def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str, Any]:
     """A deep run (SB3's own loop, `cra_lang.rl.deep`), in the same curve layout as tabular runs."""
-    from cra_lang.rl.evaluation import area_under_curve, steps_to_solve
     from cra_lang.rl.presets import DeepHyper
     from cra_lang.rl.registry import deep_trainer
 
@@ -378,16 +377,5 @@ def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str,
     task = load_task(config.spec_text, config.spec_path, config.params)
     c = deep_trainer()(algo, task, config.env_id, config.steps, seed, out_dir=None,
                        preset=preset, env_kwargs=config.env_kwargs)
-    n = len(c.steps)
-    curve = {"steps": list(c.steps), "success": list(c.success),
-             "eval_return": list(c.returns), "progress": list(c.progress)}
-    for key in CURVE_SERIES:
-        curve.setdefault(key, [None] * n)
-    return {
-        "algo": algo, "seed": seed, "complete": True, "family": "deep", **curve,
-        "steps_to_solve": steps_to_solve(curve["steps"], curve["success"]),
-        "final_success": curve["success"][-1],
-        "auc": area_under_curve(curve["steps"], curve["success"]),
-        "wall_time": c.wall_s, "steps_per_second": c.env_steps_per_s,
-        "agent": {"configurations": None, "q_bytes": None},
-    }
+    return _deep_result(algo, seed, c.steps, c.success, c.returns, c.progress, c.wall_s,
+                        c.env_steps_per_s, {})

@@ -67,7 +67,7 @@ def test_shaping_keeps_the_optimal_policy_of_an_exactly_solved_mdp(gamma):
 
 def test_lockstep_and_process_agents_learn_the_same_q_with_the_longest_potential():
     lockstep_tests.test_same_transitions_give_the_single_learners_q("cql+rs-longest")
-    lockstep_tests.test_same_transitions_give_the_single_learners_option_q("hcra+rs-longest")
+    lockstep_tests.test_same_transitions_give_the_single_learners_option_q("hcra+rs-longest", {})
 
 
 @pytest.mark.parametrize("engine", ["lockstep", "process"])
