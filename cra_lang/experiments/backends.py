@@ -52,6 +52,7 @@ class Unit:
     algo: str
     seeds: tuple[int, ...]
     lockstep: bool
+    memory_budget: int | None = None  # bytes a lockstep chunk's tables may grow to
 
     @property
     def label(self) -> str:
@@ -95,30 +96,38 @@ def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
             units += [Unit(algo, (s,), False) for s in seeds]
             continue
         size = chunk_size(config, algo, -(-len(seeds) // workers), workers)
-        units += [Unit(algo, tuple(seeds[i:i + size]), True)
+        budget = worker_budget(workers)
+        units += [Unit(algo, tuple(seeds[i:i + size]), True, budget)
                   for i in range(0, len(seeds), size)]
     return units
 
 
+def worker_budget(workers: int) -> int:
+    """Bytes of memory one worker's lockstep chunk may use: a share of physical memory."""
+    return int(_physical_memory() * MEMORY_SHARE / max(workers, 1))
+
+
 def chunk_size(config: ExperimentConfig, algo: str, wanted: int, workers: int) -> int:
-    """`wanted` seeds per chunk, fewer when the engine's memory bound would not fit a share."""
+    """`wanted` seeds per chunk, fewer when the engine's exact memory bound would not fit.
+
+    A loose bound (configurations of a counting machine that grow as they are met) does not
+    shrink the chunk: the engine checks its tables against the share as they grow instead, and
+    a chunk that outgrows it stops with the number of seeds that would fit.
+    """
     from cra_lang.rl.registry import DEEP, get_algorithm
     from cra_lang.rl.tabular.lockstep import memory_model, seeds_that_fit
 
-    budget = int(_physical_memory() * MEMORY_SHARE / max(workers, 1))
+    budget = worker_budget(workers)
     if get_algorithm(algo).family == DEEP:
         return _deep_chunk(config, algo, wanted, budget)
     model = memory_model(config, algo)  # compiles the learning machine: once per algorithm
-    need = model[0] + wanted * model[1]
-    if need <= budget:
+    need = model.fixed + wanted * model.per_seed
+    if need <= budget or not model.exact:
         return wanted
-    fit = seeds_that_fit(config, algo, budget, model=model)
-    gib = need / 2**30
-    print(f"warning: {algo}: {wanted} seeds per chunk may need up to {gib:.1f} GiB (an upper "
-          f"bound), over the {budget / 2**30:.1f} GiB share per worker; running chunks of "
-          f"{max(fit, 1)}" + ("" if fit else " (Q tables grow with the configurations seen, "
-                               "so one seed is usually far below the bound)"), file=sys.stderr)
-    return max(fit, 1)
+    fit = max(seeds_that_fit(config, algo, budget, model=model), 1)
+    print(f"warning: {algo}: {wanted} seeds per chunk need {need / 2**30:.1f} GiB, over the "
+          f"{budget / 2**30:.1f} GiB share per worker; running chunks of {fit}", file=sys.stderr)
+    return fit
 
 
 def _deep_chunk(config: ExperimentConfig, algo: str, wanted: int, budget: int) -> int:
@@ -151,7 +160,13 @@ def run_unit(config: ExperimentConfig, unit: Unit,
         if get_algorithm(unit.algo).family == DEEP:
             return train_deep_lockstep_runs(config, unit.algo, unit.seeds, progress)
 
-        return train_lockstep(config, unit.algo, unit.seeds, progress)
+        from cra_lang.rl.tabular.lockstep_tables import LockstepMemoryError
+
+        try:
+            return train_lockstep(config, unit.algo, unit.seeds, progress,
+                                  memory_budget=unit.memory_budget)
+        except LockstepMemoryError as err:
+            raise ExperimentError(f"{unit.label}: {err}") from None
     return [train_run(config, unit.algo, seed, progress) for seed in unit.seeds]
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from cra_lang.experiments.backends import plan_units, run_experiment
+from cra_lang.experiments.backends import Unit, plan_units, run_experiment, run_unit
 from cra_lang.experiments.config import ExperimentConfig, ExperimentError
 from cra_lang.rl.presets import get_preset
 
@@ -40,6 +40,21 @@ def test_tabular_seeds_are_chunked_per_worker_and_deep_ones_are_not():
         ("ql", (0, 1, 2), True), ("ql", (3, 4), True)]
     process = plan_units(replace(config, engine="process"), todo, workers=2)
     assert all(len(u.seeds) == 1 and not u.lockstep for u in process) and len(process) == 10
+
+
+def test_a_loose_memory_bound_keeps_the_chunk_and_the_engine_checks_growth():
+    # OfficeWorldMail's counters make the reachable set within 1,000 steps huge (a loose
+    # bound: runs meet a few hundred configurations); the 100 seeds stay one chunk per worker
+    mail = ROOT / "specs" / "officeworld" / "mail_coffee.cra"
+    preset = get_preset("thesis-officeworld")
+    config = ExperimentConfig(str(mail), mail.read_text(), "OfficeWorldMail-v0", ("cql",),
+                              preset.name, {"cql": preset.hyper("cql").to_dict()}, 50, 100,
+                              eval_every=50, eval_episodes=1, engine="auto")
+    units = plan_units(config, [("cql", s) for s in range(100)], workers=2)
+    assert [len(u.seeds) for u in units] == [50, 50] and units[0].memory_budget > 0
+    tiny = Unit("cql", (0, 1, 2), True, memory_budget=50_000)
+    with pytest.raises(ExperimentError, match=r"cql seeds 0-2 \(x3\): the Q tables of 3 seeds"):
+        run_unit(config, tiny, None)
 
 
 @pytest.mark.slow

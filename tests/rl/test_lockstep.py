@@ -20,11 +20,13 @@ from cra_lang.rl.tabular.lockstep import (
     LockstepQ,
     build_setup,
     memory_bytes,
+    memory_model,
     seeds_that_fit,
     train_lockstep,
 )
 from cra_lang.rl.tabular.lockstep_hier import LockstepHierarchical
 from cra_lang.rl.tabular.lockstep_tables import (
+    LockstepMemoryError,
     Transitions,
     label_table,
     pick,
@@ -298,6 +300,21 @@ def test_memory_is_known_before_starting():
     # a caller that knows the union size from experience gets a tighter figure
     assert memory_bytes(cfg, "cql", 100, configurations=40) < hundred / 4
     assert memory_bytes(config("hcra", 1000), "hcra", 10) > memory_bytes(cfg, "cql", 10)
+
+
+def test_loose_bounds_are_checked_as_the_tables_grow():
+    # CQL's configurations grow as they are met: the bound is not exact, so chunks are not
+    # shrunk by it; the tables are checked against the budget instead, with a clear message
+    assert not memory_model(config("cql", 100), "cql").exact
+    assert memory_model(config("crm", 100), "crm").exact  # the emulating RM is enumerated
+    assert memory_model(config("cql", 100), "cql", configurations=40).exact
+    with pytest.raises(LockstepMemoryError, match=r"run at most \d+ seeds per worker"):
+        train_lockstep(config("cql", 200), "cql", [0, 1, 2, 3], memory_budget=10_000)
+    for algo in ("cql", "hcra"):  # a budget that fits changes nothing
+        loose = train_lockstep(config(algo, 200, eval_every=100), algo, [0, 1],
+                               memory_budget=2**30)
+        free = train_lockstep(config(algo, 200, eval_every=100), algo, [0, 1])
+        assert [_strip(c) for c in loose] == [_strip(c) for c in free]
 
 
 def test_algorithms_outside_the_engine_are_refused_clearly():

@@ -52,6 +52,7 @@ from cra_lang.rl.tabular.lockstep_tables import (
     RANDOM_BLOCK,
     StepUniforms,
     Transitions,
+    check_memory,
     label_table,
     pick,
     rowmax,
@@ -132,8 +133,22 @@ def configuration_bound(setup: Setup, max_steps: int) -> int:
     return len(reach) + 1
 
 
-def memory_model(config: Any, algo: str, configurations: int | None = None) -> tuple[int, int]:
-    """(fixed bytes, bytes per seed) of the engine's memory bound for `algo`; see `memory_bytes`.
+@dataclass(frozen=True)
+class MemoryModel:
+    """The engine's memory bound for one algorithm: `fixed` + seeds × `per_seed` bytes.
+
+    `exact` when the configurations are enumerated before training (CRM's emulating RM, or a
+    caller-given count); otherwise the bound is over every configuration reachable within one
+    episode, which counting machines rarely meet, and the tables are checked as they grow.
+    """
+
+    fixed: int
+    per_seed: int
+    exact: bool
+
+
+def memory_model(config: Any, algo: str, configurations: int | None = None) -> MemoryModel:
+    """The engine's memory bound for `algo` (see `memory_bytes` and `MemoryModel`).
 
     Building it compiles the learning machine and bounds its configurations, which can take
     seconds (an emulating RM, a long-horizon reachability bound): callers that size several
@@ -148,8 +163,9 @@ def memory_model(config: Any, algo: str, configurations: int | None = None) -> t
         per_cfg_seed = setup.machine.num_labels * (env.n_obs * (env.n_actions + 1) * 8 + 16) + 1
     lanes_per_seed = 1 + config.eval_episodes
     tables = n_cfg * setup.machine.num_labels * 17 * 2
-    return (int(tables + RANDOM_BLOCK * 32),
-            int(n_cfg * per_cfg_seed + lanes_per_seed * 64))
+    return MemoryModel(int(tables + RANDOM_BLOCK * 32),
+                       int(n_cfg * per_cfg_seed + lanes_per_seed * 64),
+                       bool(setup.fixed) or configurations is not None)
 
 
 def memory_bytes(config: Any, algo: str, n_seeds: int, configurations: int | None = None) -> int:
@@ -162,24 +178,25 @@ def memory_bytes(config: Any, algo: str, n_seeds: int, configurations: int | Non
     reachability bound is tight for LetterWorld (203 for anbcn) but very loose for counting
     machines over long episodes (OfficeWorldMail: millions, where runs meet a few hundred).
     """
-    fixed, per_seed = memory_model(config, algo, configurations)
-    return fixed + n_seeds * per_seed
+    model = memory_model(config, algo, configurations)
+    return model.fixed + n_seeds * model.per_seed
 
 
 def seeds_that_fit(config: Any, algo: str, budget_bytes: int,
                    configurations: int | None = None,
-                   model: tuple[int, int] | None = None) -> int:
+                   model: MemoryModel | None = None) -> int:
     """The largest number of seeds whose `memory_bytes` stays within `budget_bytes` (>= 0)."""
-    fixed, per_seed = model or memory_model(config, algo, configurations)
-    return max(0, int((budget_bytes - fixed) // max(per_seed, 1)))
+    m = model or memory_model(config, algo, configurations)
+    return max(0, int((budget_bytes - m.fixed) // max(m.per_seed, 1)))
 
 
 class LockstepQ:
     """QL / CQL / CRM (+RS) for S seeds at once; see the module docstring."""
 
     def __init__(self, setup: Setup, seeds: Sequence[int], env: VectorLabelledEnv,
-                 total_steps: int):
+                 total_steps: int, *, memory_budget: int | None = None):
         h = setup.hyper
+        self.memory_budget = memory_budget
         self.setup, self.seeds = setup, np.asarray(list(seeds), dtype=np.int64)
         self.S, self.O, self.A = len(self.seeds), env.n_obs, env.n_actions
         self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
@@ -210,6 +227,8 @@ class LockstepQ:
         if n <= self.cap:
             return
         cap = max(n, 2 * self.cap, 8)
+        check_memory(self.S * cap * (self.O * self.A * 8 + 1), self.memory_budget, self.S,
+                     "Q tables")
         q = np.full((self.S, cap, self.O, self.A), self.q_init, dtype=np.float64)
         seen = np.zeros((self.S, cap), dtype=bool)
         if self.cap:
@@ -463,14 +482,16 @@ class _Curves:
 
 def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
                    progress: Callable[[int], None] | None = None, *,
-                   batched_env: bool = True) -> list[dict[str, Any]]:
+                   batched_env: bool = True,
+                   memory_budget: int | None = None) -> list[dict[str, Any]]:
     """Train `algo` for every seed in lockstep; one curve dict per seed (train_run's layout).
 
     `config` is a `cra_lang.experiments.run.ExperimentConfig` (read: spec_text, spec_path,
     env_id, env_kwargs, hypers[algo], steps, eval_every, eval_episodes).  `progress(t)` is
     called after each evaluation with the step every seed has reached.  `batched_env=False`
     steps ordinary gymnasium environments (`GenericVectorEnv`) even where a batched one exists
-    (slower; the same results, which the tests check).
+    (slower; the same results, which the tests check).  `memory_budget` (bytes) caps the Q
+    tables as they grow: past it, `LockstepMemoryError` says how many seeds would fit.
     """
     seeds = [int(s) for s in seeds]
     if not seeds:
@@ -482,9 +503,10 @@ def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
     if setup.hierarchical:
         from cra_lang.rl.tabular.lockstep_hier import LockstepHierarchical
 
-        agent: Any = LockstepHierarchical(setup, seeds, env, config.steps)
+        agent: Any = LockstepHierarchical(setup, seeds, env, config.steps,
+                                          memory_budget=memory_budget)
     else:
-        agent = LockstepQ(setup, seeds, env, config.steps)
+        agent = LockstepQ(setup, seeds, env, config.steps, memory_budget=memory_budget)
     tracker = TaskTracker(setup.task, env.propositions)
     eval_seeds = np.array([EVAL_SEED_BASE + s * E + i for s in seeds for i in range(E)])
     curves = _Curves(S)
@@ -550,10 +572,12 @@ def _finish(config: Any, algo: str, seeds: list[int], agent: Any, curves: _Curve
 
 __all__ = [
     "LockstepQ",
+    "MemoryModel",
     "Setup",
     "build_setup",
     "lockstep_variant",
     "memory_bytes",
+    "memory_model",
     "seeds_that_fit",
     "train_lockstep",
 ]

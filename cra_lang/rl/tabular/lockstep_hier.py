@@ -26,6 +26,7 @@ from cra_lang.rl.tabular.lockstep_tables import (
     PURPOSE_ACT,
     StepUniforms,
     Transitions,
+    check_memory,
     label_table,
     pick,
     rowmax,
@@ -36,8 +37,10 @@ from cra_lang.rl.tabular.lockstep_tables import (
 class LockstepHierarchical:
     """HCRA / HRM (+RS) for S seeds at once; see the module docstring."""
 
-    def __init__(self, setup: Any, seeds, env: Any, total_steps: int):
+    def __init__(self, setup: Any, seeds, env: Any, total_steps: int, *,
+                 memory_budget: int | None = None):
         h, m = setup.hyper, setup.machine
+        self.memory_budget = memory_budget
         self.setup, self.seeds = setup, np.asarray(list(seeds), dtype=np.int64)
         self.S, self.O, self.A, self.L = len(self.seeds), env.n_obs, env.n_actions, m.num_labels
         self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
@@ -98,6 +101,8 @@ class LockstepHierarchical:
         n_opt = self.opt_src.shape[0]
         if n_opt > self.ocap:
             cap = max(n_opt, 2 * self.ocap, 16)
+            check_memory(self.S * cap * self.O * (self.A + 1) * 8, self.memory_budget, self.S,
+                         "option Q tables")
             q_opt = np.full((self.S, cap, self.O, self.A), self.q_init)
             q_high = np.full((self.S, cap, self.O), self.q_init)
             q_opt[:, : self.ocap], q_high[:, : self.ocap] = self.q_opt, self.q_high

@@ -213,3 +213,22 @@ class StepUniforms:
             self.start, off = t, 0
         return self.block[:, off]
 
+
+class LockstepMemoryError(MemoryError):
+    """A chunk's tables outgrew its memory share while training (the bound was not exact)."""
+
+
+def check_memory(nbytes: int, budget: int | None, n_seeds: int, what: str) -> None:
+    """Refuse to allocate `nbytes` for `n_seeds` seeds' tables when over `budget` (None: no cap).
+
+    Counting machines' configuration bounds are loose (OfficeWorldMail: millions reachable, a
+    few hundred met), so chunks are planned on the seeds asked for and the tables are checked
+    as they grow; a chunk that outgrows its share stops with the largest chunk that would fit.
+    """
+    if budget is None or nbytes <= budget:
+        return
+    fit = max(1, int(budget // max(nbytes // max(n_seeds, 1), 1)))
+    raise LockstepMemoryError(
+        f"the {what} of {n_seeds} seeds grew to {nbytes / 2**30:.1f} GiB, over the "
+        f"{budget / 2**30:.1f} GiB memory share of a worker; run at most {fit} seeds per "
+        f"worker (more --workers, or fewer --seeds per command with --resume)")
