@@ -19,11 +19,32 @@ def rows_per_step(algo: str, machine: Any, env_id: str, env_kwargs: dict[str, An
     from cra_lang.machine.counterfactual import configuration_set
 
     a = deep_variant(algo)
+    if a.hierarchical:
+        return option_rows_per_step(a.counterfactuals, machine)
     if a.counterfactuals == "none":
         return 1
     if a.counterfactuals == "states":
         return max(1, int((~machine.terminal).sum()))
     return max(1, len(configuration_set(machine, "reachable-or-seen").live_ids()))
+
+
+def option_rows_per_step(over: str, machine: Any) -> int:
+    """HCRA-DQN / HRM-DQN: one row per option of every live node (`OptionSpace.rows_per_step`).
+
+    Options leave live nodes only, so this is the number of options.
+    """
+    import numpy as np
+
+    from cra_lang.machine.counterfactual import configuration_set
+    from cra_lang.rl.options import configuration_options, state_options
+
+    if over == "configs":
+        cfg = configuration_set(machine, "reachable-or-seen")
+        src = configuration_options(machine, cfg.states, cfg.counters, np.arange(len(cfg)),
+                                    cfg.ids_of)[0]
+    else:
+        src = state_options(machine)[0]
+    return max(1, int(src.size))
 
 
 def step_bytes(rows: int, ground_dim: int, n_counters: int) -> int:
@@ -42,7 +63,12 @@ def buffer_bytes_per_seed(config: Any, algo: str) -> int:
     rows = rows_per_step(algo, machine, config.env_id, config.env_kwargs)
     u = max(1, int((~machine.terminal).sum())) if a.scale else 1
     steps = min(config.steps, hyper.buffer_size * u // rows + 1)
-    return steps * step_bytes(rows, GROUND_DIM.get(config.env_id, 12), machine.num_counters)
+    g = GROUND_DIM.get(config.env_id, 12)
+    total = steps * step_bytes(rows, g, machine.num_counters)
+    if a.hierarchical:  # the policy over options' SMDP ring (`lockstep_options.SMDPReplay`)
+        smdp = min(config.steps, hyper.buffer_size * u) + 1
+        total += smdp * (2 * 4 * g + 2 * 8 * (1 + machine.num_counters) + 8 + 4 + 4)
+    return total
 
 
-__all__ = ["buffer_bytes_per_seed", "rows_per_step", "step_bytes"]
+__all__ = ["buffer_bytes_per_seed", "option_rows_per_step", "rows_per_step", "step_bytes"]

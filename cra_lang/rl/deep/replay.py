@@ -17,10 +17,24 @@ timeout = truncated and not terminal and trains on done * (1 - timeout), which i
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import torch
 
 from cra_lang.rl.deep.rows import Rows
+
+Encoder = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+"""(ground (..., G), row ids (...), counters (..., k)) -> network inputs (..., D)."""
+
+
+def encode_product(ground: torch.Tensor, u: torch.Tensor, c: torch.Tensor, eye: torch.Tensor,
+                   scale: float) -> torch.Tensor:
+    """Product observations (..., G + |U| + k): ground, one-hot state, counters / scale."""
+    parts = [ground, eye[u]]
+    if c.shape[-1]:
+        parts.append(c.to(torch.float32) / np.float32(scale))
+    return torch.cat(parts, dim=-1)
 
 
 class StackedReplay:
@@ -28,12 +42,14 @@ class StackedReplay:
 
     On the CPU the tensors are views of numpy arrays, so adding a step is a few numpy slice
     writes; on a GPU each step's arrays are copied to the device.  Sampling reads rows through
-    flat `index_select`s (one per column).
+    flat `index_select`s (one per column).  `encoder` replaces the product encoding of
+    (ground, src_u / dst_u, src_c / dst_c), e.g. with the option network's inputs, where the
+    "state" columns hold option ids.
     """
 
     def __init__(self, k: int, capacity: int, n: int, ground_dim: int, n_states: int,
                  n_counters: int, scale: float, device: torch.device | str = "cpu",
-                 host_arrays: bool | None = None):
+                 host_arrays: bool | None = None, encoder: Encoder | None = None):
         self.k, self.cap, self.n = k, max(1, int(capacity)), n
         self.n_states, self.n_counters, self.scale = n_states, n_counters, float(scale)
         self.device = torch.device(device)
@@ -57,6 +73,7 @@ class StackedReplay:
                 self.cols[name] = torch.zeros(shape, dtype=getattr(torch, np.dtype(dt).name),
                                               device=self.device)
         self.eye = torch.eye(n_states, dtype=torch.float32, device=self.device)
+        self.encoder = encoder
         self.step_base = torch.arange(k, device=self.device)[:, None] * self.cap
         self.row_base = self.step_base * n
         self.pos, self.steps = 0, 0
@@ -87,11 +104,10 @@ class StackedReplay:
         self.reward_added += rows.reward.sum(axis=1)
 
     def encode(self, ground: torch.Tensor, u: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-        """Product observations (K, B, G + |U| + k) from ground, state ids and counters."""
-        parts = [ground, self.eye[u]]
-        if self.n_counters:
-            parts.append(c.to(torch.float32) / np.float32(self.scale))
-        return torch.cat(parts, dim=-1)
+        """Network inputs (K, B, D): product observations unless an `encoder` was given."""
+        if self.encoder is not None:
+            return self.encoder(ground, u, c)
+        return encode_product(ground, u, c, self.eye, self.scale)
 
     def sample(self, index: torch.Tensor) -> tuple[torch.Tensor, ...]:
         """(obs, action, reward, next_obs, done) of rows `index` (K, B) in [0, size())."""
@@ -115,4 +131,4 @@ class StackedReplay:
         return obs, per_step("action"), per_row("reward"), nxt, per_row("done")
 
 
-__all__ = ["StackedReplay"]
+__all__ = ["Encoder", "StackedReplay", "encode_product"]

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 
 Tensor = torch.Tensor
@@ -63,15 +64,18 @@ class UpdateConfig:
     tau: float = 1.0
 
 
-def init_params(layout: Layout, seeds: list[int], dtype: torch.dtype = torch.float32) -> Tensor:
+def init_params(layout: Layout, seeds: list[int], dtype: torch.dtype = torch.float32,
+                stream: int = 0) -> Tensor:
     """(K, P) parameters, seed k drawn from its own generator as `nn.Linear` draws them.
 
     nn.Linear's default init (kaiming_uniform with a = sqrt(5)) is U(-1/sqrt(in), 1/sqrt(in))
     for weights and biases; drawing per seed keeps a seed's network independent of K.
+    `stream` > 0 keys a second network of the same seed (the policy over options) to its own
+    generator, derived from (seed, stream); stream 0 is the seed itself.
     """
     rows = []
     for s in seeds:
-        g = torch.Generator().manual_seed(int(s))
+        g = torch.Generator().manual_seed(_generator_seed(int(s), stream))
         parts = []
         for i, o in zip(layout.sizes[:-1], layout.sizes[1:], strict=True):
             bound = 1.0 / math.sqrt(i)
@@ -79,6 +83,12 @@ def init_params(layout: Layout, seeds: list[int], dtype: torch.dtype = torch.flo
                 -bound, bound, generator=g))
         rows.append(torch.cat(parts))
     return torch.stack(rows).to(dtype)
+
+
+def _generator_seed(seed: int, stream: int) -> int:
+    if stream == 0:
+        return seed
+    return int(np.random.SeedSequence([seed, stream]).generate_state(1, np.uint64)[0] >> 1)
 
 
 class StackedQ:
@@ -93,6 +103,8 @@ class StackedQ:
         self.v = torch.zeros_like(self.params)
         self.grad = torch.zeros_like(self.params)
         self.steps = 0  # Adam steps taken (every seed steps together)
+        # per-seed Adam steps, for updates that leave some seeds out (`update(active=...)`)
+        self.seed_steps = torch.zeros(params.shape[0], dtype=torch.int64, device=device)
         self.w = layout.views(self.params)
         self.w_target = layout.views(self.target)
         self.g = layout.views(self.grad)
@@ -145,8 +157,12 @@ class StackedQ:
                 g = torch.ops.aten.threshold_backward(torch.bmm(g, w.transpose(1, 2)), x, 0.0)
 
     def update(self, obs: Tensor, action: Tensor, reward: Tensor, next_obs: Tensor,
-               done: Tensor) -> None:
-        """One SB3 `DQN.train` gradient step for every seed; batches are (K, B, ...)."""
+               done: Tensor, active: Tensor | None = None) -> None:
+        """One SB3 `DQN.train` gradient step for every seed; batches are (K, B, ...).
+
+        `active` (K,) bool: only those seeds step (the others' batches are ignored), each with
+        its own Adam step count; None: every seed steps, on the shared count.
+        """
         target = self.td_target(reward, next_obs, done)
         keep: list[Tensor] = []
         q = self.forward(self.w, obs, keep)
@@ -159,14 +175,17 @@ class StackedQ:
         self.last_loss = torch.where(absd < 1.0, 0.5 * delta * delta, absd - 0.5).mean(dim=1)
         dq = torch.zeros_like(q).scatter_(2, idx, dl.unsqueeze(2))
         self.backward(keep, dq)
-        self.clip_and_step()
+        self.clip_and_step(active)
 
-    def clip_and_step(self) -> None:
+    def clip_and_step(self, active: Tensor | None = None) -> None:
         """clip_grad_norm_ per seed (coefficient max/(norm + 1e-6), at most 1), then Adam."""
         c = self.cfg
         norm = torch.linalg.vector_norm(self.grad, dim=1, keepdim=True)
         self.last_grad_norm = norm[:, 0]
         self.grad.mul_(torch.clamp(c.max_grad_norm / (norm + 1e-6), max=1.0))
+        if active is not None:
+            self.masked_adam(active)
+            return
         b1, b2 = c.adam_betas
         self.steps += 1
         self.m.lerp_(self.grad, 1 - b1)
@@ -175,6 +194,27 @@ class StackedQ:
         bc2_sqrt = math.sqrt(1 - b2 ** self.steps)
         denom = (self.v.sqrt() / bc2_sqrt).add_(c.adam_eps)
         self.params.addcdiv_(self.m, denom, value=-c.learning_rate / bc1)
+
+    def masked_adam(self, active: Tensor) -> None:
+        """`torch.optim.Adam`'s step for the `active` seeds, each on its own step count.
+
+        The bias corrections are computed per seed in float64 and rounded to float32 as
+        torch's Adam rounds its Python scalars; inactive seeds keep parameters and moments.
+        """
+        c = self.cfg
+        b1, b2 = c.adam_betas
+        a = active.to(self.params.device)[:, None]
+        self.seed_steps += a[:, 0].to(torch.int64)
+        steps = self.seed_steps.clamp(min=1).to(torch.float64)[:, None]
+        neg_step = (-c.learning_rate / (1 - b1 ** steps)).to(self.params.dtype)
+        bc2_sqrt = torch.sqrt(1 - b2 ** steps).to(self.params.dtype)
+        m = self.m.lerp(self.grad, 1 - b1)
+        v = self.v.mul(b2).addcmul_(self.grad, self.grad, value=1 - b2)
+        denom = (v.sqrt() / bc2_sqrt).add_(c.adam_eps)
+        new = torch.addcdiv(self.params, m * neg_step, denom)
+        self.m.copy_(torch.where(a, m, self.m))
+        self.v.copy_(torch.where(a, v, self.v))
+        self.params.copy_(torch.where(a, new, self.params))
 
     def sync_target(self) -> None:
         """SB3's `polyak_update(q_net, q_net_target, tau)` for every seed."""

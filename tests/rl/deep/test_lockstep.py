@@ -124,8 +124,9 @@ def test_rows_equal_the_sb3_paths_generator(algo: str, spec: str) -> None:
             obs, info = env.reset()
 
 
-def test_supports_the_flat_deep_algorithms_on_puckworld() -> None:
+def test_supports_the_discrete_deep_algorithms_on_puckworld() -> None:
     assert supports("cdqn", "PuckWorld-v0") and supports("dqn", "PuckWorld-v0")
-    assert not supports("hcra-dqn", "PuckWorld-v0")
+    assert supports("hcra-dqn", "PuckWorld-v0") and supports("hrm-dqn", "PuckWorld-v0")
+    assert not supports("sac", "PuckWorld-v0")
     assert not supports("cql", "PuckWorld-v0")
     assert not supports("cdqn", "OfficeWorld-v0")

@@ -1,0 +1,169 @@
+"""One deep lockstep agent: K seeds of DQN, CRM-DQN, CDQN(β) or +RS, as SB3's DQN trains each.
+
+`DeepLockstep` holds the K environments, counterfactual row generator, replay buffers,
+networks and per-seed random streams of one run; `lockstep.run` drives it (see `lockstep`'s
+module doc for the schedule).  Separate from `lockstep` so that `lockstep_options` can extend
+the agent and `lockstep.build` can choose between the two without an import cycle.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from cra_lang.envs.vector_puck import VectorPuckWorld
+from cra_lang.machine.machine import Machine
+from cra_lang.rl.deep.replay import StackedReplay
+from cra_lang.rl.deep.rows import BatchedRows
+from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
+from cra_lang.rl.presets import DeepHyper
+from cra_lang.rl.registry import DeepAlgo
+
+BATCHED_ENVS = {"PuckWorld-v0": VectorPuckWorld}
+BLOCK = 4096  # env steps of pre-drawn exploration uniforms per seed
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What one algorithm's lockstep run is made of (sizes after |U| scaling and β)."""
+
+    batch: int
+    buffer_rows: int
+    gradient_steps: int
+    rows: int  # counterfactual rows per env step
+
+
+def plan(algo: DeepAlgo, machine: Machine, hyper: DeepHyper, steps: int, rows: int) -> Plan:
+    u = max(1, int((~machine.terminal).sum())) if algo.scale else 1
+    grad = hyper.gradient_steps * (hyper.beta if algo.beta else 1)
+    return Plan(hyper.batch_size * u, min(hyper.buffer_size * u, steps * rows + 1), grad, rows)
+
+
+class SeedStreams:
+    """Per-seed generators: exploration (2 uniforms per env step) and batch sampling.
+
+    `keys` name the two streams of each seed (a second network of the seed uses other keys).
+    """
+
+    def __init__(self, seeds: Sequence[int], batch: int, keys: tuple[int, int] = (1, 2)):
+        self.explore = [np.random.default_rng([int(s), keys[0]]) for s in seeds]
+        self.sample = [np.random.default_rng([int(s), keys[1]]) for s in seeds]
+        self.batch = batch
+        self._block = np.zeros((len(seeds), 0, 2))
+        self._at = 0
+
+    def exploration(self) -> np.ndarray:
+        """(K, 2) uniforms: ε test and random action of this step, per seed."""
+        if self._at >= self._block.shape[1]:
+            self._block = np.stack([g.random((BLOCK, 2)) for g in self.explore])
+            self._at = 0
+        out = self._block[:, self._at]
+        self._at += 1
+        return out
+
+    def indices(self, size: int) -> np.ndarray:
+        """(K, B) row indices uniform in [0, size), one draw per seed's own generator."""
+        return np.stack([g.integers(0, size, self.batch) for g in self.sample])
+
+
+def epsilon(hyper: DeepHyper, t: int, steps: int) -> float:
+    """SB3's linear schedule at progress 1 - t/steps (exploration_initial_eps = 1)."""
+    frac = hyper.exploration_fraction
+    done = t / steps
+    if frac <= 0 or done > frac:
+        return hyper.exploration_final_eps
+    return 1.0 + done * (hyper.exploration_final_eps - 1.0) / frac
+
+
+class DeepLockstep:
+    """K seeds of one deep algorithm, their envs, buffers and networks (see the module doc)."""
+
+    def __init__(self, algo: DeepAlgo, machine: Machine, configs: Any, scale: float,
+                 env_id: str, env_kwargs: dict[str, Any], hyper: DeepHyper,
+                 seeds: Sequence[int], steps: int, device: torch.device):
+        self.algo, self.machine, self.hyper, self.steps = algo, machine, hyper, steps
+        self.seeds = [int(s) for s in seeds]
+        k = len(self.seeds)
+        self.env = BATCHED_ENVS[env_id](k, **env_kwargs)
+        self.env_factory = lambda n: BATCHED_ENVS[env_id](n, **env_kwargs)
+        self.gen = BatchedRows(algo, machine, configs, self.env.propositions, hyper.gamma,
+                               hyper.omega)
+        self.plan = plan(algo, machine, hyper, steps, self.gen.n)
+        self.features = not machine.is_constant
+        g = self.env.obs_dim
+        self.replay = StackedReplay(k, self.plan.buffer_rows // self.gen.n, self.gen.n, g,
+                                    machine.num_states, machine.num_counters, scale, device)
+        sizes = (g + machine.num_states + machine.num_counters, *hyper.net_arch,
+                 self.env.n_actions)
+        cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau)
+        self.q = StackedQ(Layout(sizes), init_params(Layout(sizes), self.seeds), cfg, device)
+        self.streams = SeedStreams(self.seeds, self.plan.batch)
+        self.device = device
+        self.eps = 1.0
+        self.updates = 0
+
+    def encode(self, ground: np.ndarray, u: np.ndarray, c: np.ndarray) -> torch.Tensor:
+        """Product observations (K, n, D) of ground (K, n, G) and configurations (K, n)."""
+        r = self.replay
+        return r.encode(torch.as_tensor(ground, device=self.device),
+                        torch.as_tensor(u, device=self.device),
+                        torch.as_tensor(c, device=self.device))
+
+    def act(self, obs: np.ndarray, u: np.ndarray, c: np.ndarray, t: int) -> np.ndarray:
+        """SB3's action choice per seed: random before learning_starts, then ε-greedy."""
+        draw = self.streams.exploration()
+        rand = np.minimum((draw[:, 1] * self.env.n_actions).astype(np.int64),
+                          self.env.n_actions - 1)
+        if t <= self.hyper.learning_starts:
+            return rand
+        greedy = self.q.greedy(self.encode(obs[:, None], u[:, None], c[:, None, :]))
+        greedy = greedy[:, 0].cpu().numpy()
+        return np.where(draw[:, 0] < self.eps, rand, greedy)
+
+    def store(self, obs: np.ndarray, actions: np.ndarray, nxt: np.ndarray, u: np.ndarray,
+              c: np.ndarray, labels: np.ndarray, feats: dict[str, np.ndarray] | None,
+              ground_term: np.ndarray) -> None:
+        """Add every seed's counterfactual rows of this env step to its buffer."""
+        self.replay.add(obs, actions, nxt, self.gen(u, c, labels, feats))
+
+    def advance(self, nxt: np.ndarray, nu: np.ndarray, nc: np.ndarray, reward: np.ndarray,
+                term: np.ndarray, trunc: np.ndarray) -> None:
+        """After the machine step (before resets): nothing to do without options."""
+
+    def begin(self, obs: np.ndarray, u: np.ndarray, c: np.ndarray, mask: np.ndarray) -> None:
+        """After (re)setting the envs in `mask`: nothing to do without options."""
+
+    def greedy_policy(self, episodes: int) -> Callable[[np.ndarray, np.ndarray, np.ndarray],
+                                                       np.ndarray]:
+        """Greedy actions (K·E,) of K × `episodes` evaluation lanes from (obs, u, c)."""
+        k = len(self.seeds)
+
+        def act(obs: np.ndarray, u: np.ndarray, c: np.ndarray) -> np.ndarray:
+            x = self.encode(obs.reshape(k, episodes, -1), u.reshape(k, episodes),
+                            c.reshape(k, episodes, -1))
+            return self.q.greedy(x).reshape(-1).cpu().numpy()
+        return act
+
+    def train(self) -> None:
+        """`gradient_steps` SB3 gradient steps for every seed on its own sampled batches."""
+        size = self.replay.size()
+        for _ in range(self.plan.gradient_steps):
+            idx = torch.as_tensor(self.streams.indices(size), device=self.device)
+            self.q.update(*self.replay.sample(idx))
+            self.updates += 1
+
+    def after_step(self, t: int) -> None:
+        """SB3's `_on_step` and train-frequency check after env step t."""
+        h = self.hyper
+        if t % max(h.target_update_interval, 1) == 0:
+            self.q.sync_target()
+        self.eps = epsilon(h, t, self.steps)
+        if t % h.train_freq == 0 and t > h.learning_starts and self.replay.size() > 0:
+            self.train()
+
+
+__all__ = ["BATCHED_ENVS", "DeepLockstep", "Plan", "SeedStreams", "epsilon", "plan"]
