@@ -91,8 +91,9 @@ ENGINES = ("auto", "lockstep", "process")
 def uses_lockstep(config: ExperimentConfig, algo: str, constant_rewards: bool) -> bool:
     """Whether `algo`'s seeds run in the lockstep engine under `config.engine`.
 
-    Tabular: the built-in algorithms on constant-reward specs.  Deep: DQN, CRM-DQN, CDQN and
-    their +RS variants on an environment with a batched implementation (`deep_lockstep`).
+    Tabular: the built-in algorithms on constant-reward specs.  Deep: DQN, CRM-DQN, CDQN, their
+    +RS variants, HCRA-DQN and HRM-DQN on an environment with a batched implementation
+    (`deep_lockstep`).
     """
     from cra_lang.rl.tabular.lockstep import lockstep_variant
 
@@ -108,7 +109,7 @@ def deep_lockstep(algo: str, env_id: str) -> bool:
     from cra_lang.rl.registry import deep_variant
 
     a = deep_variant(algo)
-    return not a.hierarchical and not a.continuous and env_id in DEEP_LOCKSTEP_ENVS
+    return not a.continuous and env_id in DEEP_LOCKSTEP_ENVS
 
 
 DEEP_LOCKSTEP_ENVS = ("PuckWorld-v0",)  # cra_lang.rl.deep.lockstep.BATCHED_ENVS
@@ -125,7 +126,7 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
         why = ("its reward terms read features" if not task.is_constant
                else "they are not tabular algorithms")
         if all(get_algorithm(a).family == DEEP for a in refused):
-            why = (f"the deep lockstep trainer runs the flat deep algorithms on "
+            why = (f"the deep lockstep trainer runs the discrete-action deep algorithms on "
                    f"{', '.join(DEEP_LOCKSTEP_ENVS)}")
         raise ExperimentError(f"--engine lockstep cannot run {', '.join(refused)} ({why}); "
                               f"use --engine process or auto")

@@ -25,22 +25,20 @@ def puck(algos=("cdqn",), seeds=3, steps=150, engine="auto", device="cpu") -> Ex
                             device=device)
 
 
-def test_flat_deep_algorithms_run_in_lockstep_hierarchical_ones_do_not() -> None:
-    config = puck(("cdqn", "dqn", "hcra-dqn"), seeds=4)
-    assert uses_lockstep(config, "cdqn", False) and uses_lockstep(config, "dqn", False)
-    assert not uses_lockstep(config, "hcra-dqn", False)
+def test_discrete_deep_algorithms_run_in_lockstep_process_engine_does_not() -> None:
+    config = puck(("cdqn", "dqn", "hcra-dqn", "hrm-dqn"), seeds=4)
+    assert all(uses_lockstep(config, a, False) for a in config.algos)
     assert not uses_lockstep(puck(engine="process"), "cdqn", False)
+    assert not uses_lockstep(puck(("hcra-dqn",), engine="process"), "hcra-dqn", False)
     units = plan_units(config, [(a, s) for a in config.algos for s in range(4)], workers=2)
-    lock = [u for u in units if u.lockstep]
-    assert {u.algo for u in lock} == {"cdqn", "dqn"}
-    assert all(len(u.seeds) == 2 for u in lock)  # 4 seeds over 2 workers
-    assert [len(u.seeds) for u in units if u.algo == "hcra-dqn"] == [1, 1, 1, 1]
+    assert all(u.lockstep for u in units)
+    assert {u.algo for u in units} == set(config.algos)
+    assert all(len(u.seeds) == 2 for u in units)  # 4 seeds over 2 workers
 
 
-def test_engine_lockstep_refuses_the_hierarchical_ones() -> None:
+def test_engine_lockstep_takes_the_hierarchical_ones() -> None:
     pytest.importorskip("stable_baselines3")
-    with pytest.raises(ExperimentError, match="deep lockstep trainer"):
-        validate(puck(("hcra-dqn",), engine="lockstep"))
+    validate(puck(("hcra-dqn", "hrm-dqn"), engine="lockstep"))
 
 
 def test_device_is_checked_before_any_run(monkeypatch: pytest.MonkeyPatch) -> None:
