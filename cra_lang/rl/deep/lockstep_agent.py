@@ -152,8 +152,7 @@ class DeepLockstep:
         """`gradient_steps` SB3 gradient steps for every seed on its own sampled batches."""
         size = self.replay.size()
         for _ in range(self.plan.gradient_steps):
-            idx = torch.as_tensor(self.streams.indices(size), device=self.device)
-            self.q.update(*self.replay.sample(idx))
+            self.q.update(*self.replay.sample(self.streams.indices(size)))
             self.updates += 1
 
     def after_step(self, t: int) -> None:

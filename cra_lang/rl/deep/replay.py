@@ -37,6 +37,13 @@ def encode_product(ground: torch.Tensor, u: torch.Tensor, c: torch.Tensor, eye: 
     return torch.cat(parts, dim=-1)
 
 
+# logical column -> (stored column, index along its pair axis): columns that are always read
+# together share one tensor, so a sampled batch costs one `index_select` per stored column
+FIELDS = {"ground": ("grounds", 0), "next_ground": ("grounds", 1), "action": ("action", None),
+          "src_u": ("ids", 0), "dst_u": ("ids", 1), "src_c": ("counters", 0),
+          "dst_c": ("counters", 1), "reward": ("rd", 0), "done": ("rd", 1)}
+
+
 class StackedReplay:
     """K ring buffers of `capacity` env steps x `n` rows each (see the module doc).
 
@@ -60,12 +67,11 @@ class StackedReplay:
         self.cols: dict[str, torch.Tensor] = {}
         self.host: dict[str, np.ndarray] = {}
         for name, shape, dt in (
-                ("ground", (*step, ground_dim), np.float32),
-                ("next_ground", (*step, ground_dim), np.float32),
+                ("grounds", (*step, 2, ground_dim), np.float32),  # ground, next ground
                 ("action", step, np.int64),
-                ("src_u", row, np.int64), ("dst_u", row, np.int64),
-                ("src_c", (*row, n_counters), np.int16), ("dst_c", (*row, n_counters), np.int16),
-                ("reward", row, np.float32), ("done", row, np.float32)):
+                ("ids", (*row, 2), np.int64),  # source, successor state (or option) ids
+                ("counters", (*row, 2, n_counters), np.int16),  # source, successor counters
+                ("rd", (*row, 2), np.float32)):  # reward, done
             if self.cpu:
                 self.host[name] = np.zeros(shape, dtype=dt)
                 self.cols[name] = torch.from_numpy(self.host[name])
@@ -92,12 +98,15 @@ class StackedReplay:
                   "src_u": rows.src_u, "dst_u": rows.dst_u, "src_c": rows.src_c,
                   "dst_c": rows.dst_c, "reward": rows.reward, "done": rows.terminal}
         for name, v in values.items():
+            col, j = FIELDS[name]
+            at = (slice(None), p) if j is None else (
+                (slice(None), p, j) if col == "grounds" else (slice(None), p, slice(None), j))
             if self.cpu:
-                self.host[name][:, p] = v
+                self.host[col][at] = v
             else:
-                col = self.cols[name]
+                dst = self.cols[col]
                 host = np.ascontiguousarray(v)  # broadcast views are read-only
-                col[:, p] = torch.from_numpy(host).to(self.device, col.dtype)
+                dst[at] = torch.from_numpy(host).to(self.device, dst.dtype)
         self.pos = (p + 1) % self.cap
         self.steps += 1
         self.rows_added += self.n
@@ -109,11 +118,20 @@ class StackedReplay:
             return self.encoder(ground, u, c)
         return encode_product(ground, u, c, self.eye, self.scale)
 
-    def sample(self, index: torch.Tensor) -> tuple[torch.Tensor, ...]:
-        """(obs, action, reward, next_obs, done) of rows `index` (K, B) in [0, size())."""
+    def sample(self, index: torch.Tensor | np.ndarray) -> tuple[torch.Tensor, ...]:
+        """(obs, action, reward, next_obs, done) of rows `index` (K, B) in [0, size()).
+
+        A numpy `index` has its flat row and step positions computed in numpy (cheaper than
+        torch's per-op cost on these small arrays).
+        """
         k, b = index.shape
-        step = (self.step_base + index // self.n).reshape(-1)
-        row = (self.row_base + index).reshape(-1)
+        if isinstance(index, np.ndarray):
+            base = np.arange(k, dtype=np.int64)[:, None] * self.cap
+            step = torch.from_numpy((base + index // self.n).reshape(-1)).to(self.device)
+            row = torch.from_numpy((base * self.n + index).reshape(-1)).to(self.device)
+        else:
+            step = (self.step_base + index // self.n).reshape(-1)
+            row = (self.row_base + index).reshape(-1)
         c = self.cols
 
         def per_step(name: str) -> torch.Tensor:
@@ -126,9 +144,10 @@ class StackedReplay:
             return col.view(k * self.cap * self.n, *col.shape[3:]).index_select(0, row).view(
                 k, b, *col.shape[3:])
 
-        obs = self.encode(per_step("ground"), per_row("src_u"), per_row("src_c"))
-        nxt = self.encode(per_step("next_ground"), per_row("dst_u"), per_row("dst_c"))
-        return obs, per_step("action"), per_row("reward"), nxt, per_row("done")
+        g, ids, cnt, rd = per_step("grounds"), per_row("ids"), per_row("counters"), per_row("rd")
+        both = self.encode(g, ids, cnt)  # (K, B, 2, D): observation and next observation
+        obs, nxt = both[:, :, 0].contiguous(), both[:, :, 1].contiguous()
+        return obs, per_step("action"), rd[..., 0], nxt, rd[..., 1]
 
 
 __all__ = ["Encoder", "StackedReplay", "encode_product"]

@@ -64,6 +64,8 @@ class BatchedRows:
             _, self.phi = potential("rs-cra", machine, gamma, omega, DEFAULT_PENALTY,
                                     machine.horizon)
         self.gamma = gamma
+        self._fixed: tuple[np.ndarray, np.ndarray] | None = None
+        self._flat: tuple[np.ndarray, np.ndarray] | None = None
 
     def label_of(self, masks: np.ndarray) -> np.ndarray:
         """Machine label indices of environment label bitmasks (K,)."""
@@ -72,9 +74,11 @@ class BatchedRows:
     def sources(self, u: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Source configurations (K, N) and (K, N, k) for the envs' real configurations."""
         kk = u.shape[0]
-        if self.algo.counterfactuals == "configs":
-            return (np.broadcast_to(self.fixed_u, (kk, self.n)),
-                    np.broadcast_to(self.fixed_c, (kk, self.n, self.k)))
+        if self.algo.counterfactuals == "configs":  # the same (read-only) arrays every step
+            if self._fixed is None or self._fixed[0].shape[0] != kk:
+                self._fixed = (np.broadcast_to(self.fixed_u, (kk, self.n)),
+                               np.broadcast_to(self.fixed_c, (kk, self.n, self.k)))
+            return self._fixed
         if self.algo.counterfactuals == "states":
             return (np.broadcast_to(self.live, (kk, self.n)),
                     np.broadcast_to(c[:, None, :], (kk, self.n, self.k)))
@@ -85,7 +89,12 @@ class BatchedRows:
         """Every env's rows for one step: (K,) real states, (K, k) counters, (K,) labels."""
         su, sc = self.sources(u, c)
         kk, n = su.shape
-        flat_u, flat_c = su.reshape(-1), sc.reshape(kk * n, self.k)
+        if self.algo.counterfactuals == "configs":  # fixed sources: flattened once per K
+            if self._flat is None or self._flat[0].shape[0] != kk * n:
+                self._flat = (su.reshape(-1), sc.reshape(kk * n, self.k))
+            flat_u, flat_c = self._flat
+        else:
+            flat_u, flat_c = su.reshape(-1), sc.reshape(kk * n, self.k)
         lab = np.repeat(labels, n)
         feats = None if features is None else {
             name: np.repeat(v, n, axis=0) for name, v in features.items()}

@@ -108,7 +108,7 @@ class StackedQ:
         self.w = layout.views(self.params)
         self.w_target = layout.views(self.target)
         self.g = layout.views(self.grad)
-        self.last_loss = torch.zeros(params.shape[0])
+        self.last_delta = torch.zeros(params.shape[0], 1)
         self.last_grad_norm = torch.zeros(params.shape[0])  # before clipping
 
     @property
@@ -151,8 +151,8 @@ class StackedQ:
             w, _ = self.w[j]
             gw, gb = self.g[j]
             x = keep[j]
-            gw.copy_(torch.bmm(x.transpose(1, 2), g))
-            gb.copy_(g.sum(dim=1, keepdim=True))
+            torch.bmm(x.transpose(1, 2), g, out=gw)
+            torch.sum(g, dim=1, keepdim=True, out=gb)
             if j > 0:  # x is the previous layer's ReLU output: its gradient passes where x > 0
                 g = torch.ops.aten.threshold_backward(torch.bmm(g, w.transpose(1, 2)), x, 0.0)
 
@@ -171,11 +171,17 @@ class StackedQ:
         # smooth_l1 (β = 1): loss δ²/2 or |δ| - 1/2, mean over the batch; its gradient:
         b = obs.shape[1]
         dl = delta.clamp(-1.0, 1.0) / b
-        absd = delta.abs()
-        self.last_loss = torch.where(absd < 1.0, 0.5 * delta * delta, absd - 0.5).mean(dim=1)
+        self.last_delta = delta  # the loss is a diagnostic: computed when asked (`last_loss`)
         dq = torch.zeros_like(q).scatter_(2, idx, dl.unsqueeze(2))
         self.backward(keep, dq)
         self.clip_and_step(active)
+
+    @property
+    def last_loss(self) -> Tensor:
+        """Each seed's Huber loss (mean over the batch) of the last update."""
+        d = self.last_delta
+        absd = d.abs()
+        return torch.where(absd < 1.0, 0.5 * d * d, absd - 0.5).mean(dim=1)
 
     def clip_and_step(self, active: Tensor | None = None) -> None:
         """clip_grad_norm_ per seed (coefficient max/(norm + 1e-6), at most 1), then Adam."""
