@@ -119,6 +119,30 @@ def run_benchmark(repeats: int = 3, steps: int = 3000, seeds: int = 10,
             "environment": environment()}
 
 
+def profile(steps: int, seeds: int, device: str, top: int = 25) -> str:
+    """cProfile of one run of our trainer with the benchmark's settings (evaluations too)."""
+    import cProfile
+    import io
+    import pstats
+
+    import torch
+
+    from cra_lang.rl.deep.lockstep import run as train
+
+    if steps < 1 or seeds < 1:
+        raise BenchError("--steps and --seeds must be >= 1")
+    torch.set_num_threads(1)
+    agent = build_ours(steps, list(range(seeds)), device)
+    prof = cProfile.Profile()
+    cpu, wall = time.process_time(), time.perf_counter()
+    prof.runcall(train, agent, steps, 1)
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+    out = io.StringIO()
+    pstats.Stats(prof, stream=out).sort_stats("tottime").print_stats(top)
+    return (f"our trainer, {seeds} seeds, {steps} steps: CPU {cpu:.1f} s, wall {wall:.1f} s\n"
+            + out.getvalue())
+
+
 def format_report(r: dict[str, Any]) -> str:
     v = r["verified"]
     return "\n".join([
@@ -144,9 +168,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--device", default="cpu", choices=["cpu", "cuda", "auto"])
     ap.add_argument("--kernels", action="store_true",
                     help="instead, time one gradient step of K networks four ways")
+    ap.add_argument("--profile", action="store_true",
+                    help="instead, cProfile one run of our trainer (--seeds, --steps)")
     ap.add_argument("--json", action="store_true", help="print the full JSON result")
     args = ap.parse_args(argv)
     try:
+        if args.profile:
+            print(profile(args.steps, args.seeds, args.device))
+            return 0
         if args.kernels:
             from cra_lang.bench.deep_kernels import format_kernels, time_kernels
 
@@ -161,4 +190,4 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-__all__ = ["main", "run_benchmark"]
+__all__ = ["main", "profile", "run_benchmark"]

@@ -32,3 +32,11 @@ def test_the_kernels_compute_one_step_each_way():
     for name, make in WAYS.items():
         if name != "manual+compile":  # compiling takes minutes on a loaded host
             make(2, torch.device("cpu"))()
+
+
+def test_profile_reports_our_trainers_calls(capsys):
+    pytest.importorskip("torch")
+    assert main(["bench", "deep", "--", "--profile", "--seeds", "2", "--steps", "50"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("our trainer, 2 seeds, 50 steps: CPU ") and "tottime" in out
+    assert main(["bench", "deep", "--", "--profile", "--steps", "0"]) == 1

@@ -14,5 +14,7 @@ One concept per module, imports in this order (no cycles):
     rows          BatchedRows: K envs' counterfactual rows in one batched machine step
     replay        StackedReplay: K per-seed replay buffers in one set of tensors
     stacked       StackedQ: K Q-networks, SB3's DQN gradient step for all of them at once
-    lockstep      the deep lockstep trainer: K seeds of DQN/CRM-DQN/CDQN(+RS) in one process
+    lockstep_agent  DeepLockstep: one run's K envs, rows, buffers, networks, random streams
+    lockstep_options  OptionLockstep: HCRA-DQN/HRM-DQN's two levels for K seeds
+    lockstep      the deep lockstep trainer: K seeds of DQN/CRM-DQN/CDQN(+RS)/HCRA-DQN/HRM-DQN
 """

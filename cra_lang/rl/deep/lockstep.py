@@ -177,6 +177,8 @@ def train_deep_lockstep(config: Any, algo: str, seeds: Sequence[int],
     evals, wall, eval_s = run(agent, config.eval_every, config.eval_episodes, progress)
     facts = {"engine": "lockstep", "device": str(device), "batch": len(seeds),
              "updates": agent.updates, "rows_per_step": agent.gen.n}
+    if hasattr(agent, "high"):  # HCRA-DQN / HRM-DQN: the policy over options' gradient steps
+        facts["high_updates"] = agent.high.updates
     return [{"seed": seed, "steps": [t for t, _ in evals],
              "returns": [float(e["return"][i]) for _, e in evals],
              "success": [float(e["success"][i]) for _, e in evals],

@@ -277,3 +277,4 @@ def test_the_engine_entry_point_and_memory_plan() -> None:
     assert [c["seed"] for c in curves] == [0, 1] and curves[0]["steps"] == [0, 40, 80]
     assert curves[0]["facts"]["engine"] == "lockstep"
     assert curves[0]["facts"]["rows_per_step"] == agent.gen.n
+    assert curves[0]["facts"]["high_updates"] > 0
