@@ -74,7 +74,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "lr=0.1; typed and range-checked, 'none' where allowed)")
     p.add_argument("--engine", choices=["auto", "lockstep", "process"], default="auto",
                    help="auto (default): tabular algorithms (constant-reward specs) and the "
-                        "flat deep algorithms (dqn, crm-dqn, cdqn, +rs; on PuckWorld-v0) run "
+                        "discrete deep algorithms (dqn, crm-dqn, cdqn, +rs, hcra-dqn, hrm-dqn; "
+                        "on PuckWorld-v0) run "
                         "many seeds in lockstep in one process, the rest one process per seed; "
                         "lockstep/process force one")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
