@@ -7,7 +7,9 @@ Importing this package registers:
 * ``OfficeWorld-v0``      the classic OfficeWorld map (Icarte et al. 2022);
 * ``OfficeWorldMail-v0``  OfficeWorld with a per-episode amount of mail (Section 4.5.2);
 * ``PuckWorld-v0``        extended PuckWorld with three targets and an enemy (Section 4.6.3);
-* ``LabelledGym-v0``      any gymnasium env labelled by a user's function (`labelling`).
+* ``LabelledGym-v0``      any gymnasium env labelled by a user's function (`labelling`);
+* ``DoorCycles-Symbolic-v0``, ``DoorCycles-Flat-v0``  the MiniGrid counting task
+  (`minigrid_tasks`; needs the minigrid extra, imported only when one is made).
 
 Every environment truncates its own episodes (``max_steps`` constructor argument), so no
 TimeLimit wrapper is registered; ``gym.make(id, max_steps=...)`` changes the length.
@@ -36,11 +38,21 @@ ENV_IDS: dict[str, str] = {
 for _env_id, _entry_point in ENV_IDS.items():
     if _env_id not in gym.registry:
         gym.register(id=_env_id, entry_point=_entry_point)
+OPTIONAL_IDS: dict[str, str] = {
+    "DoorCycles-Symbolic-v0": "cra_lang.envs.minigrid_tasks:make_symbolic",
+    "DoorCycles-Flat-v0": "cra_lang.envs.minigrid_tasks:make_flat",
+}
+"""Worlds on optional extras: string entry points, so their packages load only when made."""
+
+for _env_id, _entry_point in OPTIONAL_IDS.items():
+    if _env_id not in gym.registry:
+        gym.register(id=_env_id, entry_point=_entry_point)
 if LABELLED_ID not in gym.registry:
     gym.register(id=LABELLED_ID, entry_point="cra_lang.envs.labelling:LabelledGym")
 
 __all__ = [
     "ENV_IDS",
+    "OPTIONAL_IDS",
     "LabelledEnv",
     "LabelledGym",
     "Labelling",
