@@ -21,6 +21,8 @@ MODULES: dict[str, tuple[str, ...]] = {
     "ray": ("ray",),
     "bench": ("pycrm",),
     "lsp": ("pygls", "lsprotocol"),
+    "minigrid": ("minigrid",),
+    "mujoco": ("mujoco", "imageio"),
 }
 # extras whose install line is more than `pip install 'cra-lang[extra]'`
 INSTALL = {"deep": "pip install torch==2.13.0 && pip install 'cra-lang[deep]'"}

@@ -9,7 +9,9 @@ Importing this package registers:
 * ``PuckWorld-v0``        extended PuckWorld with three targets and an enemy (Section 4.6.3);
 * ``LabelledGym-v0``      any gymnasium env labelled by a user's function (`labelling`);
 * ``DoorCycles-Symbolic-v0``, ``DoorCycles-Flat-v0``  the MiniGrid counting task
-  (`minigrid_tasks`; needs the minigrid extra, imported only when one is made).
+  (`minigrid_tasks`; needs the minigrid extra, imported only when one is made);
+* ``HalfCheetahPos-v5``   gymnasium's HalfCheetah-v5 observing its x position too, for the
+  counting tasks of `halfcheetah_tasks` (needs the mujoco extra).
 
 Every environment truncates its own episodes (``max_steps`` constructor argument), so no
 TimeLimit wrapper is registered; ``gym.make(id, max_steps=...)`` changes the length.
@@ -47,6 +49,10 @@ OPTIONAL_IDS: dict[str, str] = {
 for _env_id, _entry_point in OPTIONAL_IDS.items():
     if _env_id not in gym.registry:
         gym.register(id=_env_id, entry_point=_entry_point)
+if "HalfCheetahPos-v5" not in gym.registry:
+    gym.register(id="HalfCheetahPos-v5", max_episode_steps=1000,
+                 entry_point="gymnasium.envs.mujoco.half_cheetah_v5:HalfCheetahEnv",
+                 kwargs={"exclude_current_positions_from_observation": False})
 if LABELLED_ID not in gym.registry:
     gym.register(id=LABELLED_ID, entry_point="cra_lang.envs.labelling:LabelledGym")
 
