@@ -67,11 +67,12 @@ class DoorCycles(MiniGridEnv):
     fixes it).  The events of each step are in ``info``; the ground reward is MiniGrid's."""
 
     def __init__(self, n_min: int = 1, n_max: int = 3, max_steps: int = 100,
-                 **kwargs: Any) -> None:
+                 view: bool = True, **kwargs: Any) -> None:
         if not 1 <= int(n_min) <= int(n_max):
             raise ValueError(f"need 1 <= n_min <= n_max (got {n_min}, {n_max})")
         self.n_min, self.n_max = int(n_min), int(n_max)
         self.n = self.n_min
+        self.view = bool(view)
         self._fixed_n: int | None = None
         space = MissionSpace(mission_func=mission, ordered_placeholders=[
             [str(k) for k in range(self.n_min, self.n_max + 1)]])
@@ -97,6 +98,13 @@ class DoorCycles(MiniGridEnv):
         self._fixed_n = None if n is None else int(n)
         obs, info = super().reset(seed=seed)
         return obs, {**info, **self._events(False, False)}
+
+    def gen_obs(self) -> dict[str, Any]:
+        """MiniGrid's observation; without ``view`` the egocentric image (95% of a step's
+        time, measured) is skipped and is None: the symbolic wrapper reads the state instead."""
+        if self.view:
+            return super().gen_obs()
+        return {"image": None, "direction": self.agent_dir, "mission": self.mission}
 
     def step(self, action: int):
         was_open = self.door.is_open
@@ -183,7 +191,7 @@ class FlatDoorCycles(_Reduced):
 
 def make_symbolic(**kwargs: Any) -> SymbolicDoorCycles:
     """Entry point of ``DoorCycles-Symbolic-v0`` (kwargs: n_min, n_max, max_steps)."""
-    return SymbolicDoorCycles(DoorCycles(**kwargs))
+    return SymbolicDoorCycles(DoorCycles(view=False, **kwargs))
 
 
 def make_flat(**kwargs: Any) -> FlatDoorCycles:
