@@ -205,7 +205,7 @@ def main() -> int:
               "repeats": args.repeats, "no_learning": args.no_learning, "verified": verified,
               "ours_steps_per_s": [1 / x for x in o.samples],
               "pycrm_steps_per_s": [1 / x for x in p.samples],
-              "ours_median": o.rate, "pycrm_median": p.rate, "ratio": p.median / o.median,  # pycrm s/step / ours
+              "ours_median": o.rate, "pycrm_median": p.rate, "ratio": p.median / o.median,
               "ours_cpu_steps_per_s": [1 / x for x in cpu["ours"]],
               "pycrm_cpu_steps_per_s": [1 / x for x in cpu["pycrm"]],
               "cpu_ratio": float(np.median(cpu["pycrm"]) / np.median(cpu["ours"])),
