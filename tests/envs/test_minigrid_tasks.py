@@ -123,3 +123,14 @@ def test_cra_train_tabular_on_a_tiny_budget(tmp_path: Path) -> None:
                  "reward-machines", "--quiet", "--workers", "1", "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert {a: summary[a]["runs"] for a in ("ql", "cql", "crm")} == {"ql": 2, "cql": 2, "crm": 2}
+
+
+def test_cra_train_deep_on_the_flat_observation(tmp_path: Path) -> None:
+    pytest.importorskip("stable_baselines3", reason="needs the deep extra")
+    out = tmp_path / "o"
+    assert main(["train", str(SPEC), "--env", "DoorCycles-Flat-v0", "--labels",
+                 "cra_lang.envs.minigrid_tasks:labels", "--algo", "dqn,cdqn", "--steps", "300",
+                 "--seeds", "1", "--eval-every", "300", "--eval-episodes", "1", "--preset",
+                 "smoke", "--quiet", "--workers", "1", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert {a: summary[a]["runs"] for a in ("dqn", "cdqn")} == {"dqn": 1, "cdqn": 1}
