@@ -93,3 +93,16 @@ def test_cra_train_sac_and_c_sac_on_a_tiny_budget(tmp_path: Path) -> None:
                  "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert {a: summary[a]["runs"] for a in ("sac", "c-sac")} == {"sac": 1, "c-sac": 1}
+
+
+def test_rm_t1_is_what_cra_import_rm_makes_of_the_published_file(tmp_path: Path, capsys,
+                                                                  monkeypatch) -> None:
+    from cra_lang.cli.main import main
+    monkeypatch.chdir(SPECS.parents[1])  # the spec's header names the source relative to it
+    assert main(["import-rm", str(SPECS / "rm" / "t1.txt")]) == 1  # RewardControl: refused
+    assert "unsupported reward function 'RewardControl'" in capsys.readouterr().err
+    out = tmp_path / "rm_t1.cra"
+    assert main(["import-rm", "specs/halfcheetah/rm/t1_constant.txt", "--propositions",
+                 "abcdefg", "--horizon", "1000", "--name", "cheetah_rm_t1", "-o", str(out)]) == 0
+    assert main(["fmt", str(out)]) == 0
+    assert out.read_text() == (SPECS / "rm_t1.cra").read_text()
