@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from cra_lang.lang.diagnostics import CraError
+    from cra_lang.lang.fmt import format_text
     from cra_lang.lang.rm_front import import_rm, read_rm_file
 
     problem = _usage_error(args)
@@ -71,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
         spec = import_rm(text, args.file, published_fall_off_reward=args.published_fall_off_reward,
                          propositions=args.propositions, exclusive=args.exclusive,
                          name=args.name, horizon=args.horizon, notices=notices)
+        spec = format_text(spec, args.output or "<stdout>")  # in `cra fmt`'s layout, as specs/
     except OSError as err:
         print(f"{args.file}: error: {err.strerror or err}", file=sys.stderr)
         return 2

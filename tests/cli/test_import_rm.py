@@ -73,6 +73,7 @@ def test_continuing_tasks_import_as_continuing_specs_that_check(
     spec = out.read_text(encoding="utf-8")
     assert "\ncontinuing\n" in spec
     assert main(["check", str(out)]) == 0
+    assert main(["fmt", "--check", str(out)]) == 0  # written in `cra fmt`'s layout
     assert main(["compile", str(out), "--emit", "json", "-o", str(tmp_path / "m.json")]) == 0
     assert '"continuing": true' in (tmp_path / "m.json").read_text()
 
