@@ -27,7 +27,7 @@ def _reference(text: str, file: str) -> tuple:
 
     lark = _lark()
     try:
-        return ("ok", repr(P._ToIR(file).transform(lark.parse(text))))
+        return ("ok", repr(P.lark_transformer(file).transform(lark.parse(text))))
     except UnexpectedInput as err:
         return ("syntax", str(P.syntax_diagnostic(err, file, lark)))
     except Exception as err:  # the transformer's located errors arrive wrapped in VisitError
@@ -63,11 +63,13 @@ def test_fast_parse_equals_lark_tree_and_transformer(name: str, text: str) -> No
 def test_fast_loop_is_taken_and_the_fallback_gives_the_same() -> None:
     text = "machine m\nhorizon 5\npropositions A, B exclusive\nstates s\nstart s\naccept t\n" \
         "s -> t on A or (B and not A) reward 2 * 3\ns -> s otherwise\n"
-    callbacks = [P._rule_callback(r, P._ToIR("x"), []) for r in P._ir_rules()]
-    assert P._drive(P.lark_parser(), text, callbacks) is not P._FAILED
-    fast = P._parse_to_ir(P.lark_parser(), text, P._ToIR("x"))
-    slow = P._parse_to_ir(P.lark_parser(), text, P._ToIR("x"), fast=False)
+    tables = P.fast_tables()
+    callbacks = [P._rule_callback(r, P._ToIR("x"), []) for r in tables.rules]
+    assert P.lalr.drive(tables, text, callbacks) is not P.lalr.FAILED
+    fast = P._parse_to_ir(text, P._ToIR("x"))
+    slow = P._parse_to_ir(text, P._ToIR("x"), fast=False)
     assert repr(fast) == repr(slow)
+    assert fast == slow
 
 
 def test_a_syntax_error_after_a_grammar_level_error_is_reported_first() -> None:
