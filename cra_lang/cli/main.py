@@ -1,8 +1,9 @@
 """The `cra` command line: builds the argument parser from the subcommand modules and
 dispatches.  Exit codes: 0 ok, 1 the spec or the input has errors, 2 usage.
 
-`cra check` and `cra compile` import only the language core (lark, numpy): no torch, gymnasium
-or matplotlib on their path, so they start fast.
+`cra check` and `cra compile` import only the language core (Lark only to report a syntax
+error; `check` no numpy): no torch, gymnasium or matplotlib on their path, and only their own
+subcommand module (`build_parser(command)`), so they start fast.
 """
 
 from __future__ import annotations
@@ -21,13 +22,21 @@ COMMANDS = ("check", "compile", "simulate", "import_rm", "analyze", "report", "d
 run(args) -> exit code.  Heavy imports stay inside `run`, so building the parser is cheap."""
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The whole `cra` parser; with `command` (a name of COMMANDS), one in which only that
+    subcommand's module is imported and its arguments added: the others are bare names.  That
+    parser reads the same argument lists the same way when they start with `command` (the
+    top-level help, the only text that shows the other subcommands, is then never printed), and
+    `cra check` does not import the modules of `train` or `bench` to start."""
     p = argparse.ArgumentParser(prog="cra", description="Counting reward automata: check, "
                                 "compile, analyse and train on .cra specs.")
     p.add_argument("--version", action="version", version="cra-lang 0.1.0")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMANDS:
+        if command is not None and name != command:
+            sub.add_parser(name.replace("_", "-"))
+            continue
         mod = importlib.import_module(f"cra_lang.cli.{name}")
         sp = sub.add_parser(name.replace("_", "-"), help=mod.HELP)
         mod.add_arguments(sp)
@@ -35,8 +44,15 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _command(argv: list[str]) -> str | None:
+    """The subcommand when the arguments start with one, else None."""
+    name = argv[0].replace("-", "_") if argv else ""
+    return name if name in COMMANDS else None
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_command(argv))
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)

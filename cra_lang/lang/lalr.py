@@ -1,5 +1,5 @@
-"""The LALR(1) driver of the `.cra` parser: Lark's parse table and contextual lexer as plain data,
-run by one Python loop, without importing Lark.
+"""The LALR(1) driver of the `.cra` parser: Lark's parse table and lexer as plain data, run by
+one Python loop, without importing Lark.
 
 Lark builds the tables (`python -m cra_lang.lang.parser --write-tables` stores them in
 `cra_tables.FAST`, next to Lark's own serialisation); this module only reads them.  So a spec
@@ -7,12 +7,23 @@ that parses costs neither Lark's import (~0.1 s of every start-up) nor its per-t
 on any syntax error the parser runs Lark itself again, so the error and its diagnostic are
 exactly Lark's.
 
+Lexing.  Lark's contextual lexer matches, in each parser state, a master regex of the terminals
+that state accepts; compiling the grammar's 37 of them costs ~0.1 s per process.  This driver
+matches the one regex of all terminals (Lark's root lexer) and keeps its token when the state
+accepts the token's type: the same token the state's own lexer gives, since that lexer tries a
+subset of the same terminals in the same order (first match wins), keywords are retyped the
+same way, and only the ignored terminals match white space or `#`.  Otherwise (a number where
+the state wants an INT, not a SIGNED_NUMBER; a keyword where it wants a NAME) the state's
+terminals are tried one by one, in its lexer's order: exactly what its master regex does.
+
 The data (see `tables_from_lark`):
 
-* `scanners`: per distinct contextual lexer, its master regexes (pattern, flags), its ignored
-  and newline-carrying terminal types, and per retyped terminal the keyword regexes of Lark's
-  `UnlessCallback` (a NAME that spells a keyword becomes that keyword);
-* `state_scanner`: the scanner of each parser state;
+* `lexer`: the root lexer's master regexes (pattern, flags), its ignored and newline-carrying
+  terminal types, and per retyped terminal the keyword regexes of Lark's `UnlessCallback` (a
+  NAME that spells a keyword becomes that keyword);
+* `terminals`: each terminal's own regex (pattern, flags);
+* `contexts`: per distinct contextual lexer, its terminals in order and its keyword retyping
+  (terminal -> keywords, in order); `state_context`: the contextual lexer of each state;
 * `actions`: per parser state, terminal or rule name -> `s >= 0` (shift, or goto, state `s`)
   or `~r < 0` (reduce by rule `r`);
 * `rules`: per rule (origin, length of its expansion, callback name, kept children as
@@ -40,8 +51,8 @@ FAILED = object()
 
 
 class Tables:
-    """The shipped tables, with every scanner compiled on first use (a small spec meets a few of
-    the grammar's contextual lexers, not all of them)."""
+    """The shipped tables; the root lexer is compiled on load, the regexes of single terminals
+    on first use (a spec that parses with the root lexer's tokens needs none of them)."""
 
     def __init__(self, data: dict[str, Any]):
         self.actions: list[dict[str, int]] = [{}] * (max(data["actions"]) + 1)
@@ -52,32 +63,46 @@ class Tables:
         self.origins = [r[0] for r in self.rules]
         self.start: int = data["start"]
         self.end: int = data["end"]
-        self._scanner_data = data["scanners"]
-        self._compiled: dict[int, tuple] = {}
-        self.state_scanner: list[int] = [0] * len(self.actions)
-        for state, index in data["state_scanner"].items():
-            self.state_scanner[state] = index
+        lexer = data["lexer"]
+        self.matchers = [re.compile(p, f).match for p, f in lexer["patterns"]]
+        self.retype = {t: [re.compile(p, f).fullmatch for p, f in pats]
+                       for t, pats in lexer["unless"].items()}
+        self.ignore = frozenset(lexer["ignore"])  # never retyped (`_unless`)
+        self.newlines = frozenset(lexer["newlines"])
+        self._terminals = data["terminals"]
+        self._contexts = data["contexts"]
+        self.state_context: list[int] = [0] * len(self.actions)
+        for state, index in data["state_context"].items():
+            self.state_context[state] = index
+        self._compiled: dict[str, Any] = {}
 
-    def scanner(self, index: int) -> tuple:
-        """(master regexes' `match`es, skipped types, newline types, retyping `fullmatch`es)."""
+    def _regex(self, name: str) -> Any:
         try:
-            return self._compiled[index]
+            return self._compiled[name]
         except KeyError:
-            pass
-        patterns, ignore, newlines, unless = self._scanner_data[index]
-        callbacks = {t: [re.compile(p, f).fullmatch for p, f in pats]
-                     for t, pats in unless.items()}
-        out = ([re.compile(p, f).match for p, f in patterns],
-               frozenset(ignore) - set(callbacks), frozenset(newlines), callbacks,
-               frozenset(ignore))
-        self._compiled[index] = out
-        return out
+            pattern, flags = self._terminals[name]
+            out = self._compiled[name] = re.compile(pattern, flags)
+            return out
+
+    def relex(self, state: int, text: str, pos: int) -> tuple[str, Any] | None:
+        """(type, match) of the token at `pos` as the lexer of parser state `state` reads it:
+        its terminals tried in its order, a NAME retyped to a keyword it accepts."""
+        names, unless = self._contexts[self.state_context[state]]
+        for name in names:
+            m = self._regex(name).match(text, pos)
+            if m:
+                break
+        else:
+            return None
+        for keyword in unless.get(name, ()):
+            if self._regex(keyword).fullmatch(m.group()):
+                return keyword, m
+        return name, m
 
 
 def tables_from_lark(parser: Any) -> dict[str, Any]:
     """The driver's tables, read off a Lark LALR parser with a contextual lexer (plain data:
     dicts, lists, strings, numbers, so they can be written out as a Python literal)."""
-    from lark.lexer import UnlessCallback
     from lark.parsers.lalr_analysis import Reduce
 
     table = parser.parser.parser.parser.parse_table
@@ -87,26 +112,40 @@ def tables_from_lark(parser: Any) -> dict[str, Any]:
     actions = {state: {sym: (~index[arg] if action is Reduce else arg)
                        for sym, (action, arg) in row.items()}
                for state, row in table.states.items()}
-    scanners: list[list] = []
+    contextual = parser.parser.lexer
+    root = contextual.root_lexer
+    mres = root.scanner._mres  # built on first use, with `callback`
+    lexer = {"patterns": [[m.pattern, m.flags] for m in mres],
+             "ignore": sorted(root.ignore_types), "newlines": sorted(root.newline_types),
+             "unless": {t: [[m.pattern, m.flags] for m in cb.scanner._mres]
+                        for t, cb in _unless(root).items()}}
+    flags = root.scanner.g_regex_flags
+    terminals = {t.name: [t.pattern.to_regexp(), flags] for t in root.terminals}
+    contexts: list[list] = []
     seen: dict[str, int] = {}
-    state_scanner = {}
-    for state, lexer in parser.parser.lexer.lexers.items():
-        mres = lexer.scanner._mres  # built on first use, with `callback`
-        unless = {}
-        for t, cb in lexer.callback.items():
-            if not isinstance(cb, UnlessCallback):
-                raise ValueError(f"terminal {t}: a lexer callback the driver cannot run")
-            unless[t] = [[m.pattern, m.flags] for m in cb.scanner._mres]
-        entry = [[[m.pattern, m.flags] for m in mres],
-                 sorted(lexer.ignore_types), sorted(lexer.newline_types), unless]
+    state_context = {}
+    for state, sub in contextual.lexers.items():
+        sub.scanner  # noqa: B018 (builds `scanner.terminals` and `callback`)
+        entry = [[t.name for t in sub.scanner.terminals],
+                 {t: [k.name for k in cb.scanner.terminals] for t, cb in _unless(sub).items()}]
         key = repr(entry)
         if key not in seen:
-            seen[key] = len(scanners)
-            scanners.append(entry)
-        state_scanner[state] = seen[key]
-    return {"actions": actions, "rules": [_rule_entry(r) for r in rules],
-            "scanners": scanners, "state_scanner": state_scanner,
+            seen[key] = len(contexts)
+            contexts.append(entry)
+        state_context[state] = seen[key]
+    return {"actions": actions, "rules": [_rule_entry(r) for r in rules], "lexer": lexer,
+            "terminals": terminals, "contexts": contexts, "state_context": state_context,
             "start": table.start_states["start"], "end": table.end_states["start"]}
+
+
+def _unless(lexer: Any) -> dict[str, Any]:
+    """A Lark lexer's token callbacks: only keyword retyping (`UnlessCallback`) is supported."""
+    from lark.lexer import UnlessCallback
+
+    for t, cb in lexer.callback.items():
+        if not isinstance(cb, UnlessCallback) or t in lexer.ignore_types:
+            raise ValueError(f"terminal {t}: a lexer callback the driver cannot run")
+    return dict(lexer.callback)
 
 
 def _rule_entry(rule: Any) -> list:
@@ -125,11 +164,12 @@ _new_str = str.__new__
 
 def drive(tables: Tables, text: str, callbacks: list) -> Any:
     """Lex and parse `text`: the loop of Lark's contextual lexer (`next_token`) and LALR parser
-    (`feed_token`) fused, one iteration per token.  Same tables, regexes, tokens and positions as
-    Lark; `callbacks[r](children)` reduces by rule `r` (None: a `?rule` of one child, whose
-    value is the child's); returns the value of `start`, or `FAILED` at the first error."""
-    actions, sizes, origins = tables.actions, tables.sizes, tables.origins
-    state_scanner, scanner, end_state = tables.state_scanner, tables.scanner, tables.end
+    (`feed_token`) fused, one iteration per token.  Same tables, tokens and positions as Lark;
+    `callbacks[r](children)` reduces by rule `r` (None: a `?rule` of one child, whose value is
+    the child's); returns the value of `start`, or `FAILED` at the first error."""
+    actions, sizes, origins, end_state = tables.actions, tables.sizes, tables.origins, tables.end
+    matchers, retype, ignore = tables.matchers, tables.retype, tables.ignore
+    newlines, relex = tables.newlines, tables.relex
     state = tables.start
     state_stack, value_stack = [state], []
     pos, line, line_start, n = 0, 1, 0, len(text)
@@ -137,15 +177,15 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
     count = text.count
     while True:
         if pos < n:
-            matchers, skip, newlines, retype, ignore = scanner(state_scanner[state])
             for match in matchers:
                 m = match(text, pos)
                 if m:
                     break
             else:
                 return FAILED
-            type_, end = m.lastgroup, m.end()
-            if type_ in skip:
+            type_ = m.lastgroup
+            if type_ in ignore:
+                end = m.end()
                 if type_ in newlines:
                     nl = count("\n", pos, end)
                     if nl:
@@ -153,6 +193,20 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
                 pos = end
                 continue
             value = m.group()
+            if type_ in retype:
+                for full in retype[type_]:
+                    k = full(value)
+                    if k:
+                        type_ = k.lastgroup
+                        break
+            row = actions[state]
+            if type_ not in row:  # what this state's own lexer reads here (see the module doc)
+                found = relex(state, text, pos)
+                if found is None or found[0] in ignore:
+                    return FAILED
+                type_, m = found
+                value = m.group()
+            end = m.end()
             tok = _new_str(Token, value)
             tok.type, tok.value, tok.start_pos, tok.line = type_, value, pos, line
             tok.column = pos - line_start + 1
@@ -162,15 +216,6 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
                     line, line_start = line + nl, text.rindex("\n", pos, end) + 1
             tok.end_line, tok.end_column, tok.end_pos = line, end - line_start + 1, end
             pos = end
-            if type_ in retype:
-                for full in retype[type_]:
-                    k = full(value)
-                    if k:
-                        tok.type = k.lastgroup
-                        break
-                if type_ in ignore:  # the type as matched, as in Lark
-                    continue
-                type_ = tok.type
             last = tok
         else:
             type_ = "$END"

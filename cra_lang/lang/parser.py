@@ -9,11 +9,8 @@ grammar.
 from __future__ import annotations
 
 import functools
-import hashlib
-import pprint
 import sys
 from collections.abc import Mapping
-from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -43,7 +40,15 @@ _HUMAN = {
 
 def grammar_text(name: str = "cra.lark") -> str:
     """The grammar shipped as package data (the top-level `grammars/` folder)."""
-    return resources.files("cra_lang.grammars").joinpath(name).read_text(encoding="utf-8")
+    from cra_lang import grammars
+
+    try:  # a plain file where the package is (importlib.resources costs ~10 ms of start-up)
+        with open(Path(grammars.__file__).with_name(name), encoding="utf-8") as f:
+            return f.read()
+    except OSError:  # e.g. a package inside a zip file
+        from importlib import resources
+
+        return resources.files("cra_lang.grammars").joinpath(name).read_text(encoding="utf-8")
 
 
 OPTIONS = {"parser": "lalr", "strict": True, "propagate_positions": True,
@@ -52,6 +57,8 @@ OPTIONS = {"parser": "lalr", "strict": True, "propagate_positions": True,
 
 
 def grammar_hash(text: str) -> str:
+    import hashlib
+
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -70,6 +77,8 @@ def write_tables(path: str | Path) -> None:
     """Regenerate `cra_tables.py` (run `python -m cra_lang.lang.parser --write-tables`): Lark's
     serialisation (`TABLES`, what Lark loads to report a syntax error) and the driver's tables
     read off the very same parser (`FAST`, see `lalr.tables_from_lark`)."""
+    import pprint
+
     from lark import Lark
 
     text = grammar_text("cra.lark")
@@ -84,7 +93,8 @@ def write_tables(path: str | Path) -> None:
         '`FAST` is what `lalr.drive` runs on;\n`TABLES` is what Lark loads to report a syntax '
         'error."""'
         "\n# ruff: noqa: E501\n\n"
-        f"GRAMMAR_SHA256 = {grammar_hash(text)!r}\n\nFAST = {fast_body}\n\n"
+        f"GRAMMAR_SHA256 = {grammar_hash(text)!r}\n\nGRAMMAR = {text!r}\n\n"
+        f"FAST = {fast_body}\n\n"
         f"TABLES = {body}\n", encoding="utf-8")
 
 
@@ -94,7 +104,8 @@ def _shipped(name: str) -> Any:
         return None
     from cra_lang.lang import cra_tables
 
-    return cra_tables if grammar_hash(grammar_text(name)) == cra_tables.GRAMMAR_SHA256 else None
+    # the text itself, not its hash: hashlib would cost ~8 ms of every start-up
+    return cra_tables if grammar_text(name) == cra_tables.GRAMMAR else None
 
 
 @functools.cache
