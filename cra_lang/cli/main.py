@@ -23,11 +23,10 @@ run(args) -> exit code.  Heavy imports stay inside `run`, so building the parser
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
-    """The whole `cra` parser; with `command` (a name of COMMANDS), one in which only that
-    subcommand's module is imported and its arguments added: the others are bare names.  That
-    parser reads the same argument lists the same way when they start with `command` (the
-    top-level help, the only text that shows the other subcommands, is then never printed), and
-    `cra check` does not import the modules of `train` or `bench` to start."""
+    """The whole `cra` parser; with `command` (a name of COMMANDS), the parser of that one
+    subcommand alone.  Both read an argument list that starts with `command` the same way (the
+    top-level help and the "invalid choice" error, the only texts that list the subcommands,
+    need another first argument), and `cra check` does not import `train` or `bench` to start."""
     p = argparse.ArgumentParser(prog="cra", description="Counting reward automata: check, "
                                 "compile, analyse and train on .cra specs.")
     p.add_argument("--version", action="version", version="cra-lang 0.1.0")
@@ -35,7 +34,6 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sub.required = True
     for name in COMMANDS:
         if command is not None and name != command:
-            sub.add_parser(name.replace("_", "-"))
             continue
         mod = importlib.import_module(f"cra_lang.cli.{name}")
         sp = sub.add_parser(name.replace("_", "-"), help=mod.HELP)

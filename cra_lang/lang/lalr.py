@@ -18,9 +18,9 @@ terminals are tried one by one, in its lexer's order: exactly what its master re
 
 The data (see `tables_from_lark`):
 
-* `lexer`: the root lexer's master regexes (pattern, flags), its ignored and newline-carrying
-  terminal types, and per retyped terminal the keyword regexes of Lark's `UnlessCallback` (a
-  NAME that spells a keyword becomes that keyword);
+* `lexer`: the root lexer's master regexes (pattern, flags), the same after `_blanks` (what
+  is matched), its ignored and newline-carrying terminal types, and per retyped terminal the
+  keywords of Lark's `UnlessCallback` (a NAME that spells a keyword becomes that keyword);
 * `terminals`: each terminal's own regex (pattern, flags);
 * `contexts`: per distinct contextual lexer, its terminals in order and its keyword retyping
   (terminal -> keywords, in order); `state_context`: the contextual lexer of each state;
@@ -64,9 +64,9 @@ class Tables:
         self.start: int = data["start"]
         self.end: int = data["end"]
         lexer = data["lexer"]
-        self.matchers = [re.compile(p, f).match for p, f in lexer["patterns"]]
-        self.retype = {t: [re.compile(p, f).fullmatch for p, f in pats]
-                       for t, pats in lexer["unless"].items()}
+        self._patterns = lexer["patterns"]
+        self.matchers = [re.compile(p, f).match for p, f in lexer["spaced"]]
+        self.retype: dict[str, dict[str, str]] = lexer["keywords"]
         self.ignore = frozenset(lexer["ignore"])  # never retyped (`_unless`)
         self.newlines = frozenset(lexer["newlines"])
         self._terminals = data["terminals"]
@@ -75,6 +75,15 @@ class Tables:
         for state, index in data["state_context"].items():
             self.state_context[state] = index
         self._compiled: dict[str, Any] = {}
+
+    def unspaced(self) -> list:
+        """The root lexer's own regexes (`spaced` minus the leading blanks), for the end of a
+        text in blanks."""
+        try:
+            return self._compiled[""]
+        except KeyError:
+            out = self._compiled[""] = [re.compile(p, f).match for p, f in self._patterns]
+            return out
 
     def _regex(self, name: str) -> Any:
         try:
@@ -116,9 +125,9 @@ def tables_from_lark(parser: Any) -> dict[str, Any]:
     root = contextual.root_lexer
     mres = root.scanner._mres  # built on first use, with `callback`
     lexer = {"patterns": [[m.pattern, m.flags] for m in mres],
+             "spaced": [[_blanks(root) + f"(?:{m.pattern})", m.flags] for m in mres],
              "ignore": sorted(root.ignore_types), "newlines": sorted(root.newline_types),
-             "unless": {t: [[m.pattern, m.flags] for m in cb.scanner._mres]
-                        for t, cb in _unless(root).items()}}
+             "keywords": {t: _keywords(cb) for t, cb in _unless(root).items()}}
     flags = root.scanner.g_regex_flags
     terminals = {t.name: [t.pattern.to_regexp(), flags] for t in root.terminals}
     contexts: list[list] = []
@@ -136,6 +145,69 @@ def tables_from_lark(parser: Any) -> dict[str, Any]:
     return {"actions": actions, "rules": [_rule_entry(r) for r in rules], "lexer": lexer,
             "terminals": terminals, "contexts": contexts, "state_context": state_context,
             "start": table.start_states["start"], "end": table.end_states["start"]}
+
+
+WS = "(?:[ \t\x0c\r\n])+"
+"""Lark's `common.WS`."""
+
+
+def _blanks(root: Any) -> str:
+    """The regex the root lexer's regexes start with: blanks other than new lines, when the
+    grammar ignores white space (`%ignore WS`) and no other terminal can start with a blank
+    (decided on the regexes' automata), so that the blanks between two tokens on a line cost
+    no WS token (and no loop iteration).  A new line is still a WS token of its own."""
+    import interegular  # Lark's own dependency, used to build the tables
+
+    ws = [t for t in root.terminals if t.name in root.ignore_types and t.pattern.to_regexp() == WS]
+    if not ws:
+        return ""
+    blank_start = interegular.parse_pattern("[ \\t\\x0c\\r][\\s\\S]*").to_fsm()
+    for t in root.terminals:
+        if t is ws[0]:
+            continue
+        try:
+            fsm = interegular.parse_pattern(_without_lookaheads(t.pattern.to_regexp())).to_fsm()
+            if not (blank_start & fsm).empty():
+                return ""
+        except Exception:  # a regex the automata do not cover: no shortcut
+            return ""
+    return "[ \\t\\x0c\\r]*"
+
+
+def _without_lookaheads(rx: str) -> str:
+    """`rx` without its negative lookaheads `(?!...)`: a regex of more strings (a lookahead
+    only excludes), so one that cannot start with a blank proves the same of `rx`."""
+    out, i = [], 0
+    while i < len(rx):
+        if rx.startswith("(?!", i):
+            depth, i = 1, i + 3
+            while depth:
+                if rx[i] == "\\":
+                    i += 1
+                elif rx[i] == "(":
+                    depth += 1
+                elif rx[i] == ")":
+                    depth -= 1
+                i += 1
+            continue
+        if rx[i] == "\\":
+            out.append(rx[i:i + 2])
+            i += 2
+            continue
+        out.append(rx[i])
+        i += 1
+    return "".join(out)
+
+
+def _keywords(cb: Any) -> dict[str, str]:
+    """An `UnlessCallback`'s keywords as text -> terminal (its regexes are literal strings, so
+    a fullmatch is an equality); ValueError for any other kind."""
+    out = {}
+    for t in cb.scanner.terminals:
+        if t.pattern.type != "str" or t.pattern.flags:
+            raise ValueError(f"keyword {t.name}: not a literal string")
+        out[t.pattern.value] = t.name
+    return out
 
 
 def _unless(lexer: Any) -> dict[str, Any]:
@@ -182,7 +254,12 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
                 if m:
                     break
             else:
-                return FAILED
+                for match in tables.unspaced():  # the text ends in blanks
+                    m = match(text, pos)
+                    if m:
+                        break
+                else:
+                    return FAILED
             type_ = m.lastgroup
             if type_ in ignore:
                 end = m.end()
@@ -192,13 +269,10 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
                         line, line_start = line + nl, text.rindex("\n", pos, end) + 1
                 pos = end
                 continue
-            value = m.group()
+            value = m.group(type_)
+            pos = m.end() - len(value)  # after the blanks
             if type_ in retype:
-                for full in retype[type_]:
-                    k = full(value)
-                    if k:
-                        type_ = k.lastgroup
-                        break
+                type_ = retype[type_].get(value, type_)
             row = actions[state]
             if type_ not in row:  # what this state's own lexer reads here (see the module doc)
                 found = relex(state, text, pos)

@@ -166,6 +166,22 @@ def _location(file: str, line: int, column: int, end_line: int | None,
     return loc
 
 
+def _transition(source: str, target: str, guard: ir.Guard | None, updates: tuple,
+                reward: ir.Term | None, loc: Location, source_loc: Location,
+                target_loc: Location) -> ir.Transition:
+    """`ir.Transition(...)` with its fields set directly, as `_location` (one per rule)."""
+    t = _new(ir.Transition)
+    d = t.__dict__
+    d["source"], d["target"], d["guard"], d["updates"] = source, target, guard, updates
+    d["reward"], d["loc"], d["source_loc"], d["target_loc"] = reward, loc, source_loc, target_loc
+    return t
+
+
+FAST_BUILT = (Location, ir.GProp, ir.Transition)
+"""The classes built without their `__init__` (no `__post_init__`, no slots: checked by
+tests/lang/test_parser_fast.py, which also compares the objects with `__init__`-built ones)."""
+
+
 def _tok_loc(file: str, tok: lalr.Token) -> Location:
     return _location(file, tok.line or 1, tok.column or 1, tok.end_line, tok.end_column)
 
@@ -269,7 +285,7 @@ class _ToIR:
         return float(c[0])
 
     def _states(self, c, kind):
-        return ("states", [ir.StateDecl(str(t), kind, _tok_loc(self.file, t)) for t in c])
+        return ("states", [ir.StateDecl(t.value, kind, _tok_loc(self.file, t)) for t in c])
 
     def states_decl(self, c):
         return self._states(c, "normal")
@@ -292,8 +308,8 @@ class _ToIR:
                 updates = item[1]
             elif isinstance(item, tuple) and item and item[0] == "reward":
                 reward = item[1]
-        return ("transition", ir.Transition(
-            str(src), str(dst), guard, updates, reward, self._loc(meta),
+        return ("transition", _transition(
+            src.value, dst.value, guard, updates, reward, self._loc(meta),
             _tok_loc(self.file, src), _tok_loc(self.file, dst)))
 
     def update(self, c):
@@ -352,7 +368,11 @@ class _ToIR:
         return ir.GConst(False, self._loc(meta))
 
     def g_prop(self, c):
-        return ir.GProp(str(c[0]), _tok_loc(self.file, c[0]))
+        tok = c[0]
+        prop = _new(ir.GProp)
+        d = prop.__dict__  # as `_location`: `ir.GProp(tok.value, loc)`, fields set directly
+        d["name"], d["loc"] = tok.value, _tok_loc(self.file, tok)
+        return prop
 
     @_meta
     def g_test(self, meta, c):
@@ -608,29 +628,40 @@ def _rule_callback(rule: list, transformer: _ToIR, failed: list, tok_cls: type =
     if expand1 and size == 1 and include and not include[0][1]:
         return None
     user = None if name.startswith("_") else _user_method(transformer, name)
-    plain = [i for i, expand in include if not expand] if all(
-        not expand for _, expand in include) else None
+    inlined = any(expand for _, expand in include)
+    kept = [i for i, _ in include]
+    val = _Val
+
+    def filtered_of(children: list) -> list:
+        if not inlined:
+            return [c.value if c.__class__ is val else c for c in [children[i] for i in kept]]
+        filtered: list = []
+        for i, expand in include:
+            c = children[i]
+            if expand:
+                if filtered:
+                    filtered += c.value
+                else:  # left recursion (`a*`): extend the child's list in place, as Lark does
+                    filtered = c.value
+            else:
+                filtered.append(c.value if c.__class__ is val else c)
+        return filtered
 
     def callback(children: list):
-        if plain is not None:
-            filtered = [c.value if c.__class__ is _Val else c
-                        for c in (children[i] for i in plain)]
-        else:
-            filtered = []
-            for i, expand in include:
-                c = children[i]
-                if expand:
-                    if filtered:
-                        filtered += c.value
-                    else:  # left recursion (`a*`): extend the child's list in place, as Lark
-                        filtered = c.value
-                else:
-                    filtered.append(c.value if c.__class__ is _Val else c)
-        first, last = _span(children, tok_cls)
+        filtered = filtered_of(children)
+        # the span: the first and last children that have one (usually the outer two)
+        first = last = None
+        if children:
+            c = children[0]
+            first = c if c.__class__ is tok_cls else c.first
+            c = children[-1]
+            last = c if c.__class__ is tok_cls else c.last
+            if first is None or last is None:
+                first, last = _span(children, tok_cls)
         if expand1 and len(filtered) == 1:
             only = filtered[0]
-            return only if only.__class__ is tok_cls else _Val(only, first, last)
-        out = _Val(None, first, last)
+            return only if only.__class__ is tok_cls else val(only, first, last)
+        out = val(None, first, last)
         if user is None:
             out.value = filtered
         elif not failed:
