@@ -412,12 +412,15 @@ def _first(decls) -> dict:
 
 def check(spec: ir.Spec) -> list[Diagnostic]:
     """All diagnostics for a spec, errors first in source order, then warnings."""
-    c = _Checker(spec)
-    c.diags.extend(number_ranges(spec))
-    c.declarations()
-    c.table_budget()
-    c.rules()
-    c.semantics()
+    from cra_lang.lang.parser import no_gc
+
+    with no_gc():  # as when parsing: ~10 objects per rule, no cycles among them
+        c = _Checker(spec)
+        c.diags.extend(number_ranges(spec))
+        c.declarations()
+        c.table_budget()
+        c.rules()
+        c.semantics()
     return in_report_order(c.diags)
 
 

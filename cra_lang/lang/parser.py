@@ -8,9 +8,11 @@ grammar.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import gc
 import sys
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -212,7 +214,13 @@ class _ToIR:
         self.file = file
 
     def _loc(self, meta) -> Location:
-        if meta.empty:
+        if meta.__class__ is _Val:  # the fast path's span: its first and last tokens
+            first, last = meta.first, meta.last
+            if first is None:
+                return _location(self.file, 1, 1, None, None)
+            return _location(self.file, first.line, first.column, last.end_line,
+                             last.end_column)
+        if meta.empty:  # Lark's `Meta` (`lark_transformer`)
             return _location(self.file, 1, 1, None, None)
         return _location(self.file, meta.line, meta.column, meta.end_line, meta.end_column)
 
@@ -631,6 +639,10 @@ def _rule_callback(rule: list, transformer: _ToIR, failed: list, tok_cls: type =
     inlined = any(expand for _, expand in include)
     kept = [i for i, _ in include]
     val = _Val
+    if user is None and not expand1:
+        fast = _inline_callback(size, include, tok_cls)
+        if fast is not None:
+            return fast
 
     def filtered_of(children: list) -> list:
         if not inlined:
@@ -671,6 +683,65 @@ def _rule_callback(rule: list, transformer: _ToIR, failed: list, tok_cls: type =
                 failed.append(err)
         return out
 
+    return callback
+
+
+def _inline_callback(size: int, include: list, tok_cls: type):
+    """The callback of the commonest `_rule`s (a value that is the list of its children), or
+    None: `_item: transition` (one child), `_trigger: "on" guard` (a token, then one child) and
+    `_items: _items _item` (left recursion: the list grows in place).  What `_rule_callback`'s
+    general callback does for them, with the span read off the two outer children."""
+    val = _Val
+    if size == 1 and include == [(0, False)]:
+        def one(children: list):
+            c = children[0]
+            if c.__class__ is val:
+                return val([c.value], c.first, c.last)
+            return val([c], c, c)
+        return one
+    if size == 2 and include == [(1, False)]:
+        def after_token(children: list):
+            t, c = children
+            if t.__class__ is not tok_cls or c.__class__ is not val or c.first is None:
+                return None
+            return val([c.value], t, c.last)
+        return _or_general(after_token, size, include, tok_cls)
+    if size == 2 and include == [(0, True), (1, True)]:
+        def grow(children: list):
+            a, b = children
+            if a.first is None or b.first is None:
+                return None
+            a.value += b.value  # in place, as Lark extends the left child's list
+            return val(a.value, a.first, b.last)
+        return _or_general(grow, size, include, tok_cls)
+    return None
+
+
+def _or_general(fast, size: int, include: list, tok_cls: type):
+    """`fast`, falling back to the general inline callback where it returns None (children
+    without a span: rules that matched no text)."""
+    general = _general_inline(include, tok_cls)
+
+    def callback(children: list):
+        out = fast(children)
+        return general(children) if out is None else out
+    return callback
+
+
+def _general_inline(include: list, tok_cls: type):
+    def callback(children: list):
+        filtered: list = []
+        for i, expand in include:
+            c = children[i]
+            if expand:
+                if filtered:
+                    filtered += c.value
+                else:
+                    filtered = c.value
+            else:
+                filtered.append(c.value if c.__class__ is _Val else c)
+        first, last = _span(children, tok_cls)
+        return _Val(filtered, first, last)
     return callback
 
 
@@ -785,7 +856,8 @@ def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = 
     if text.startswith(BOM):  # editors on Windows write one; it is not part of the text
         text = text[len(BOM):]
     try:
-        spec = _parse_to_ir(text, _ToIR(file))
+        with no_gc():
+            spec = _parse_to_ir(text, _ToIR(file))
     except _GrammarLevelError as err:  # a syntax error too (`_lark_parse`)
         raise CraError([err.diagnostic], {file: text}) from None
     if spec.patterns and expand_patterns:  # into ordinary declarations, before any check
@@ -803,12 +875,30 @@ def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = 
         raise CraError(err.diagnostics, {file: text}) from None
 
 
+@contextlib.contextmanager
+def no_gc() -> Iterator[None]:
+    """The cyclic garbage collector paused: parsing makes ~20 objects per rule, none of them in
+    a cycle, and the collections their number triggers cost a quarter of the parse of a large
+    spec (the collector, if it was on, runs again after)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+_LEAVES = frozenset({ir.GConst, ir.GProp, ir.GZero, ir.TNum, ir.TFeature})
+"""Nodes without children (depth 1): most guards of a large spec are one of them."""
+
+
 def _too_deep(spec: ir.Spec) -> list[Diagnostic]:
     """One located error per guard or reward nested deeper than `MAX_NESTING`."""
     out = []
     for t in spec.transitions:
         for root in (t.guard, t.reward):
-            if root is not None and ir.depth(root) > MAX_NESTING:
+            if root is not None and root.__class__ not in _LEAVES and ir.depth(root) > MAX_NESTING:
                 out.append(Diagnostic("error", f"nesting too deep (limit {MAX_NESTING})",
                                       root.loc, code="too-deep"))
     return out
