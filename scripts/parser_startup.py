@@ -1,11 +1,14 @@
-"""Start-up of `cra check specs/letterworld/anbcn.cra` with three ways of getting the LALR tables.
+"""Start-up of `cra check specs/letterworld/anbcn.cra` with four ways of getting the LALR tables.
 
     python scripts/parser_startup.py [--runs 7]
 
 (a) no cache: Lark builds the tables in memory in every process;
 (b) Lark's pickle cache, only in a directory owned by the user with mode 0700 (checked);
-(c) what ships: the tables as a generated module of the package (`cra_lang/lang/cra_tables.py`),
-    read by `Lark.load` from a dict: no pickle, nothing outside the package.
+(c) Lark's own serialisation shipped in `cra_lang/lang/cra_tables.py` (`TABLES`), read by
+    `Lark.load` from a dict (no pickle): the default until the parser stopped importing Lark;
+(d) what ships: the driver's tables (`cra_tables.FAST`, plain data read by `lalr.py`): no
+    pickle, nothing outside the package, and Lark not imported unless a spec has a syntax error.
+(a)-(c) read the driver's tables off the Lark parser they get (`lalr.tables_from_lark`).
 Each is a fresh `python -c` process (interpreter start included), with modules loaded from
 bytecode as after `pip install` (`--no-bytecode`: compiled from source each time); runs are
 interleaved and the median wall and CPU times are printed.  Figures go to docs/reliability.md.
@@ -27,8 +30,11 @@ ROOT = Path(__file__).resolve().parent.parent
 SPEC = "specs/letterworld/anbcn.cra"
 RUN = f"sys.exit(main(['check', {SPEC!r}]))"
 PATCH = ("import functools, os, stat; from lark import Lark; import cra_lang.lang.parser as P\n"
+         "from cra_lang.lang import lalr\n"
          "def build(name='cra.lark', cache=False):\n"
-         "    return Lark(P.grammar_text(name), cache=cache, **P.OPTIONS)\n")
+         "    return Lark(P.grammar_text(name), cache=cache, **P.OPTIONS)\n"
+         "def tables(parser):\n"
+         "    return lalr.Tables(lalr.tables_from_lark(parser))\n")
 SAFE_DIR = ("def safe(d):\n"
             "    st = os.lstat(d)\n"
             "    ok = (stat.S_ISDIR(st.st_mode) and st.st_uid == os.geteuid()\n"
@@ -40,11 +46,14 @@ def variants(cache_dir: str) -> dict[str, str]:
     head = "import sys\nfrom cra_lang.cli.main import main\n"
     return {
         "a: no cache (build in memory)": head + PATCH
-        + "P.lark_parser = functools.cache(build)\n" + RUN,
+        + "P.fast_tables = functools.cache(lambda name='cra.lark': tables(build(name)))\n" + RUN,
         "b: pickle cache in a checked 0700 dir": head + PATCH + SAFE_DIR
-        + f"P.lark_parser = functools.cache(lambda name='cra.lark': build(name, "
-          f"safe({cache_dir!r})))\n" + RUN,
-        "c: shipped tables module (no pickle)": head + RUN,
+        + f"P.fast_tables = functools.cache(lambda name='cra.lark': tables(build(name, "
+          f"safe({cache_dir!r}))))\n" + RUN,
+        "c: shipped Lark tables (Lark.load)": head + PATCH
+        + "P.fast_tables = functools.cache(lambda name='cra.lark': tables(P.lark_parser()))\n"
+        + RUN,
+        "d: shipped driver tables (no Lark)": head + RUN,
     }
 
 

@@ -28,6 +28,8 @@ def _names_in_guard(g: ir.Guard | None) -> list[ir.GProp | ir.GZero]:
     """The proposition and counter atoms of a guard, in source order (an iterative walk)."""
     if g is None:
         return []
+    if g.__class__ is ir.GProp or g.__class__ is ir.GZero:  # most guards: no walk
+        return [g]
     return [n for n in ir.walk(g) if isinstance(n, (ir.GProp, ir.GZero))]
 
 

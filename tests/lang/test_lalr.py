@@ -88,3 +88,26 @@ def test_a_spec_that_parses_does_not_import_lark() -> None:
                          check=True).stdout.splitlines()
     assert out[0] == "[]"
     assert "unexpected '->'; expected a name" in out[1] and "line=1, column=6" in out[1]
+
+
+def test_fast_built_ir_classes_equal_their_init_built_twins() -> None:
+    """`parser._location`, `_transition` and `g_prop` skip the frozen `__init__`: only sound for
+    classes without `__post_init__` or slots, and the objects must be equal, hash alike and
+    print alike."""
+    from dataclasses import fields
+
+    from cra_lang.lang import ir
+    from cra_lang.lang.diagnostics import Location
+
+    for cls in P.FAST_BUILT:
+        assert not hasattr(cls, "__post_init__") and "__slots__" not in vars(cls), cls
+    loc = P._location("f", 1, 2, 3, 4)
+    assert loc == Location("f", 1, 2, 3, 4) and hash(loc) == hash(Location("f", 1, 2, 3, 4))
+    assert repr(loc) == repr(Location("f", 1, 2, 3, 4))
+    t = P._transition("s", "t", None, (), None, loc, loc, loc)
+    assert t == ir.Transition("s", "t", None, (), None, loc, loc, loc)
+    assert [f.name for f in fields(ir.Transition)] == list(vars(t))
+    spec = P.parse("machine m\npropositions a\nstates s\nstart s\naccept t\ns -> t on a\n"
+                   "s -> s otherwise\n", "f")
+    g = spec.transitions[0].guard
+    assert g == ir.GProp("a", g.loc) and repr(g) == repr(ir.GProp("a", g.loc))
