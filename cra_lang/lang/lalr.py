@@ -242,6 +242,7 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
     actions, sizes, origins, end_state = tables.actions, tables.sizes, tables.origins, tables.end
     matchers, retype, ignore = tables.matchers, tables.retype, tables.ignore
     newlines, relex = tables.newlines, tables.relex
+    first_match = matchers[0]
     state = tables.start
     state_stack, value_stack = [state], []
     pos, line, line_start, n = 0, 1, 0, len(text)
@@ -249,11 +250,13 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
     count = text.count
     while True:
         if pos < n:
-            for match in matchers:
-                m = match(text, pos)
-                if m:
-                    break
-            else:
+            m = first_match(text, pos)
+            if m is None:
+                for match in matchers[1:]:
+                    m = match(text, pos)
+                    if m:
+                        break
+            if m is None:
                 for match in tables.unspaced():  # the text ends in blanks
                     m = match(text, pos)
                     if m:

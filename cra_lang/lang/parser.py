@@ -756,8 +756,18 @@ def _user_method(transformer: _ToIR, name: str):
             return Tree(name, children, _lark_meta(meta))
         return default
     if getattr(f, "with_meta", False):
-        return lambda children, meta: f(meta, children)
+        return _swapped(f)
     return lambda children, meta: f(children)
+
+
+def _swapped(f):
+    """`f(meta, children)` called as `(children, meta)`: a bound method of `_ToIR` whose
+    function is marked `@_meta`, unbound once so that each call is one frame."""
+    func, owner = f.__func__, f.__self__
+
+    def call(children, meta):
+        return func(owner, meta, children)
+    return call
 
 
 def _lark_meta(span: _Val):
