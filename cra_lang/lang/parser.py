@@ -889,13 +889,18 @@ def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = 
 def no_gc() -> Iterator[None]:
     """The cyclic garbage collector paused: parsing makes ~20 objects per rule, none of them in
     a cycle, and the collections their number triggers cost a quarter of the parse of a large
-    spec (the collector, if it was on, runs again after)."""
+    spec (the collector, if it was on, runs again after; nothing escapes it)."""
     was = gc.isenabled()
     gc.disable()
     try:
         yield
     finally:
         if was:
+            # into the oldest generation, unscanned: else the first allocation after `enable`
+            # would scan them all as young objects (~0.3 s for a 20,000-state spec); they are
+            # still collected, at the next full collection
+            gc.freeze()
+            gc.unfreeze()
             gc.enable()
 
 
