@@ -14,6 +14,7 @@ from cra_lang.lang import ir
 from cra_lang.lang.alphabet import MAX_FULL_PROPOSITIONS, Alphabet
 from cra_lang.lang.bdd import FALSE
 from cra_lang.lang.diagnostics import Diagnostic, Location, did_you_mean
+from cra_lang.lang.gcpause import no_gc
 from cra_lang.lang.guards import (
     MAX_COUNTERS,
     TABLE_BUDGET_BYTES,
@@ -414,8 +415,6 @@ def _first(decls) -> dict:
 
 def check(spec: ir.Spec) -> list[Diagnostic]:
     """All diagnostics for a spec, errors first in source order, then warnings."""
-    from cra_lang.lang.parser import no_gc
-
     with no_gc():  # as when parsing: ~10 objects per rule, no cycles among them
         c = _Checker(spec)
         c.diags.extend(number_ranges(spec))

@@ -8,17 +8,16 @@ grammar.
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import gc
 import sys
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from cra_lang.lang import ir, lalr
 from cra_lang.lang import params as parameters
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
+from cra_lang.lang.gcpause import no_gc
 
 if TYPE_CHECKING:  # Lark is imported only to report a syntax error or to build tables
     from lark import Lark
@@ -883,25 +882,6 @@ def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = 
         return parameters.resolve(spec, params)
     except parameters.ParamError as err:
         raise CraError(err.diagnostics, {file: text}) from None
-
-
-@contextlib.contextmanager
-def no_gc() -> Iterator[None]:
-    """The cyclic garbage collector paused: parsing makes ~20 objects per rule, none of them in
-    a cycle, and the collections their number triggers cost a quarter of the parse of a large
-    spec (the collector, if it was on, runs again after; nothing escapes it)."""
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            # into the oldest generation, unscanned: else the first allocation after `enable`
-            # would scan them all as young objects (~0.3 s for a 20,000-state spec); they are
-            # still collected, at the next full collection
-            gc.freeze()
-            gc.unfreeze()
-            gc.enable()
 
 
 _LEAVES = frozenset({ir.GConst, ir.GProp, ir.GZero, ir.TNum, ir.TFeature})
