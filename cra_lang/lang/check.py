@@ -14,6 +14,7 @@ from cra_lang.lang import ir
 from cra_lang.lang.alphabet import MAX_FULL_PROPOSITIONS, Alphabet
 from cra_lang.lang.bdd import FALSE
 from cra_lang.lang.diagnostics import Diagnostic, Location, did_you_mean
+from cra_lang.lang.gcpause import no_gc
 from cra_lang.lang.guards import (
     MAX_COUNTERS,
     TABLE_BUDGET_BYTES,
@@ -28,6 +29,8 @@ def _names_in_guard(g: ir.Guard | None) -> list[ir.GProp | ir.GZero]:
     """The proposition and counter atoms of a guard, in source order (an iterative walk)."""
     if g is None:
         return []
+    if g.__class__ is ir.GProp or g.__class__ is ir.GZero:  # most guards: no walk
+        return [g]
     return [n for n in ir.walk(g) if isinstance(n, (ir.GProp, ir.GZero))]
 
 
@@ -412,12 +415,13 @@ def _first(decls) -> dict:
 
 def check(spec: ir.Spec) -> list[Diagnostic]:
     """All diagnostics for a spec, errors first in source order, then warnings."""
-    c = _Checker(spec)
-    c.diags.extend(number_ranges(spec))
-    c.declarations()
-    c.table_budget()
-    c.rules()
-    c.semantics()
+    with no_gc():  # as when parsing: ~10 objects per rule, no cycles among them
+        c = _Checker(spec)
+        c.diags.extend(number_ranges(spec))
+        c.declarations()
+        c.table_budget()
+        c.rules()
+        c.semantics()
     return in_report_order(c.diags)
 
 

@@ -1,0 +1,339 @@
+"""The LALR(1) driver of the `.cra` parser: Lark's parse table and lexer as plain data, run by
+one Python loop, without importing Lark.
+
+Lark builds the tables (`python -m cra_lang.lang.parser --write-tables` stores them in
+`cra_tables.FAST`, next to Lark's own serialisation); this module only reads them.  So a spec
+that parses costs neither Lark's import (~0.1 s of every start-up) nor its per-token objects;
+on any syntax error the parser runs Lark itself again, so the error and its diagnostic are
+exactly Lark's.
+
+Lexing.  Lark's contextual lexer matches, in each parser state, a master regex of the terminals
+that state accepts; compiling the grammar's 37 of them costs ~0.1 s per process.  This driver
+matches the one regex of all terminals (Lark's root lexer) and keeps its token when the state
+accepts the token's type: the same token the state's own lexer gives, since that lexer tries a
+subset of the same terminals in the same order (first match wins), keywords are retyped the
+same way, and only the ignored terminals match white space or `#`.  Otherwise (a number where
+the state wants an INT, not a SIGNED_NUMBER; a keyword where it wants a NAME) the state's
+terminals are tried one by one, in its lexer's order: exactly what its master regex does.
+
+The data (see `tables_from_lark`):
+
+* `lexer`: the root lexer's master regexes (pattern, flags), the same after `_blanks` (what
+  is matched), its ignored and newline-carrying terminal types, and per retyped terminal the
+  keywords of Lark's `UnlessCallback` (a NAME that spells a keyword becomes that keyword);
+* `terminals`: each terminal's own regex (pattern, flags);
+* `contexts`: per distinct contextual lexer, its terminals in order and its keyword retyping
+  (terminal -> keywords, in order); `state_context`: the contextual lexer of each state;
+* `actions`: per parser state, terminal or rule name -> `s >= 0` (shift, or goto, state `s`)
+  or `~r < 0` (reduce by rule `r`);
+* `rules`: per rule (origin, length of its expansion, callback name, kept children as
+  (index, inlined) pairs, whether it is a `?rule`, its `str` as Lark prints it).
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+
+class Token(str):
+    """A terminal: its text, its type and its span, field for field like Lark's `Token`."""
+
+    __slots__ = ("column", "end_column", "end_line", "end_pos", "line", "start_pos", "type",
+                 "value")
+
+    def __repr__(self) -> str:
+        return f"Token({self.type!r}, {self.value!r})"
+
+
+FAILED = object()
+"""What `drive` returns at the first syntax error (the caller lets Lark report it)."""
+
+
+class Tables:
+    """The shipped tables; the root lexer is compiled on load, the regexes of single terminals
+    on first use (a spec that parses with the root lexer's tokens needs none of them)."""
+
+    def __init__(self, data: dict[str, Any]):
+        self.actions: list[dict[str, int]] = [{}] * (max(data["actions"]) + 1)
+        for state, row in data["actions"].items():
+            self.actions[state] = row
+        self.rules: list[tuple] = [tuple(r) for r in data["rules"]]
+        self.sizes = [r[1] for r in self.rules]
+        self.origins = [r[0] for r in self.rules]
+        self.start: int = data["start"]
+        self.end: int = data["end"]
+        lexer = data["lexer"]
+        self._patterns = lexer["patterns"]
+        self.matchers = [re.compile(p, f).match for p, f in lexer["spaced"]]
+        self.retype: dict[str, dict[str, str]] = lexer["keywords"]
+        self.ignore = frozenset(lexer["ignore"])  # never retyped (`_unless`)
+        self.newlines = frozenset(lexer["newlines"])
+        self._terminals = data["terminals"]
+        self._contexts = data["contexts"]
+        self.state_context: list[int] = [0] * len(self.actions)
+        for state, index in data["state_context"].items():
+            self.state_context[state] = index
+        self._compiled: dict[str, Any] = {}
+
+    def unspaced(self) -> list:
+        """The root lexer's own regexes (`spaced` minus the leading blanks), for the end of a
+        text in blanks."""
+        try:
+            return self._compiled[""]
+        except KeyError:
+            out = self._compiled[""] = [re.compile(p, f).match for p, f in self._patterns]
+            return out
+
+    def _regex(self, name: str) -> Any:
+        try:
+            return self._compiled[name]
+        except KeyError:
+            pattern, flags = self._terminals[name]
+            out = self._compiled[name] = re.compile(pattern, flags)
+            return out
+
+    def relex(self, state: int, text: str, pos: int) -> tuple[str, Any] | None:
+        """(type, match) of the token at `pos` as the lexer of parser state `state` reads it:
+        its terminals tried in its order, a NAME retyped to a keyword it accepts."""
+        names, unless = self._contexts[self.state_context[state]]
+        for name in names:
+            m = self._regex(name).match(text, pos)
+            if m:
+                break
+        else:
+            return None
+        for keyword in unless.get(name, ()):
+            if self._regex(keyword).fullmatch(m.group()):
+                return keyword, m
+        return name, m
+
+
+def tables_from_lark(parser: Any) -> dict[str, Any]:
+    """The driver's tables, read off a Lark LALR parser with a contextual lexer (plain data:
+    dicts, lists, strings, numbers, so they can be written out as a Python literal)."""
+    from lark.parsers.lalr_analysis import Reduce
+
+    table = parser.parser.parser.parser.parse_table
+    rules = sorted({arg for row in table.states.values() for action, arg in row.values()
+                    if action is Reduce}, key=str)
+    index = {rule: i for i, rule in enumerate(rules)}
+    actions = {state: {sym: (~index[arg] if action is Reduce else arg)
+                       for sym, (action, arg) in row.items()}
+               for state, row in table.states.items()}
+    contextual = parser.parser.lexer
+    root = contextual.root_lexer
+    mres = root.scanner._mres  # built on first use, with `callback`
+    lexer = {"patterns": [[m.pattern, m.flags] for m in mres],
+             "spaced": [[_blanks(root) + f"(?:{m.pattern})", m.flags] for m in mres],
+             "ignore": sorted(root.ignore_types), "newlines": sorted(root.newline_types),
+             "keywords": {t: _keywords(cb) for t, cb in _unless(root).items()}}
+    flags = root.scanner.g_regex_flags
+    terminals = {t.name: [t.pattern.to_regexp(), flags] for t in root.terminals}
+    contexts: list[list] = []
+    seen: dict[str, int] = {}
+    state_context = {}
+    for state, sub in contextual.lexers.items():
+        sub.scanner  # noqa: B018 (builds `scanner.terminals` and `callback`)
+        entry = [[t.name for t in sub.scanner.terminals],
+                 {t: [k.name for k in cb.scanner.terminals] for t, cb in _unless(sub).items()}]
+        key = repr(entry)
+        if key not in seen:
+            seen[key] = len(contexts)
+            contexts.append(entry)
+        state_context[state] = seen[key]
+    return {"actions": actions, "rules": [_rule_entry(r) for r in rules], "lexer": lexer,
+            "terminals": terminals, "contexts": contexts, "state_context": state_context,
+            "start": table.start_states["start"], "end": table.end_states["start"]}
+
+
+WS = "(?:[ \t\x0c\r\n])+"
+"""Lark's `common.WS`."""
+
+
+def _blanks(root: Any) -> str:
+    """The regex the root lexer's regexes start with: blanks other than new lines, when the
+    grammar ignores white space (`%ignore WS`) and no other terminal can start with a blank
+    (decided on the regexes' automata), so that the blanks between two tokens on a line cost
+    no WS token (and no loop iteration).  A new line is still a WS token of its own."""
+    import interegular  # Lark's own dependency, used to build the tables
+
+    ws = [t for t in root.terminals if t.name in root.ignore_types and t.pattern.to_regexp() == WS]
+    if not ws:
+        return ""
+    blank_start = interegular.parse_pattern("[ \\t\\x0c\\r][\\s\\S]*").to_fsm()
+    for t in root.terminals:
+        if t is ws[0]:
+            continue
+        try:
+            fsm = interegular.parse_pattern(_without_lookaheads(t.pattern.to_regexp())).to_fsm()
+            if not (blank_start & fsm).empty():
+                return ""
+        except Exception:  # a regex the automata do not cover: no shortcut
+            return ""
+    return "[ \\t\\x0c\\r]*"
+
+
+def _without_lookaheads(rx: str) -> str:
+    """`rx` without its negative lookaheads `(?!...)`: a regex of more strings (a lookahead
+    only excludes), so one that cannot start with a blank proves the same of `rx`."""
+    out, i = [], 0
+    while i < len(rx):
+        if rx.startswith("(?!", i):
+            depth, i = 1, i + 3
+            while depth:
+                if rx[i] == "\\":
+                    i += 1
+                elif rx[i] == "(":
+                    depth += 1
+                elif rx[i] == ")":
+                    depth -= 1
+                i += 1
+            continue
+        if rx[i] == "\\":
+            out.append(rx[i:i + 2])
+            i += 2
+            continue
+        out.append(rx[i])
+        i += 1
+    return "".join(out)
+
+
+def _keywords(cb: Any) -> dict[str, str]:
+    """An `UnlessCallback`'s keywords as text -> terminal (its regexes are literal strings, so
+    a fullmatch is an equality); ValueError for any other kind."""
+    out = {}
+    for t in cb.scanner.terminals:
+        if t.pattern.type != "str" or t.pattern.flags:
+            raise ValueError(f"keyword {t.name}: not a literal string")
+        out[t.pattern.value] = t.name
+    return out
+
+
+def _unless(lexer: Any) -> dict[str, Any]:
+    """A Lark lexer's token callbacks: only keyword retyping (`UnlessCallback`) is supported."""
+    from lark.lexer import UnlessCallback
+
+    for t, cb in lexer.callback.items():
+        if not isinstance(cb, UnlessCallback) or t in lexer.ignore_types:
+            raise ValueError(f"terminal {t}: a lexer callback the driver cannot run")
+    return dict(lexer.callback)
+
+
+def _rule_entry(rule: Any) -> list:
+    """(origin, size, callback name, kept children, `?rule`, str): Lark's tree shaping of one
+    rule (anonymous tokens filtered, `_rule`s inlined, `?rule`s expanded) as data."""
+    keep = [[i, not sym.is_term and sym.name.startswith("_")]
+            for i, sym in enumerate(rule.expansion)
+            if rule.options.keep_all_tokens or not (sym.is_term and sym.filter_out)]
+    name = rule.alias or rule.options.template_source or rule.origin.name
+    return [rule.origin.name, len(rule.expansion), str(name), keep,
+            bool(rule.options.expand1 and not rule.alias), str(rule)]
+
+
+_new_str = str.__new__
+
+
+def drive(tables: Tables, text: str, callbacks: list) -> Any:
+    """Lex and parse `text`: the loop of Lark's contextual lexer (`next_token`) and LALR parser
+    (`feed_token`) fused, one iteration per token.  Same tables, tokens and positions as Lark;
+    `callbacks[r](children)` reduces by rule `r` (None: a `?rule` of one child, whose value is
+    the child's); returns the value of `start`, or `FAILED` at the first error."""
+    actions, sizes, origins, end_state = tables.actions, tables.sizes, tables.origins, tables.end
+    matchers, retype, ignore = tables.matchers, tables.retype, tables.ignore
+    newlines, relex = tables.newlines, tables.relex
+    first_match = matchers[0]
+    state = tables.start
+    state_stack, value_stack = [state], []
+    pos, line, line_start, n = 0, 1, 0, len(text)
+    last = None
+    count = text.count
+    while True:
+        if pos < n:
+            m = first_match(text, pos)
+            if m is None:
+                for match in matchers[1:]:
+                    m = match(text, pos)
+                    if m:
+                        break
+            if m is None:
+                for match in tables.unspaced():  # the text ends in blanks
+                    m = match(text, pos)
+                    if m:
+                        break
+                else:
+                    return FAILED
+            type_ = m.lastgroup
+            if type_ in ignore:
+                end = m.end()
+                if type_ in newlines:
+                    nl = count("\n", pos, end)
+                    if nl:
+                        line, line_start = line + nl, text.rindex("\n", pos, end) + 1
+                pos = end
+                continue
+            value = m.group(type_)
+            pos = m.end() - len(value)  # after the blanks
+            if type_ in retype:
+                type_ = retype[type_].get(value, type_)
+            row = actions[state]
+            if type_ not in row:  # what this state's own lexer reads here (see the module doc)
+                found = relex(state, text, pos)
+                if found is None or found[0] in ignore:
+                    return FAILED
+                type_, m = found
+                value = m.group()
+            end = m.end()
+            tok = _new_str(Token, value)
+            tok.type, tok.value, tok.start_pos, tok.line = type_, value, pos, line
+            tok.column = pos - line_start + 1
+            if type_ in newlines:
+                nl = count("\n", pos, end)
+                if nl:
+                    line, line_start = line + nl, text.rindex("\n", pos, end) + 1
+            tok.end_line, tok.end_column, tok.end_pos = line, end - line_start + 1, end
+            pos = end
+            last = tok
+        else:
+            type_ = "$END"
+            tok = _end_token(last)
+        while True:
+            code = actions[state].get(type_)
+            if code is None:
+                return FAILED
+            if code >= 0:  # shift
+                if type_ == "$END":
+                    return FAILED
+                state = code
+                state_stack.append(state)
+                value_stack.append(tok)
+                break
+            rule = ~code
+            size = sizes[rule]
+            callback = callbacks[rule]
+            if callback is None:  # `?a: b`: the value and its span stay as they are
+                del state_stack[-1]
+            elif size:
+                children = value_stack[-size:]
+                del state_stack[-size:]
+                del value_stack[-size:]
+                value_stack.append(callback(children))
+            else:
+                value_stack.append(callback([]))
+            state = actions[state_stack[-1]][origins[rule]]
+            state_stack.append(state)
+            if type_ == "$END" and state == end_state:
+                return value_stack[-1]
+
+
+def _end_token(last: Token | None) -> Token:
+    """`$END`, placed where the last token is (as Lark's `Token.new_borrow_pos`)."""
+    tok = _new_str(Token, "")
+    tok.type, tok.value = "$END", ""
+    if last is None:
+        tok.start_pos, tok.line, tok.column = 0, 1, 1
+        tok.end_line = tok.end_column = tok.end_pos = None
+    else:
+        tok.start_pos, tok.line, tok.column = last.start_pos, last.line, last.column
+        tok.end_line, tok.end_column, tok.end_pos = last.end_line, last.end_column, last.end_pos
+    return tok
