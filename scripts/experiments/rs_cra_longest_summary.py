@@ -5,7 +5,10 @@ ROOT/summary.json, ROOT/summary.csv and ROOT/table.md: per (environment, algorit
 solved runs, steps to solve (unsolved counted as the budget) and solved-only, each a mean with a
 bootstrap 95% CI over seeds, final greedy success, AUC, and the paired comparison with CQL on
 the same seeds (in how many the algorithm solved strictly sooner / later).
-Usage: python scripts/experiments/rs_cra_longest_summary.py [ROOT]
+Usage: python scripts/experiments/rs_cra_longest_summary.py [ROOT] [NAME=DIR ...]
+  NAME=DIR reads environment NAME (one of ENVS) from DIR instead of ROOT/NAME, e.g.
+  officeworld_mail=docs/results/officeworld_mail_thesis_lockstep (the 20/100-seed lockstep
+  study of OfficeWorldMail; ROOT/officeworld_mail holds the 3-seed process-engine runs).
 """
 
 from __future__ import annotations
@@ -106,8 +109,16 @@ def write(root: Path, rows: list[dict]) -> None:
 
 def main() -> int:
     root = Path(sys.argv[1]) if len(sys.argv) > 1 else Path("docs/results/rs_cra_longest")
-    rows = [r for env in ENVS if (root / env / "config.json").exists()
-            for r in env_rows(root / env)]
+    folders = {env: root / env for env in ENVS}
+    for arg in sys.argv[2:]:
+        name, _, path = arg.partition("=")
+        if name not in folders or not path:
+            print(f"error: {arg!r}: expected NAME=DIR with NAME one of {', '.join(ENVS)}",
+                  file=sys.stderr)
+            return 2
+        folders[name] = Path(path)
+    rows = [r for env in ENVS if (folders[env] / "config.json").exists()
+            for r in env_rows(folders[env])]
     write(root, rows)
     print((root / "table.md").read_text(), end="")
     return 0
