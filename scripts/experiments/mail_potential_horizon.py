@@ -11,6 +11,7 @@ Usage: python scripts/experiments/mail_potential_horizon.py [H ...]
 from __future__ import annotations
 
 import sys
+from itertools import pairwise
 from pathlib import Path
 
 import cra_lang
@@ -38,7 +39,7 @@ def table(horizons: list[int]) -> str:
                                                            rs_cra_longest_potential)):
             p = build(cra, h)
             phi = [p(cra.state_index(st), c) for _, st, c in run]
-            bonus = [f"{b - a + 0.0:+g}" for a, b in zip(phi, phi[1:], strict=False)]
+            bonus = [f"{b - a + 0.0:+g}" for a, b in pairwise(phi)]
             rows.append(f"| {h} | {name} | {phi[0] + 0.0:g} | " + " | ".join(bonus) + " |")
     return "\n".join(rows)
 
