@@ -21,11 +21,15 @@
 # become self-loops.  OfficeWorldMail hands out at most M <= 3 mail, so the counters never
 # exceed 3 and no episode reaches those boundary configurations (they need counters ~ 30).
 #
-# The issue-15/issue-11-study-3 run (docs/results.md, section 3):
-#   ALGOS=cql,cql+rs,cql+rs-longest,hcra,hcra+rs,hcra+rs-longest WORKERS=2 \
-#     scripts/experiments/officeworld_mail.sh 20
-#   ALGOS=cql,cql+rs,cql+rs-longest WORKERS=2 scripts/experiments/officeworld_mail.sh 100
-#   ALGOS=ql,ql+rs,hrm,hrm+rs WORKERS=2 scripts/experiments/officeworld_mail.sh 20
+# The committed issue-15 / issue-11-study-3 runs (docs/results.md, section 3), one worker each:
+#   ALGOS=cql,cql+rs-longest,cql+rs CHUNK=40 scripts/experiments/officeworld_mail.sh 40
+#   ALGOS=hcra+rs-longest,hcra+rs,hcra CHUNK=20 scripts/experiments/officeworld_mail.sh 20
+#     (stopped after hcra+rs-longest: the deadline)
+# The brief's full study (flat algorithms at 100 seeds, the rest at 20):
+#   ALGOS=cql,cql+rs,cql+rs-longest CHUNK=20 scripts/experiments/officeworld_mail.sh 100
+#   ALGOS=hcra,hcra+rs,hcra+rs-longest,ql,ql+rs,hrm,hrm+rs scripts/experiments/officeworld_mail.sh 20
+# The engine's per-step overhead dominates below ~100 seeds (20,000 steps: 10.0 CPU s at 10 seeds,
+# 11.9 at 40), so larger chunks are cheaper per seed; smaller ones lose less when interrupted.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 PY=${PY:-.venv/bin/python}
