@@ -1,36 +1,43 @@
 #!/usr/bin/env bash
-# Issue 13, part 2 (prepared; not completed in the session that wrote it, see docs/deep.md):
-# a small search for a PuckWorld setup under which CDQN learns, with the deep lockstep trainer,
-# >= 3 seeds per point.  Axes: target_update_interval x learning_rate on the dense spec (the
-# failure penalty is the spec's -10; a spec variant with -100 is the next axis), plus the
-# sparse spec at the best point.  Each point is one `cra train` experiment (3 seeds in lockstep).
-# Usage: scripts/experiments/puckworld_search.sh [SEEDS] [STEPS] [WORKERS]
+# Issue 13, part 2: a small search for a PuckWorld setup under which CDQN learns, with the deep
+# lockstep trainer, 3 seeds per point (one process, stacked networks), greedy evaluation every
+# 5,000 steps over 10 episodes.  Every point starts from the thesis preset of its spec (a4-dense,
+# Table A.4; a3-sparse on the sparse spec) and changes only what its name says; docs/deep.md ("Searching for a PuckWorld setup that learns")
+# has the space, the budget and the outcome.
+# Usage: scripts/experiments/puckworld_search.sh [POINT...]   (default: every point, in order)
+#   env: STEPS (30000), SEEDS (3), PY (.venv/bin/python; the interpreter with cra_lang installed)
+# Points run one after another; to use both cores, start two invocations with disjoint points.
 # Results: docs/results/puckworld/search/<point>/ (summary.json: final greedy success with CIs)
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-SEEDS=${1:-3}
-STEPS=${2:-100000}
-WORKERS=${3:-1}
+SEEDS=${SEEDS:-3}
+STEPS=${STEPS:-30000}
+PY=${PY:-.venv/bin/python}
 OUT=docs/results/puckworld/search
 mkdir -p "$OUT"
-point() {  # NAME SPEC SET...
-  local name=$1 spec=specs/puckworld/t1t2t3_$2.cra
+run() {  # NAME SPEC SET...   (SPEC: a file name under specs/puckworld/ without .cra)
+  local name=$1 spec=specs/puckworld/$2.cra preset=a4-dense
+  [[ $2 == *sparse* ]] && preset=a3-sparse  # A.3 and A.4 hold the same values; the name differs
   shift 2
   local sets=()
   for kv in "$@"; do sets+=(--set "$kv"); done
-  nice -n 10 .venv/bin/cra train "$spec" --env PuckWorld-v0 --algo cdqn --preset a4-dense \
-    --steps "$STEPS" --seeds "$SEEDS" --eval-every 10000 --eval-episodes 10 \
-    --workers "$WORKERS" --quiet --out "$OUT/$name" --resume "${sets[@]}"
+  nice -n 10 "$PY" -m cra_lang.cli train "$spec" --env PuckWorld-v0 --algo cdqn \
+    --preset "$preset" --steps "$STEPS" --seeds "$SEEDS" --engine lockstep --workers 1 \
+    --eval-every 5000 --eval-episodes 10 --quiet --out "$OUT/$name" --resume "${sets[@]}"
 }
-for tui in 10000 1000 250; do
-  for lr in 0.0001 0.001; do
-    point "dense_tui${tui}_lr${lr}" dense "target_update_interval=$tui" "learning_rate=$lr"
-  done
+point() {  # NAME = <spec>_tui<N>_lr<X>[,<key>=<value>...]: spec t1t2t3_<spec>.cra, its thesis preset
+  # with target_update_interval N, learning_rate X and any further field overrides
+  local re='^(dense|dense_fail100|sparse)_tui([0-9]+)_lr([0-9.e-]+)(,.*)?$'
+  [[ $1 =~ $re ]] || { echo "unknown point $1" >&2; exit 2; }
+  local spec=${BASH_REMATCH[1]} tui=${BASH_REMATCH[2]} lr=${BASH_REMATCH[3]} more=${BASH_REMATCH[4]}
+  local sets=("target_update_interval=$tui" "learning_rate=$lr")
+  [ -n "$more" ] && IFS=, read -ra extra <<< "${more#,}" && sets+=("${extra[@]}")
+  run "$1" "t1t2t3_$spec" "${sets[@]}"
+}
+# the grid on the dense spec, then the failure penalty and the sparse spec at the grid's best
+ALL=(dense_tui1000_lr1e-3 dense_tui1000_lr3e-4 dense_tui250_lr1e-3 dense_tui250_lr3e-4
+     dense_fail100_tui1000_lr1e-3 sparse_tui1000_lr1e-3)
+for p in "${@:-${ALL[@]}}"; do
+  point "$p"
+  "$PY" scripts/experiments/puckworld_search_table.py "$OUT/$p"
 done
-point sparse_tui1000_lr0.001 sparse target_update_interval=1000 learning_rate=0.001
-.venv/bin/python - <<'PY'
-import json, pathlib
-for d in sorted(pathlib.Path("docs/results/puckworld/search").iterdir()):
-    s = json.loads((d / "summary.json").read_text())["cdqn"]["final_success"]
-    print(f"{d.name:28s} final greedy success {s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]")
-PY
