@@ -122,6 +122,7 @@ SPECS = {
     "officeworld/mail_coffee.cra": OfficeWorldMail,
     "puckworld/t1t2t3_sparse.cra": PuckWorld,
     "puckworld/t1t2t3_dense.cra": PuckWorld,
+    "puckworld/t1t2t3_dense_fail100.cra": PuckWorld,
 }
 
 
