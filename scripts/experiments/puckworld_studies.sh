@@ -8,10 +8,13 @@
 # Usage: scripts/experiments/puckworld_studies.sh SPEC PRESET
 #   SPEC: t1t2t3_dense | t1t2t3_sparse | t1t2t3_dense_fail100 (specs/puckworld/SPEC.cra)
 #   env: SEEDS (3), STEPS (100000), EVAL (10000), WORKERS (1), DEVICE (auto),
-#        ALGOS (dqn,crm-dqn,cdqn,cdqn+rs), PY (.venv/bin/python)
+#        ALGOS (dqn,crm-dqn,cdqn,cdqn+rs), ENGINE (lockstep), PY (.venv/bin/python),
+#        SETS ("key=value ..." preset overrides), NAME (the folder; default PRESET_SPEC)
 # HCRA-DQN and HRM-DQN run on the SB3 path (one process per seed) and are not in the default
 # list: pass ALGOS=hcra-dqn to add them to a study folder.
-# Results: docs/results/puckworld/studies/<PRESET>_<SPEC>/ (+ success.png, return.png)
+# Results: docs/results/puckworld/studies/<NAME>/ (+ success.png, return.png).  A study whose
+# preset and overrides equal a search point's may start from a copy of that point's folder
+# (same experiment identity): --resume then adds the other algorithms next to its CDQN runs.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SPEC=$1
@@ -21,14 +24,19 @@ STEPS=${STEPS:-100000}
 EVAL=${EVAL:-10000}
 WORKERS=${WORKERS:-1}
 DEVICE=${DEVICE:-auto}
+ENGINE=${ENGINE:-lockstep}
 ALGOS=${ALGOS:-dqn,crm-dqn,cdqn,cdqn+rs}
 PY=${PY:-.venv/bin/python}
-DIR=docs/results/puckworld/studies/${PRESET}_${SPEC}
+SETS=${SETS:-}
+DIR=docs/results/puckworld/studies/${NAME:-${PRESET}_${SPEC}}
+sets=()
+for kv in $SETS; do sets+=(--set "$kv"); done
 mkdir -p "$DIR"
 for algo in ${ALGOS//,/ }; do  # one algorithm at a time, so each finished one is on disk
   nice -n 10 "$PY" -m cra_lang.cli train "specs/puckworld/$SPEC.cra" --env PuckWorld-v0 \
     --algo "$algo" --preset "$PRESET" --steps "$STEPS" --seeds "$SEEDS" --eval-every "$EVAL" \
-    --eval-episodes 10 --workers "$WORKERS" --device "$DEVICE" --quiet --out "$DIR" --resume
+    --eval-episodes 10 --workers "$WORKERS" --engine "$ENGINE" --device "$DEVICE" --quiet \
+    --out "$DIR" --resume ${sets[@]+"${sets[@]}"}
   "$PY" -m cra_lang.cli plot "$DIR" --out "$DIR/success.png"
   "$PY" -m cra_lang.cli plot "$DIR" --metric eval_return --out "$DIR/return.png"
   "$PY" scripts/experiments/puckworld_search_table.py "$DIR"
