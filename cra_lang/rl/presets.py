@@ -312,6 +312,10 @@ A4_DENSE = DeepHyper("a4-dense")
 # larger learning rate is the first setting under which CDQN completes PuckWorld episodes;
 # docs/deep.md ("Searching for a PuckWorld setup that learns") has the search and its budget
 PUCK_TUNED = DeepHyper("puck-tuned", learning_rate=1e-3, target_update_interval=1000)
+# the best point of that search (CDQN, dense spec, 3 seeds x 30k steps, lockstep trainer): a 40x
+# faster target network than A.4's; greedy success 0.07 [0.00, 0.10] at 30k (peak 0.10), so a
+# setting that starts to complete the task, not one that solves it (docs/deep.md)
+PUCK_SEARCH = DeepHyper("puck-search", learning_rate=1e-3, target_update_interval=250)
 SMOKE = DeepHyper("smoke", learning_starts=200, learning_rate=1e-3, exploration_fraction=0.3,
                   exploration_final_eps=0.05, buffer_size=50_000, target_update_interval=250,
                   train_freq=2, beta=2, eval_every=400, eval_episodes=10)
@@ -338,6 +342,8 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
     _deep(A4_DENSE, "Bester 2024, Table A.4 (dense PuckWorld)"),
     _deep(PUCK_TUNED, "A.4 with target_update_interval 1000 and learning_rate 1e-3 "
           "(docs/deep.md: the PuckWorld search)"),
+    _deep(PUCK_SEARCH, "A.4 with target_update_interval 250 and learning_rate 1e-3: the best "
+          "point of the PuckWorld search (greedy success ~0.1 at 30k steps, docs/deep.md)"),
     _deep(SMOKE, "tests only: tiny budgets, faster learning"),
     _deep(SB3_CONTINUOUS, "SB3's SAC/TD3 defaults (lr 3e-4, batch 256, tau 0.005, 256x256) "
           "for continuous actions"),

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -94,3 +96,14 @@ def test_later_fields_are_written_only_when_set():
     assert TabularHyper(**d2).reject_options == 0
     with pytest.raises(ValueError):
         TabularHyper(reject_options=2)
+
+
+def test_puck_search_is_the_search_point_it_names():
+    """The shipped `puck-search` preset holds exactly the values its committed search point
+    trained with (A.4 + target_update_interval 250 + learning_rate 1e-3), name aside."""
+    point = Path(__file__).resolve().parents[2] / "docs/results/puckworld/search"
+    config = json.loads((point / "dense_tui250_lr1e-3/config.json").read_text())
+    trained = {k: v for k, v in config["hypers"]["cdqn"].items() if k != "name"}
+    shipped = {k: v for k, v in PRESETS["puck-search"].default.to_dict().items() if k != "name"}
+    shipped["net_arch"] = list(shipped["net_arch"])  # JSON has no tuples
+    assert trained == shipped
