@@ -1,8 +1,12 @@
-"""One line per search point: greedy success (and return) per evaluation, mean over seeds.
+"""One line per search point (or study algorithm): greedy success, return and progress.
 
-Usage: python scripts/experiments/puckworld_search_table.py DIR...  (each a `cra train` output
-folder with one deep algorithm).  Prints the final greedy success with its bootstrap CI from
-summary.json, then the mean success at every evaluation, so a reader sees whether it still rises.
+Usage: python scripts/experiments/puckworld_search_table.py [--markdown] DIR...  (each a
+`cra train` output folder).  Plain: the final greedy success with its bootstrap CI from
+summary.json and the mean success and return at every evaluation, so a reader sees whether it
+still rises.  --markdown: one table row per (folder, algorithm) with 95% percentile-bootstrap
+CIs over seeds (cra_lang.experiments.stats) of the final success, the best evaluation's success
+(the evaluation whose mean over seeds is highest), the final return and the final progress
+(greedy steps that advanced the configuration without failing; 33 = the whole task).
 """
 
 from __future__ import annotations
@@ -11,26 +15,65 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
+from cra_lang.experiments.stats import bootstrap_ci
+
+
+def load(folder: Path) -> dict[str, list[dict]]:
+    """{algo: [curve per seed]} of the finished runs in a `cra train` folder (none: left out)."""
+    algos = json.loads((folder / "config.json").read_text())["algos"]
+    runs = {a: [json.loads(p.read_text()) for p in sorted((folder / a).glob("seed_*.json"))]
+            for a in algos}
+    return {a: done for a, c in runs.items() if (done := [r for r in c if r.get("complete")])}
+
+
+def matrix(curves: list[dict], key: str) -> tuple[list[int], np.ndarray]:
+    """(evaluation steps, [seeds, evaluations] array of `key`), cut to the shortest curve."""
+    n = min(len(c["steps"]) for c in curves)
+    return curves[0]["steps"][:n], np.array([c[key][:n] for c in curves], dtype=np.float64)
+
+
+def ci(values: np.ndarray, digits: int = 2) -> str:
+    i = bootstrap_ci(values)
+    return f"{i.mean:.{digits}f} [{i.low:.{digits}f}, {i.high:.{digits}f}]"
+
 
 def describe(folder: Path) -> str:
-    """The point's final success (95% CI over seeds) and its mean success curve."""
-    summary = json.loads((folder / "summary.json").read_text())
+    """The point's final success (95% CI over seeds) and its mean success and return curves."""
     lines = []
-    for algo, s in summary.items():
-        f = s["final_success"]
-        curves = [json.loads(p.read_text()) for p in sorted((folder / algo).glob("seed_*.json"))]
-        steps = curves[0]["steps"][:min(len(c["steps"]) for c in curves)]
-        mean = [sum(c["success"][i] for c in curves) / len(curves) for i in range(len(steps))]
-        ret = [sum(c["eval_return"][i] for c in curves) / len(curves) for i in range(len(steps))]
-        finals = " ".join(f"{c['success'][-1]:.1f}" for c in curves)
-        lines.append(f"{folder.name} {algo}: final success {f['mean']:.2f} "
-                     f"[{f['low']:.2f}, {f['high']:.2f}] (seeds: {finals}), "
-                     f"{s['steps_per_second']:.0f} steps/s/seed")
-        pairs = zip(steps, mean, strict=True)
-        lines.append("  success " + " ".join(f"{k // 1000}k:{m:.2f}" for k, m in pairs))
-        lines.append("  return  " + " ".join(f"{r:.0f}" for r in ret))
+    for algo, curves in load(folder).items():
+        steps, succ = matrix(curves, "success")
+        _, ret = matrix(curves, "eval_return")
+        finals = " ".join(f"{v:.1f}" for v in succ[:, -1])
+        lines.append(f"{folder.name} {algo}: final success {ci(succ[:, -1])} (seeds: {finals})")
+        means = zip(steps, succ.mean(0), strict=True)
+        lines.append("  success " + " ".join(f"{k // 1000}k:{m:.2f}" for k, m in means))
+        lines.append("  return  " + " ".join(f"{r:.0f}" for r in ret.mean(0)))
     return "\n".join(lines)
 
 
+def markdown(folder: Path) -> list[str]:
+    """One table row per algorithm of the folder."""
+    rows = []
+    for algo, curves in load(folder).items():
+        steps, succ = matrix(curves, "success")
+        _, ret = matrix(curves, "eval_return")
+        _, prog = matrix(curves, "progress")
+        best = int(np.argmax(succ.mean(0)))
+        sps = np.mean([c["steps_per_second"] for c in curves])
+        rows.append(f"| {folder.name} | {algo} | {len(curves)} | {steps[-1]:,} | "
+                    f"{ci(succ[:, -1])} | {ci(succ[:, best])} at {steps[best] // 1000}k | "
+                    f"{ci(ret[:, -1], 1)} | {ci(prog[:, -1], 1)} | {sps:.0f} |")
+    return rows
+
+
+HEADER = ("| point | algo | seeds | steps | final success | best evaluation | final return | "
+          "final progress | steps/s per seed |\n|---|---|---|---|---|---|---|---|---|")
+
 if __name__ == "__main__":
-    print("\n".join(describe(Path(a)) for a in sys.argv[1:]))
+    args = sys.argv[1:]
+    if args and args[0] == "--markdown":
+        print("\n".join([HEADER, *(r for a in args[1:] for r in markdown(Path(a)))]))
+    else:
+        print("\n".join(describe(Path(a)) for a in args))
