@@ -37,7 +37,8 @@ for algo in ${ALGOS//,/ }; do  # one algorithm at a time, so each finished one i
     --algo "$algo" --preset "$PRESET" --steps "$STEPS" --seeds "$SEEDS" --eval-every "$EVAL" \
     --eval-episodes 10 --workers "$WORKERS" --engine "$ENGINE" --device "$DEVICE" --quiet \
     --out "$DIR" --resume ${sets[@]+"${sets[@]}"}
-  "$PY" -m cra_lang.cli plot "$DIR" --out "$DIR/success.png"
-  "$PY" -m cra_lang.cli plot "$DIR" --metric eval_return --out "$DIR/return.png"
+  title="$SPEC in PuckWorld-v0 ($PRESET${SETS:+ + $SETS}, $STEPS steps)"
+  "$PY" -m cra_lang.cli plot "$DIR" --title "$title" --out "$DIR/success.png"
+  "$PY" -m cra_lang.cli plot "$DIR" --title "$title" --metric eval_return --out "$DIR/return.png"
   "$PY" scripts/experiments/puckworld_search_table.py "$DIR"
 done
