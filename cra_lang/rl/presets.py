@@ -343,7 +343,7 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
     _deep(PUCK_TUNED, "A.4 with target_update_interval 1000 and learning_rate 1e-3 "
           "(docs/deep.md: the PuckWorld search)"),
     _deep(PUCK_SEARCH, "A.4 with target_update_interval 250 and learning_rate 1e-3: the best "
-          "point of the PuckWorld search (greedy success ~0.1 at 30k steps, docs/deep.md)"),
+          "point of the PuckWorld search (greedy success <= 0.1 within 30k steps, docs/deep.md)"),
     _deep(SMOKE, "tests only: tiny budgets, faster learning"),
     _deep(SB3_CONTINUOUS, "SB3's SAC/TD3 defaults (lr 3e-4, batch 256, tau 0.005, 256x256) "
           "for continuous actions"),
