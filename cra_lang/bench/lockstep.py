@@ -6,14 +6,23 @@ Workloads, each timed as whole training runs (setup, evaluations and all):
 * ``ql-lockstep``: QL at 1,000 seeds;
 * ``cql-engine-1`` / ``cql-process-1``: one CQL seed in the engine and in today's single-seed
   learner (`cra_lang.experiments.run.train_run`, the process runner's unit of work) on the same
-  config, interleaved round by round so load bursts hit both alike; the median of the rounds.
+  config, interleaved round by round so load bursts hit both alike; the median of the rounds;
+* ``process``: the process-per-seed runner measured: `--cores` processes, one CQL seed each
+  (train_run, the same config and steps as the CQL lockstep run), aggregate steps/s;
+* ``pycrm``: pyrewardmachines 1.1.1's CounterfactualQLearningAgent, one seed on its LetterWorld
+  (`cra_lang.bench.cql.pycrm_run`: training steps only), steps/s and counterfactual updates/s;
+* ``crm-update``: the CRM update over the emulating RM (LetterWorld anbcn and OfficeWorldMail
+  mail_coffee, rm_horizon 60), S seeds, per step: the engine's `learn` against the bare-numpy
+  limit -- the same gathers and vectorised Q update on arrays of the same shapes (Q, the
+  transition tables, the step's observations, actions and labels replayed), no engine -- timed
+  step by step in turn, medians; with `--q-dtype-float32` the float32 engine too;
+* ``q_dtype``: the CQL lockstep run with float32 Q next to the float64 one.
 
-Aggregate throughput is env steps of all seeds per wall second.  Today's process-per-seed
-runner on C cores cannot beat C x the single-seed throughput (one seed per process, no
-sharing), so the comparison uses that optimistic bound (`--cores`, default 2).  The load
-average is printed with the figures: on a shared machine it says what they are worth.
+Aggregate throughput is env steps of all seeds per wall second.  The load average and the
+process's CPU seconds are printed with the figures: on a shared machine they say what the
+figures are worth.
 
-Run: ``python -m cra_lang.bench.lockstep [--quick] [--out bench.json]``.
+Run: ``cra bench lockstep -- [--quick] [--out bench.json]``.
 """
 
 from __future__ import annotations
@@ -49,16 +58,59 @@ def _timed(fn: Callable[[], Any]) -> tuple[float, Any]:
     return time.perf_counter() - start, out
 
 
-def run_lockstep(algo: str, seeds: int, steps: int) -> dict[str, Any]:
-    """One engine run: wall seconds, aggregate steps/s, how many seeds solved."""
+def run_lockstep(algo: str, seeds: int, steps: int, **hyper: Any) -> dict[str, Any]:
+    """One engine run: wall and CPU seconds, aggregate steps/s, how many seeds solved."""
     from cra_lang.rl.tabular.lockstep import memory_bytes, train_lockstep
 
     cfg = make_config(algo, steps)
+    cfg.hypers[algo].update(hyper)
+    cpu = time.process_time()
     wall, curves = _timed(lambda: train_lockstep(cfg, algo, range(seeds)))
-    solved = sum(c["steps_to_solve"] is not None for c in curves)
-    return {"algo": algo, "seeds": seeds, "steps": steps, "wall_s": wall,
-            "aggregate_steps_per_s": seeds * steps / wall, "solved": solved,
+    solved = [c["steps_to_solve"] for c in curves]
+    return {"algo": algo, "seeds": seeds, "steps": steps, "hyper": hyper, "wall_s": wall,
+            "cpu_s": time.process_time() - cpu,
+            "aggregate_steps_per_s": seeds * steps / wall,
+            "solved": sum(x is not None for x in solved), "steps_to_solve": solved,
             "memory_bound_bytes": memory_bytes(cfg, algo, seeds), "load": os.getloadavg()}
+
+
+def _process_seed(args: tuple[str, int, int]) -> float:
+    """One process-runner seed (train_run) in a worker process; its wall seconds."""
+    from cra_lang.experiments.run import train_run
+
+    algo, steps, seed = args
+    cfg = make_config(algo, steps)
+    start = time.perf_counter()
+    train_run(cfg, algo, seed)
+    return time.perf_counter() - start
+
+
+def process_runner(algo: str, steps: int, cores: int) -> dict[str, Any]:
+    """`cores` processes, one seed each, started together: today's aggregate, measured."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(cores) as pool:
+        pool.map(abs, range(cores))  # workers up (imports happen in the timed map anyway)
+        start = time.perf_counter()
+        walls = pool.map(_process_seed, [(algo, steps, s) for s in range(cores)])
+        wall = time.perf_counter() - start
+    return {"algo": algo, "processes": cores, "steps": steps, "wall_s": wall,
+            "seed_wall_s": walls, "aggregate_steps_per_s": cores * steps / wall,
+            "load": os.getloadavg()}
+
+
+def pycrm_cql(steps: int, seed: int) -> dict[str, Any]:
+    """pycrm's CounterfactualQLearningAgent, one seed on its LetterWorld (training steps)."""
+    from cra_lang.bench.cql import PYCRM_CASE, pycrm_run
+    from cra_lang.bench.env import load_letterworld
+
+    lw, _ = load_letterworld()
+    stats: dict[str, float] = {}
+    per_step = pycrm_run(lw, steps, seed, stats)
+    return {"steps": steps, "steps_per_s": 1.0 / per_step,
+            "updates_per_step": stats[PYCRM_CASE],
+            "s_per_update": per_step / stats[PYCRM_CASE], "load": os.getloadavg()}
 
 
 def single_seed(algo: str, steps: int, rounds: int) -> dict[str, Any]:
@@ -81,44 +133,98 @@ def single_seed(algo: str, steps: int, rounds: int) -> dict[str, Any]:
 
 
 def run_benchmark(cql_seeds: int, cql_steps: int, ql_seeds: int, ql_steps: int,
-                  single_steps: int, rounds: int, big_rounds: int, cores: int) -> dict[str, Any]:
+                  single_steps: int, rounds: int, big_rounds: int, cores: int,
+                  pycrm_steps: int = 20_000, crm_seeds: int = 100, crm_steps: int = 200,
+                  crm_warm: int = 100, float32: bool = True) -> dict[str, Any]:
     """Every workload; the big runs `big_rounds` times each (median), interleaved."""
     res: dict[str, Any] = {"load_start": os.getloadavg(), "cores": cores,
-                           "cpu_count": os.cpu_count()}
+                           "cpu_count": os.cpu_count(), "cpu_start": time.process_time()}
     res["single"] = single_seed("cql", single_steps, rounds)
-    cql, ql = [], []
-    for _ in range(big_rounds):
-        cql.append(run_lockstep("cql", cql_seeds, cql_steps))
-        ql.append(run_lockstep("ql", ql_seeds, ql_steps))
-    res["cql"], res["ql"] = cql, ql
-    res["cql_median_aggregate"] = statistics.median(r["aggregate_steps_per_s"] for r in cql)
-    res["cql_median_wall_s"] = statistics.median(r["wall_s"] for r in cql)
-    res["ql_median_aggregate"] = statistics.median(r["aggregate_steps_per_s"] for r in ql)
-    bound = cores * res["single"]["process_median"]
-    res["process_per_seed_bound"] = bound
-    res["cql_over_process_bound"] = res["cql_median_aggregate"] / bound
+    runs: dict[str, list[dict[str, Any]]] = {k: [] for k in
+                                             ("cql", "cql32", "ql", "process", "pycrm")}
+    for r in range(big_rounds):
+        runs["cql"].append(run_lockstep("cql", cql_seeds, cql_steps))
+        if float32:
+            runs["cql32"].append(run_lockstep("cql", cql_seeds, cql_steps, q_dtype="float32"))
+        runs["ql"].append(run_lockstep("ql", ql_seeds, ql_steps))
+        runs["process"].append(process_runner("cql", cql_steps, cores))
+        runs["pycrm"].append(pycrm_cql(pycrm_steps, r))
+    res.update(runs)
+    med = statistics.median
+    for k in ("cql", "cql32", "ql", "process"):
+        if runs[k]:
+            res[f"{k}_median_aggregate"] = med(x["aggregate_steps_per_s"] for x in runs[k])
+            res[f"{k}_median_wall_s"] = med(x["wall_s"] for x in runs[k])
+    res["pycrm_median_steps_per_s"] = med(x["steps_per_s"] for x in runs["pycrm"])
+    res["cql_over_process"] = res["cql_median_aggregate"] / res["process_median_aggregate"]
+    res["cql_over_pycrm"] = res["cql_median_aggregate"] / res["pycrm_median_steps_per_s"]
+    res["crm"] = crm_updates(crm_seeds, crm_steps, crm_warm, float32)
     res["load_end"] = os.getloadavg()
+    res["cpu_s"] = time.process_time() - res.pop("cpu_start")
     return res
 
 
+def crm_updates(seeds: int, steps: int, warm: int, float32: bool) -> list[dict[str, Any]]:
+    """The CRM update vs the bare-numpy limit, each case (and float32 Q when asked)."""
+    from cra_lang.bench.lockstep_update import CASES, crm_update
+
+    out = []
+    for case in CASES:
+        out.append(crm_update(case, seeds, steps, warm))
+        if float32:
+            out.append(crm_update(case, seeds, steps, warm, q_dtype="float32"))
+    return out
+
+
+def _target(ok: bool) -> str:
+    return "met" if ok else "MISSED"
+
+
 def format_report(res: dict[str, Any]) -> str:
+    """The figures with their targets (issue 11), the load and CPU seconds."""
     s = res["single"]
-    cql0, ql0 = res["cql"][0], res["ql"][0]
+    cql0, ql0, pc = res["cql"][0], res["ql"][0], res["pycrm"]
     lines = [
         f"load average at start {res['load_start'][0]:.2f}, end {res['load_end'][0]:.2f} "
-        f"({res['cpu_count']} CPUs)",
-        f"CQL lockstep {cql0['seeds']} seeds x {cql0['steps']} steps: median wall "
-        f"{res['cql_median_wall_s']:.1f} s, {res['cql_median_aggregate']:,.0f} aggregate "
-        f"steps/s, solved {[r['solved'] for r in res['cql']]} of {cql0['seeds']}",
-        f"  vs today's process-per-seed on {res['cores']} cores (bound: cores x single seed "
-        f"{s['process_median']:,.0f}/s): {res['cql_over_process_bound']:.1f}x",
-        f"QL lockstep {ql0['seeds']} seeds x {ql0['steps']} steps: "
-        f"{res['ql_median_aggregate']:,.0f} aggregate steps/s, solved "
-        f"{[r['solved'] for r in res['ql']]} of {ql0['seeds']}",
-        f"one CQL seed, {s['steps']} steps, median of {s['rounds']}: engine "
-        f"{s['engine_median']:,.0f}/s, today's learner {s['process_median']:,.0f}/s "
-        f"(engine/today {s['engine_over_process']:.2f})",
+        f"({res['cpu_count']} CPUs); benchmark process CPU {res['cpu_s']:.0f} s",
+        f"CQL lockstep {cql0['seeds']} seeds x {cql0['steps']:,} steps: median wall "
+        f"{res['cql_median_wall_s']:.1f} s (walls {[round(r['wall_s'], 1) for r in res['cql']]},"
+        f" CPU {[round(r['cpu_s'], 1) for r in res['cql']]} s), "
+        f"{res['cql_median_aggregate']:,.0f} aggregate steps/s, solved "
+        f"{[r['solved'] for r in res['cql']]} of {cql0['seeds']}  [target <= 60 s: "
+        f"{_target(res['cql_median_wall_s'] <= 60)}]",
+        f"  process runner, {res['cores']} processes x 1 seed x {cql0['steps']:,} steps: "
+        f"{res['process_median_aggregate']:,.0f} aggregate steps/s -> lockstep "
+        f"{res['cql_over_process']:.1f}x  [target >= 8x: {_target(res['cql_over_process'] >= 8)}]",
+        f"  pycrm CQL, one seed, {pc[0]['steps']:,} steps: {res['pycrm_median_steps_per_s']:,.0f} "
+        f"steps/s ({pc[0]['updates_per_step']:.1f} updates/step) -> lockstep "
+        f"{res['cql_over_pycrm']:.0f}x  [target >= 50x: {_target(res['cql_over_pycrm'] >= 50)}]",
     ]
+    if res.get("cql32"):
+        lines.append(f"  float32 Q: median wall {res['cql32_median_wall_s']:.1f} s, "
+                     f"{res['cql32_median_aggregate']:,.0f} aggregate steps/s, solved "
+                     f"{[r['solved'] for r in res['cql32']]}")
+    lines += [
+        f"QL lockstep {ql0['seeds']} seeds x {ql0['steps']:,} steps: "
+        f"{res['ql_median_aggregate']:,.0f} aggregate steps/s, solved "
+        f"{[r['solved'] for r in res['ql']]} of {ql0['seeds']}  [target >= 500k: "
+        f"{_target(res['ql_median_aggregate'] >= 500_000)}]",
+        f"one CQL seed, {s['steps']:,} steps, median of {s['rounds']}: engine "
+        f"{s['engine_median']:,.0f}/s, today's learner {s['process_median']:,.0f}/s "
+        f"(engine/today {s['engine_over_process']:.2f})  [target >= 0.5: "
+        f"{_target(s['engine_over_process'] >= 0.5)}]",
+    ]
+    pycrm_ns = statistics.median(x["s_per_update"] for x in pc) * 1e9
+    for c in res["crm"]:
+        dtype = c["hyper"].get("q_dtype", "float64")
+        lines.append(
+            f"CRM update, {c['case']}, {c['seeds']} seeds, {dtype}: {c['pairs_per_step']:,} "
+            f"updates/step, engine {c['engine_s_per_step'] * 1e3:.2f} ms/step "
+            f"({c['engine_ns_per_update']:.1f} ns/update), bare numpy "
+            f"{c['bare_s_per_step'] * 1e3:.2f} ms ({c['bare_ns_per_update']:.1f} ns/update): "
+            f"{c['engine_over_bare']:.2f}x the limit  [target <= 2x: "
+            f"{_target(c['engine_over_bare'] <= 2)}]; pycrm {pycrm_ns:,.0f} ns/update "
+            f"({pycrm_ns / c['engine_ns_per_update']:,.0f}x the engine's)")
     return "\n".join(lines)
 
 
@@ -132,18 +238,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--single-steps", type=int, default=20_000)
     p.add_argument("--rounds", type=int, default=3, help="rounds of the single-seed pair")
     p.add_argument("--big-rounds", type=int, default=1, help="rounds of the many-seed runs")
-    p.add_argument("--cores", type=int, default=2)
+    p.add_argument("--cores", type=int, default=2, help="processes of the process runner")
+    p.add_argument("--pycrm-steps", type=int, default=20_000)
+    p.add_argument("--crm-seeds", type=int, default=100)
+    p.add_argument("--crm-steps", type=int, default=200, help="timed CRM update steps")
+    p.add_argument("--crm-warm", type=int, default=100, help="CRM steps before timing")
+    p.add_argument("--no-float32", action="store_true", help="skip the float32 Q runs")
     p.add_argument("--quick", action="store_true", help="tiny sizes (a smoke test)")
     p.add_argument("--out", type=Path, help="write the raw figures as JSON here")
     args = p.parse_args(argv)
     if min(args.cql_seeds, args.cql_steps, args.ql_seeds, args.ql_steps, args.single_steps,
-           args.rounds, args.big_rounds, args.cores) <= 0:
+           args.rounds, args.big_rounds, args.cores, args.pycrm_steps, args.crm_seeds,
+           args.crm_steps, args.crm_warm) <= 0:
         p.error("every size must be positive")
     if args.quick:
         args.cql_seeds, args.cql_steps, args.ql_seeds, args.ql_steps = 4, 2000, 8, 2000
-        args.single_steps, args.rounds = 1000, 1
+        args.single_steps, args.rounds, args.pycrm_steps = 1000, 1, 1000
+        args.crm_seeds, args.crm_steps, args.crm_warm = 3, 5, 5
     res = run_benchmark(args.cql_seeds, args.cql_steps, args.ql_seeds, args.ql_steps,
-                        args.single_steps, args.rounds, args.big_rounds, args.cores)
+                        args.single_steps, args.rounds, args.big_rounds, args.cores,
+                        args.pycrm_steps, args.crm_seeds, args.crm_steps, args.crm_warm,
+                        not args.no_float32)
     print(format_report(res))
     if args.out is not None:
         args.out.write_text(json.dumps(res, indent=1), encoding="utf-8")

@@ -131,11 +131,15 @@ class VectorLabelledEnv:
         bit generator buffers its 32-bit halves itself), and nothing else draws from a lane's
         generator, so drawing ahead does not change the stream.
         """
-        for i in lanes[self._ptr[lanes] >= BLOCK].tolist():
-            self._buf[i] = self._draw_block(self._lane_generator(i), BLOCK)
-            self._ptr[i] = 0
-        out = self._buf[lanes, self._ptr[lanes]]
-        self._ptr[lanes] += 1
+        ptr = self._ptr[lanes]
+        spent = ptr >= BLOCK
+        if spent.any():
+            for i in lanes[spent].tolist():
+                self._buf[i] = self._draw_block(self._lane_generator(i), BLOCK)
+            ptr[spent] = 0
+        out = self._buf.reshape(-1)[lanes * BLOCK + ptr]
+        ptr += 1
+        self._ptr[lanes] = ptr
         return out
 
     def _task_for(self, i: int, seed: int | None, options: dict[str, Any]) -> int:
@@ -173,6 +177,22 @@ class VectorLabelledEnv:
         self.t[lanes] = 0
         self._reset_lanes(lanes, task)
         return self.obs.copy()
+
+    def reset_lanes(self, lanes: np.ndarray) -> np.ndarray:
+        """Reset the given lanes (distinct indices) without seeds or options, as
+        ``reset(mask=...)`` does, and return just their new observations.
+
+        The training loop's per-step autoreset: no mask to build or scan, no full copy.
+        """
+        if not self._blockable:
+            mask = np.zeros(self.num_envs, dtype=bool)
+            mask[lanes] = True
+            return self.reset(mask=mask)[lanes]
+        task = self._buffered(lanes)
+        self.task[lanes] = task
+        self.t[lanes] = 0
+        self._reset_lanes(lanes, task)
+        return self.obs[lanes]
 
     def step(self, actions: np.ndarray, mask: np.ndarray | None = None
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -402,6 +422,11 @@ class GenericVectorEnv(VectorLabelledEnv):
             self.task[i] = int(info.get("n", info.get("mail", -1)))
         self.t[lanes] = 0
         return self.obs.copy()
+
+    def reset_lanes(self, lanes: np.ndarray) -> np.ndarray:
+        mask = np.zeros(self.num_envs, dtype=bool)
+        mask[lanes] = True
+        return self.reset(mask=mask)[lanes]
 
     def step(self, actions: np.ndarray, mask: np.ndarray | None = None
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

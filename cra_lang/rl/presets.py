@@ -26,8 +26,9 @@ from typing import Any
 class Param:
     """A hyperparameter's type and valid range: checks preset contents and `--set` values.
 
-    `kind` is "int", "float" or "ints" (a tuple of positive ints, written "64,64").  Bounds
-    are inclusive unless `low_open`; None means unbounded.  Floats must be finite.
+    `kind` is "int", "float", "ints" (a tuple of positive ints, written "64,64") or "choice"
+    (one of the strings in `choices`).  Bounds are inclusive unless `low_open`; None means
+    unbounded.  Floats must be finite.
     """
 
     name: str
@@ -37,9 +38,12 @@ class Param:
     allow_none: bool = False
     doc: str = ""
     low_open: bool = False
+    choices: tuple[str, ...] = ()
 
     def describe(self) -> str:
         """The valid values in words, e.g. 'a number in (0, 1]'."""
+        if self.kind == "choice":
+            return "one of " + ", ".join(self.choices)
         if self.kind == "ints":
             return "comma-separated positive integers"
         what = "an integer" if self.kind == "int" else "a number"
@@ -55,8 +59,10 @@ class Param:
         if text.strip().lower() == "none" and self.allow_none:
             return None
         try:
-            if self.kind == "ints":
-                value: Any = tuple(int(x) for x in text.split(","))
+            if self.kind == "choice":
+                value: Any = text.strip()
+            elif self.kind == "ints":
+                value = tuple(int(x) for x in text.split(","))
             elif self.kind == "int":
                 value = int(text)
             else:
@@ -74,6 +80,10 @@ class Param:
         if value is None:
             if not self.allow_none:
                 raise ValueError(f"{self.name}=None: must be {self.describe()}")
+            return
+        if self.kind == "choice":
+            if not isinstance(value, str) or value not in self.choices:
+                raise ValueError(f"{self.name}={value!r}: must be {self.describe()}")
             return
         if self.kind == "ints":
             ok = isinstance(value, (list, tuple)) and len(value) > 0 and all(
@@ -121,6 +131,9 @@ TABULAR_SCHEMA: dict[str, Param] = _schema(
           doc="HCRA/HRM: 1 = the options of every configuration reachable within the horizon "
               "exist and learn from the first step (reward_machines' HRM: every RM edge); "
               "0 = a configuration's options appear when it is first entered"),
+    Param("q_dtype", "choice", choices=("float64", "float32"),
+          doc="lockstep engine: the Q tables' float type (float32 halves their memory; "
+              "curves differ from float64's; the process engine always uses float64)"),
 )
 
 DEEP_SCHEMA: dict[str, Param] = _schema(
@@ -171,6 +184,7 @@ class TabularHyper:
     high_lr: float | None = None  # HCRA/HRM policy over options (None: lr)
     reject_options: int = 1  # HCRA/HRM: 1 options into rejecting terminals, 0 none
     eager_options: int = 0  # HCRA/HRM: 1 all reachable configurations' options from step 1
+    q_dtype: str = "float64"  # lockstep engine: Q tables' float type (float64 or float32)
 
     def __post_init__(self) -> None:
         check_hyper(self, TABULAR_SCHEMA)
@@ -185,7 +199,8 @@ class TabularHyper:
         return d
 
 
-_LATER_FIELDS: dict[str, Any] = {"high_lr": None, "reject_options": 1, "eager_options": 0}
+_LATER_FIELDS: dict[str, Any] = {"high_lr": None, "reject_options": 1, "eager_options": 0,
+                                 "q_dtype": "float64"}
 
 
 @dataclass(frozen=True)

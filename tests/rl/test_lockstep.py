@@ -363,3 +363,41 @@ def test_hrm_solves_officeworld_coffee():
     curves = train_lockstep(cfg, "hrm", range(3))
     solved = [c["steps_to_solve"] for c in curves]
     assert sum(s is not None for s in solved) >= 2, solved
+
+
+# ---------------------------------------------------------------- float32 Q (q_dtype)
+def test_q_dtype_is_a_typed_choice_and_float64_by_default():
+    from cra_lang.rl.presets import TABULAR_SCHEMA, TabularHyper
+
+    param = TABULAR_SCHEMA["q_dtype"]
+    assert param.parse("float32") == "float32"
+    with pytest.raises(ValueError, match="one of float64, float32"):
+        param.parse("float16")
+    with pytest.raises(ValueError):
+        TabularHyper(q_dtype="half")
+    assert "q_dtype" not in TabularHyper().to_dict()  # old experiment identities unchanged
+    assert TabularHyper(q_dtype="float32").to_dict()["q_dtype"] == "float32"
+
+
+@pytest.mark.parametrize("algo", ["cql", "crm", "hcra"])
+def test_float32_q_halves_the_tables_and_still_learns(algo):
+    cfg64, cfg32 = config(algo, 3000), config(algo, 3000, q_dtype="float32")
+    m64, m32 = memory_model(cfg64, algo), memory_model(cfg32, algo)
+    assert m32.per_seed < 0.6 * m64.per_seed
+    setup = build_setup(cfg32, algo)
+    venv = make_vector_env("LetterWorld-v0", {}, 2)
+    cls = LockstepHierarchical if setup.hierarchical else LockstepQ
+    engine = cls(setup, [0, 1], venv, cfg32.steps)
+    tables = [engine.q_opt, engine.q_high] if setup.hierarchical else [engine.q_store]
+    assert all(t.dtype == np.float32 for t in tables)
+    curves = train_lockstep(cfg32, algo, [0, 1])
+    assert all(c["agent"]["q_bytes"] > 0 for c in curves)
+    if algo != "hcra":  # CQL/CRM solve anbcn within 3,000 steps in float64 (test above)
+        assert all(c["steps_to_solve"] is not None for c in curves)
+
+
+def test_float32_results_do_not_depend_on_batching():
+    cfg = config("cql", 1500, q_dtype="float32")
+    together = train_lockstep(cfg, "cql", range(4))
+    alone = train_lockstep(cfg, "cql", [2])
+    assert _strip(together[2]) == _strip(alone[0])

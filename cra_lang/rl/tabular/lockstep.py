@@ -6,7 +6,8 @@ configurations).
 
 What runs per training step, for all S seeds at once:
 
-* ε-greedy over Q[seed, configuration, observation, :] (float64, as the single-seed learner),
+* ε-greedy over Q[seed, configuration, observation, :] (float64 as the single-seed learner,
+  or float32),
   ties broken uniformly; one vector env step (`cra_lang.envs.vector`);
 * the update Q[s, cfg, obs_s, a_s] for every (seed, source configuration) pair in one
   fancy-indexed assignment.  A seed's pairs have distinct configurations and one (obs, action),
@@ -25,9 +26,11 @@ array operation is elementwise per seed, so seed k's curve is the same alone or 
 They are *not* today's process-runner curves (other random streams), but learn alike: fed
 the same experience, a seed's Q tables equal the single learner's (tests/rl/test_lockstep.py).
 
-Limits: machines with reward terms over features are refused (constant rewards only: their
-transitions are cached per (configuration, label)); Q stays float64 (float32 was not measured,
-so it is not offered); evaluation uses train_run's evaluation seeds (1,000,000 + seed × E + i).
+Q is float64 unless the hyperparameter `q_dtype=float32` asks for float32 (half the memory,
+the update's arithmetic in float32: curves differ from float64's; docs/benchmarks.md measures
+by how much).  Limits: machines with reward terms over features are refused (constant rewards
+only: their transitions are cached per (configuration, label)); evaluation uses train_run's
+evaluation seeds (1,000,000 + seed × E + i).
 """
 
 from __future__ import annotations
@@ -125,6 +128,11 @@ def _initial_index(setup: Setup) -> tuple[ConfigurationIndex, int]:
     return index, -1
 
 
+def q_dtype(hyper: Any) -> np.dtype:
+    """The Q tables' dtype of a `TabularHyper` (`q_dtype`, float64 unless it says float32)."""
+    return np.dtype(getattr(hyper, "q_dtype", "float64"))
+
+
 def configuration_bound(setup: Setup, max_steps: int) -> int:
     """An upper bound on the union index size: configurations within one episode + 1 step."""
     m = setup.machine
@@ -158,9 +166,11 @@ def memory_model(config: Any, algo: str, configurations: int | None = None) -> M
     env = make_vector_env(config.env_id, config.env_kwargs, 1)
     n_cfg = configuration_bound(setup, env.max_steps) if configurations is None else \
         int(configurations) + 1
-    per_cfg_seed = env.n_obs * env.n_actions * 8 + 1 + 16  # Q row, seen flag, a source pair
+    item = q_dtype(setup.hyper).itemsize  # 8 (float64) or 4 (q_dtype=float32)
+    per_cfg_seed = env.n_obs * env.n_actions * item + 1 + 16  # Q row, seen flag, a pair
     if setup.hierarchical:  # up to one option per label, each with a low and a high row
-        per_cfg_seed = setup.machine.num_labels * (env.n_obs * (env.n_actions + 1) * 8 + 16) + 1
+        per_cfg_seed = setup.machine.num_labels * (env.n_obs * (env.n_actions + 1) * item
+                                                   + 16) + 1
     lanes_per_seed = 1 + config.eval_episodes
     tables = n_cfg * setup.machine.num_labels * 17 * 2
     return MemoryModel(int(tables + RANDOM_BLOCK * 32),
@@ -171,7 +181,8 @@ def memory_model(config: Any, algo: str, configurations: int | None = None) -> M
 def memory_bytes(config: Any, algo: str, n_seeds: int, configurations: int | None = None) -> int:
     """Upper bound on the engine's memory for `n_seeds` seeds of `algo` (so callers can chunk).
 
-    Dominated by Q: seeds × configurations × observations × actions × 8 bytes (float64; HCRA/HRM:
+    Dominated by Q: seeds × configurations × observations × actions × 8 bytes (float64, 4 with
+    `q_dtype=float32`; HCRA/HRM:
     up to one option per label and configuration, each a row of both tables).  The union
     configuration count is bounded by those reachable within one episode plus one step, or is
     `configurations` when the caller knows better (e.g. from an earlier run's curves).  The
@@ -191,7 +202,14 @@ def seeds_that_fit(config: Any, algo: str, budget_bytes: int,
 
 
 class LockstepQ:
-    """QL / CQL / CRM (+RS) for S seeds at once; see the module docstring."""
+    """QL / CQL / CRM (+RS) for S seeds at once; see the module docstring.
+
+    Storage: Q lives as one array [seed, observation, configuration, action] (`q_store`), so a
+    step's updates of one seed — every configuration at one observation — touch one contiguous
+    block instead of one page per configuration (CRM over OfficeWorldMail's emulating RM:
+    1,919 configurations, 2.6 GB of float64 Q for 100 seeds).  `q` is the same memory viewed
+    as [seed, configuration, observation, action]; `qf` / `qa` are flat / per-row views.
+    """
 
     def __init__(self, setup: Setup, seeds: Sequence[int], env: VectorLabelledEnv,
                  total_steps: int, *, memory_budget: int | None = None):
@@ -200,15 +218,19 @@ class LockstepQ:
         self.setup, self.seeds = setup, np.asarray(list(seeds), dtype=np.int64)
         self.S, self.O, self.A = len(self.seeds), env.n_obs, env.n_actions
         self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
+        self.dtype = q_dtype(h)
         self.eps = EpsilonSchedule(float(h.eps_start), float(h.eps_end),
                                    int(h.eps_decay_fraction * total_steps))
         sg = h.gamma if h.shaping_gamma is None else h.shaping_gamma
         self.index, self.n_fixed = _initial_index(setup)
-        self.trans = Transitions(setup.machine, self.index, setup.potential, sg)
+        self.trans = Transitions(setup.machine, self.index, setup.potential, sg,
+                                 discount=self.gamma, dtype=self.dtype)
         self.labels = label_table(setup.machine, env.propositions)
         self.cap = 0
-        self.q = np.empty(0)
+        self.q_store = np.empty(0, dtype=self.dtype)
         self.seen = np.zeros((self.S, 0), dtype=bool)
+        self._ar_s = np.arange(self.S, dtype=np.int64)
+        self._seed_obs = self._ar_s * self.O  # seed -> its first [seed, obs] row
         self._grow()
         u0, c0 = setup.machine.initial()
         self.init_id = int(self.index.lookup(np.array([u0]),
@@ -218,7 +240,6 @@ class LockstepQ:
         self.updates = np.zeros(self.S, dtype=np.int64)
         self._init_pairs()
         self._random = StepUniforms(stream_keys(self.seeds, PURPOSE_ACT), 2)
-        self._ar_s = np.arange(self.S, dtype=np.int64)
 
     # ------------------------------------------------------------------ storage
     def _grow(self) -> None:
@@ -227,43 +248,56 @@ class LockstepQ:
         if n <= self.cap:
             return
         cap = max(n, 2 * self.cap, 8)
-        check_memory(self.S * cap * (self.O * self.A * 8 + 1), self.memory_budget, self.S,
+        item = self.dtype.itemsize
+        check_memory(self.S * cap * (self.O * self.A * item + 1), self.memory_budget, self.S,
                      "Q tables")
-        q = np.full((self.S, cap, self.O, self.A), self.q_init, dtype=np.float64)
+        shape = (self.S, self.O, cap, self.A)
+        # q_init 0: calloc'd pages, zeroed by the kernel when first touched, not by a full pass
+        q = np.zeros(shape, dtype=self.dtype) if self.q_init == 0.0 else \
+            np.full(shape, self.q_init, dtype=self.dtype)
         seen = np.zeros((self.S, cap), dtype=bool)
         if self.cap:
-            q[:, : self.cap] = self.q
+            q[:, :, : self.cap] = self.q_store
             seen[:, : self.cap] = self.seen
-        self.q, self.qf, self.qa = q, q.reshape(-1), q.reshape(-1, self.A)
-        self.seen, self.seenf, self.cap = seen, seen.reshape(-1), cap
-        self._seed_rows = np.arange(self.S, dtype=np.int64) * cap  # seed -> first row
-        self._pair_rows = None
+        self.q_store, self.cap = q, cap
+        self.q = q.transpose(0, 2, 1, 3)  # [seed, configuration, observation, action]
+        self.qf, self.qa = q.reshape(-1), q.reshape(-1, self.A)
+        self.seen, self.seenf = seen, seen.reshape(-1)
+        self._seed_rows = self._ar_s * cap  # seed -> its first seen-mask entry
+        self._pair_cache = None
 
     def _init_pairs(self) -> None:
         """Counterfactual sources: (seed, configuration) pairs, per seed in first-seen order."""
         live = ~self.trans.is_terminal
         if self.setup.fixed:
             ids = np.flatnonzero(live[: self.n_fixed])
-            self.pair_seed = np.repeat(self._ar_s_init(), ids.size)
+            self.pair_seed = np.repeat(self._ar_s, ids.size)
             self.pair_cfg = np.tile(ids, self.S)
+            self._fixed_ids = ids  # every seed has the same sources: a (seed, id) grid
         else:
             self.seen[:, self.init_id] = True
             ok = bool(live[self.init_id])
-            self.pair_seed = self._ar_s_init() if ok else np.empty(0, dtype=np.int64)
+            self.pair_seed = self._ar_s.copy() if ok else np.empty(0, dtype=np.int64)
             self.pair_cfg = np.full(self.pair_seed.size, self.init_id, dtype=np.int64)
-        self._pair_rows = None
+            self._fixed_ids = None
+        self._pair_cache = None
 
-    def _ar_s_init(self) -> np.ndarray:
-        return np.arange(self.S, dtype=np.int64)
+    def _pairs(self) -> tuple[Any, Any, Any, Any]:
+        """Index parts of the counterfactual pairs, cached until the pairs or Q's capacity change:
+        (seed gather, transition-key base, Q offset within the seed's obs row, counts).
 
-    def _rows(self) -> np.ndarray:
-        """Flat Q offsets of the pairs' [seed, configuration] blocks (cached until a change)."""
-        if self._pair_rows is None:
-            rows = self.pair_seed * self.cap + self.pair_cfg
-            self._pair_rows = rows * (self.O * self.A)
-            self._pair_seed_rows = self.pair_seed * (self.cap * self.O)
-            self._pair_counts = np.bincount(self.pair_seed, minlength=self.S)
-        return self._pair_rows
+        For a fixed set (CRM) the pairs are the grid seeds x ids: the seed gather is None and
+        the other parts broadcast as (1, ids) against per-seed (S, 1) columns, no gathers.
+        """
+        if self._pair_cache is None:
+            L, counts = self.trans.n_labels, np.bincount(self.pair_seed, minlength=self.S)
+            if self._fixed_ids is not None:
+                ids = self._fixed_ids[None, :]
+                self._pair_cache = (None, ids * L, ids * self.A, counts)
+            else:
+                self._pair_cache = (self.pair_seed, self.pair_cfg * L, self.pair_cfg * self.A,
+                                    counts)
+        return self._pair_cache
 
     # ------------------------------------------------------------------ acting
     def epsilon(self, step: int) -> float:
@@ -277,12 +311,16 @@ class LockstepQ:
         """ε-greedy actions for step t (1-based, as the single learner's step count + 1)."""
         u = self._uniforms(t)
         explore = u[:, 0] < self.epsilon(t - 1)
-        random = (u[:, 1] * self.A).astype(np.int64)
+        u1 = u[:, 1]
+        random = (u1 * self.A).astype(np.int64)
         if explore.all():  # nothing greedy to compute (often, early, for few seeds)
             return random
-        rows = (self._seed_rows + self.cur) * self.O + obs
-        greedy = pick(self.qa.take(rows, axis=0), u[:, 1])
-        return np.where(explore, random, greedy)
+        rows = self._seed_obs + obs
+        rows *= self.cap
+        rows += self.cur
+        greedy = pick(self.qa.take(rows, axis=0), u1)
+        np.copyto(greedy, random, where=explore)
+        return greedy
 
     # ------------------------------------------------------------------ learning
     def learn(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,
@@ -290,42 +328,85 @@ class LockstepQ:
               truncated: np.ndarray | None = None) -> np.ndarray:
         """One step for every seed; returns whether each seed's machine is now terminal."""
         lab = self.labels[label_masks]
-        nxt, rew, term = self.trans.lookup(self.cur, lab)
+        trans = self.trans
+        key = self.cur * trans.n_labels + lab
+        nxt = trans.next_ids(key)
         self._grow()
         if not self.setup.fixed:  # seen now, so a source already in this step (as today)
             self._see(nxt)
         if self.setup.counterfactual:
-            ps, pc = self.pair_seed, self.pair_cfg
-            nid, rew_p, term_p = self.trans.lookup(pc, lab[ps])
-            self._grow()
-        elif self.setup.fixed:  # outside the fixed set: no update (as the single learner)
-            ps = (self.cur < self.n_fixed).nonzero()[0]
-            pc, nid, rew_p, term_p = self.cur[ps], nxt[ps], rew[ps], term[ps]
+            self._update_pairs(lab, obs, actions, next_obs, terminated)
         else:
-            ps, pc, nid, rew_p, term_p = self._ar_s, self.cur, nxt, rew, term
-        self._update(ps, pc, nid, rew_p, term_p, obs, actions, next_obs, terminated)
-        self.cur, self.last_reward = nxt, rew
-        return self.trans.is_terminal[nxt]
+            if self.setup.fixed:  # outside the fixed set: no update (as the single learner)
+                ps = (self.cur < self.n_fixed).nonzero()[0]
+                sel = key[ps]
+            else:
+                ps, sel = self._ar_s, key
+            self._update(ps, self.cur[ps], nxt[ps], sel, obs, actions, next_obs, terminated)
+        self.last_reward = trans.reward[key]
+        self.cur = nxt
+        return trans.is_terminal[nxt]
 
-    def _update(self, ps, pc, nid, rew, term, obs, actions, next_obs, terminated) -> None:
-        """Q[s, c, obs_s, a_s] += lr (target - Q) for every pair (s, c) in (ps, pc) at once."""
-        n_obs, A = self.O, self.A
-        if ps is self.pair_seed:
-            offs, seed_rows = self._rows(), self._pair_seed_rows
-        else:
-            rows = self._seed_rows[ps] + pc
-            offs, seed_rows = rows * (n_obs * A), self._seed_rows[ps] * n_obs
-        boot = rowmax(self.qa.take(seed_rows + nid * n_obs + next_obs[ps], axis=0))
-        stop = (term | terminated[ps]) if terminated.any() else term
-        target = rew + self.gamma * np.where(stop, 0.0, boot)
-        idx = offs + (obs * A + actions)[ps]  # no index repeats: one pair per (seed, config)
+    def _target(self, boot: np.ndarray, keys: Any, rew: np.ndarray,
+                stop_env: np.ndarray | None) -> np.ndarray:
+        """r + γ·(0 if the episode stops else boot), in place of `boot`, for transition `keys`.
+
+        Written as boot·γ[not terminal] + r, equal bit for bit (Transitions stores +0.0 for a
+        zero reward, and finite boot·0 + r == r then).  `rew`: the rewards at `keys` (float64).
+        """
+        if stop_env is not None:
+            boot[stop_env] = 0.0
+        tr = self.trans
+        boot *= tr.factor[keys]
+        boot += rew if tr.reward_q is tr.reward else tr.reward_q[keys]
+        return boot
+
+    def _apply(self, idx: Any, target: np.ndarray) -> None:
+        """Q[idx] += lr (target - Q[idx]) (no index repeats: one pair per (seed, config))."""
         cur = self.qf[idx]
-        self.qf[idx] = cur + self.lr * (target - cur)
-        self.flux += np.bincount(ps, weights=rew, minlength=self.S)
-        if ps is self.pair_seed:
-            self.updates += self._pair_counts
+        target -= cur
+        target *= self.lr
+        target += cur
+        self.qf[idx] = target
+
+    def _update_pairs(self, lab, obs, actions, next_obs, terminated) -> None:
+        """The counterfactual update: every (seed, source configuration) pair at once."""
+        gather, kbase, cfg_a, counts = self._pairs()
+        grid = gather is None  # the fixed set: per-seed columns broadcast against the ids
+        keys = kbase + (lab[:, None] if grid else lab[gather])
+        nid = self.trans.next_ids(keys)
+        self._grow()  # new successors may grow Q: offsets below use the capacity after it
+        cap = self.cap
+        nrow = (self._seed_obs + next_obs) * cap  # per seed: [seed, next obs, config 0] row
+        orow = (self._seed_obs + obs) * (cap * self.A) + actions  # flat [seed, obs, 0, action]
+        stop = None
+        if grid:
+            nrow, orow = nrow[:, None], orow[:, None]
+            if terminated.any():
+                stop = np.broadcast_to(terminated[:, None], keys.shape)
         else:
-            self.updates += np.bincount(ps, minlength=self.S)
+            nrow, orow = nrow[gather], orow[gather]
+            if terminated.any():
+                stop = terminated[gather]
+        nrow = nrow + nid
+        rew = self.trans.reward[keys]
+        orow = orow + cfg_a
+        self._apply(orow, self._target(rowmax(self.qa.take(nrow, axis=0)), keys, rew, stop))
+        if rew.any():  # all-zero adds nothing (flux starts at +0.0)
+            self.flux += np.bincount(self.pair_seed, weights=rew.reshape(-1), minlength=self.S)
+        self.updates += counts
+
+    def _update(self, ps, pc, nid, keys, obs, actions, next_obs, terminated) -> None:
+        """Q[s, c, obs_s, a_s] += lr (target - Q) for the seeds ps in configurations pc."""
+        cap, A, so = self.cap, self.A, self._seed_obs[ps]
+        boot = rowmax(self.qa.take((so + next_obs[ps]) * cap + nid, axis=0))
+        stop = terminated[ps] if terminated.any() else None
+        rew = self.trans.reward[keys]
+        idx = ((so + obs[ps]) * cap + pc) * A + actions[ps]
+        self._apply(idx, self._target(boot, keys, rew, stop))
+        if rew.any():
+            self.flux += np.bincount(ps, weights=rew, minlength=self.S)
+        self.updates += np.bincount(ps, minlength=self.S)
 
     def _see(self, ids: np.ndarray) -> None:
         """Mark each seed's new configuration seen; live ones become counterfactual sources."""
@@ -340,14 +421,14 @@ class LockstepQ:
             if src.size:
                 self.pair_seed = np.concatenate([self.pair_seed, src])
                 self.pair_cfg = np.concatenate([self.pair_cfg, ids[src]])
-                self._pair_rows = None
+                self._pair_cache = None
 
     def begin(self, mask: np.ndarray) -> None:
         self.cur[mask] = self.init_id
 
     def q_bytes(self) -> np.ndarray:
         """Per seed: bytes of the Q rows of its configurations (as the single learner counts)."""
-        return self.configurations() * (self.O * self.A * 8)
+        return self.configurations() * (self.O * self.A * self.dtype.itemsize)
 
     def configurations(self) -> np.ndarray:
         """Per seed: configurations in its set (seen ones, or the whole fixed set)."""
@@ -367,12 +448,13 @@ class GreedyLanes:
 
     def __init__(self, agent: LockstepQ, lane_seed: np.ndarray):
         self.agent, self.lane_seed = agent, lane_seed
+        self.lane_obs = lane_seed * agent.O
         self.cfg = np.full(lane_seed.shape[0], agent.init_id, dtype=np.int64)
 
     def act(self, lanes: np.ndarray, obs: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Greedy actions of `lanes` (ties broken by u[:, 0]); Q is only read."""
         a = self.agent
-        rows = (self.lane_seed[lanes] * a.cap + self.cfg[lanes]) * a.O + obs
+        rows = (self.lane_obs[lanes] + obs) * a.cap + self.cfg[lanes]
         return pick(a.qa.take(rows, axis=0), u[:, 0])
 
     def advance(self, lanes: np.ndarray, label_masks: np.ndarray) -> None:
@@ -534,12 +616,13 @@ def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
             tcfg, r, _, _ = tracker.step(tcfg, masks)
             ep_ret += r
         done = m_done | term | trunc
-        if done.any():
-            d = np.flatnonzero(done)
+        d = done.nonzero()[0]
+        if d.size:
             states = agent.index.states[agent.cur[d]] if shared else \
                 tracker.index.states[tcfg[d]]
-            curves.episode_ends(d, ep_ret[d], setup.task.succeeded(states, ep_ret[d]))
-            nxt[d] = env.reset(mask=done)[d]
+            r = ep_ret[d]
+            curves.episode_ends(d, r, setup.task.succeeded(states, r))
+            nxt[d] = env.reset_lanes(d)
             agent.begin(d)
             tcfg[d] = tracker.init_id
             ep_ret[d] = 0.0

@@ -10,7 +10,8 @@ configuration; the options of a configuration are the same for every seed, order
 packed configuration key so that the order does not depend on which seeds share the batch),
 while each seed owns the (seed, option) pairs of the configurations *it* has entered: a seed
 never learns options it does not have.  Q tables are stacked [seed, option, obs, action] and
-[seed, option, obs] (float64).  With `eager_options` every seed owns the options of every
+[seed, option, obs] (float64, or float32 with `q_dtype=float32`: stored as float32, updated in
+float64 arithmetic).  With `eager_options` every seed owns the options of every
 configuration reachable within the horizon from the start (reward_machines' HRM).
 """
 
@@ -44,6 +45,7 @@ class LockstepHierarchical:
         self.setup, self.seeds = setup, np.asarray(list(seeds), dtype=np.int64)
         self.S, self.O, self.A, self.L = len(self.seeds), env.n_obs, env.n_actions, m.num_labels
         self.gamma, self.lr, self.q_init = float(h.gamma), float(h.lr), float(h.q_init)
+        self.dtype = np.dtype(getattr(h, "q_dtype", "float64"))  # float32: stored as float32
         self.r_plus, self.r_minus = float(h.r_plus), float(h.r_minus)
         self.lr_high = float(h.lr if h.high_lr is None else h.high_lr)
         self.reject_options = bool(h.reject_options)
@@ -64,8 +66,8 @@ class LockstepHierarchical:
         self.phi = np.zeros(0)
         self.opt_src = np.empty(0, dtype=np.int64)
         self.opt_dst = np.empty(0, dtype=np.int64)
-        self.q_opt = np.empty((self.S, 0, self.O, self.A))
-        self.q_high = np.empty((self.S, 0, self.O))
+        self.q_opt = np.empty((self.S, 0, self.O, self.A), dtype=self.dtype)
+        self.q_high = np.empty((self.S, 0, self.O), dtype=self.dtype)
         self.pair_seed = np.empty(0, dtype=np.int64)
         self.pair_opt = np.empty(0, dtype=np.int64)
         self._ar_s = np.arange(self.S, dtype=np.int64)
@@ -101,10 +103,10 @@ class LockstepHierarchical:
         n_opt = self.opt_src.shape[0]
         if n_opt > self.ocap:
             cap = max(n_opt, 2 * self.ocap, 16)
-            check_memory(self.S * cap * self.O * (self.A + 1) * 8, self.memory_budget, self.S,
-                         "option Q tables")
-            q_opt = np.full((self.S, cap, self.O, self.A), self.q_init)
-            q_high = np.full((self.S, cap, self.O), self.q_init)
+            check_memory(self.S * cap * self.O * (self.A + 1) * self.dtype.itemsize,
+                         self.memory_budget, self.S, "option Q tables")
+            q_opt = np.full((self.S, cap, self.O, self.A), self.q_init, dtype=self.dtype)
+            q_high = np.full((self.S, cap, self.O), self.q_init, dtype=self.dtype)
             q_opt[:, : self.ocap], q_high[:, : self.ocap] = self.q_opt, self.q_high
             self.q_opt, self.q_high, self.ocap = q_opt, q_high, cap
             self.qo_a, self.qo_f = q_opt.reshape(-1, self.A), q_opt.reshape(-1)
@@ -270,7 +272,7 @@ class LockstepHierarchical:
     def q_bytes(self) -> np.ndarray:
         """Per seed: bytes of its options' rows of both tables."""
         counts = np.bincount(self.pair_seed, minlength=self.S)
-        return counts * (self.O * self.A + self.O) * 8
+        return counts * (self.O * self.A + self.O) * self.dtype.itemsize
 
     def greedy_policy(self, lane_seed: np.ndarray) -> GreedyOptionLanes:
         return GreedyOptionLanes(self, lane_seed)

@@ -61,13 +61,17 @@ def uniforms(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:
     return (z >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
 
 
-def rowmax(values: np.ndarray) -> np.ndarray:
-    """max over the last axis of (N, A): a column loop, ~5x faster than .max(1) for small A."""
-    if values.shape[1] > 8 or values.shape[1] < 2:
-        return values.max(axis=1)
-    out = np.maximum(values[:, 0], values[:, 1])
-    for j in range(2, values.shape[1]):
-        np.maximum(out, values[:, j], out=out)
+def rowmax(values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """max over the last axis: a column loop, ~5x faster than .max(-1) for small A.
+
+    `values` may have any leading shape; `out` (the leading shape) receives the result.
+    """
+    n = values.shape[-1]
+    if n > 8 or n < 2:
+        return values.max(axis=-1, out=out)
+    out = np.maximum(values[..., 0], values[..., 1], out=out)
+    for j in range(2, n):
+        np.maximum(out, values[..., j], out=out)
     return out
 
 
@@ -85,6 +89,23 @@ def _tie_tables(n: int) -> tuple[np.ndarray, np.ndarray]:
 _TIES: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
+# b0 + b1<<8 + b2<<16 + b3<<24 (four 0/1 bytes read as one little-endian uint32) times this
+# puts b_j at bit 21 + j with no carries below: the tie bitmask of four columns in 3 ops
+_GATHER4 = np.uint32(1 + (1 << 7) + (1 << 14) + (1 << 21))
+_LITTLE = np.little_endian
+
+
+def _tie_bits(ties: np.ndarray, pow2: np.ndarray) -> np.ndarray:
+    """Row-wise bitmask (bit j: column j) of a C-contiguous bool array (N, n)."""
+    if ties.shape[1] == 4 and _LITTLE and ties.flags.c_contiguous:
+        code = ties.view(np.uint32).reshape(-1)
+        code *= _GATHER4
+        code >>= np.uint32(21)
+        code &= np.uint32(15)
+        return code
+    return ties @ pow2
+
+
 def pick(values: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Row-wise argmax of `values` (N, A), ties broken uniformly by `u` (N,) in [0, 1).
 
@@ -99,9 +120,11 @@ def pick(values: np.ndarray, u: np.ndarray) -> np.ndarray:
     if n_cols not in _TIES:
         _TIES[n_cols] = (*_tie_tables(n_cols), 1 << np.arange(n_cols, dtype=np.int64))
     pop, kth, pow2 = _TIES[n_cols]
-    bits = (values == rowmax(values)[:, None]) @ pow2
+    bits = _tie_bits(values == rowmax(values)[:, None], pow2).astype(np.int64)
     k = (u * pop[bits]).astype(np.int64)
-    return kth[bits * n_cols + k]
+    bits *= n_cols
+    bits += k
+    return kth[bits]
 
 
 def label_table(machine: Machine, propositions: Sequence[str]) -> np.ndarray:
@@ -132,7 +155,8 @@ class Transitions:
     """
 
     def __init__(self, machine: Machine, index: ConfigurationIndex, potential: Any = None,
-                 shaping_gamma: float = 1.0):
+                 shaping_gamma: float = 1.0, *, discount: float | None = None,
+                 dtype: Any = np.float64):
         if not machine.is_constant:
             raise ValueError(f"machine {machine.name!r} has reward terms over features; the "
                              f"lockstep engine handles constant rewards only (use the "
@@ -145,6 +169,11 @@ class Transitions:
         self.reward = np.empty(0, dtype=np.float64)
         self.terminal = np.empty(0, dtype=bool)
         self.is_terminal = np.empty(0, dtype=bool)  # per configuration id
+        # with a discount, per entry: γ or 0 (terminal next), and the reward in the learner's
+        # dtype (`reward` itself for float64) -- what a Q-learning target reads
+        self.discount, self.dtype = discount, np.dtype(dtype)
+        self.factor = np.empty(0, dtype=self.dtype)
+        self.reward_q = self.reward
         self.sync()
 
     def __len__(self) -> int:
@@ -163,6 +192,7 @@ class Transitions:
             rew[: self._cap * L] = self.reward
             term[: self._cap * L] = self.terminal
             self.next_id, self.reward, self.terminal, self._cap = nid, rew, term, cap
+            self._derive(slice(None))
         if self.is_terminal.shape[0] != n:
             self.is_terminal = self.machine.terminal[self.index.states]
 
@@ -170,11 +200,30 @@ class Transitions:
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(next ids, rewards, next terminal) of reading `labels` from configurations `ids`."""
         key = ids * self.n_labels + labels
+        nid = self.next_ids(key)
+        return nid, self.reward[key], self.terminal[key]
+
+    def next_ids(self, key: np.ndarray) -> np.ndarray:
+        """Next ids of the entries `key` (configuration id * labels + label), any shape;
+        missing entries are computed first (so `reward[key]` etc. are valid after)."""
         nid = self.next_id[key]
         if nid.size and nid.min() < 0:
             self._fill(key[nid < 0])
             nid = self.next_id[key]
-        return nid, self.reward[key], self.terminal[key]
+        return nid
+
+    def _derive(self, keys: Any) -> None:
+        """Refresh `factor` and `reward_q` at `keys` (all: a slice) from `terminal`/`reward`."""
+        if self.discount is None:
+            return
+        if isinstance(keys, slice):
+            self.factor = np.where(self.terminal, 0.0, self.discount).astype(self.dtype)
+            self.reward_q = self.reward if self.dtype == np.float64 else \
+                self.reward.astype(self.dtype)
+            return
+        self.factor[keys] = np.where(self.terminal[keys], 0.0, self.discount)
+        if self.reward_q is not self.reward:
+            self.reward_q[keys] = self.reward[keys]
 
     def _fill(self, keys: np.ndarray) -> None:
         keys = np.unique(keys)
@@ -188,8 +237,13 @@ class Transitions:
         if self.potential is not None:
             phi = self.potential.phi
             r = r + self.shaping_gamma * np.where(term, 0.0, phi(ns, nc)) - phi(states, counters)
+        # -0.0 -> +0.0: lets learners write r + γ·[not terminal]·max Q exactly as
+        # r + γ·(0 if terminal else max Q) (the two differ only for r = -0.0); sums of rewards
+        # (returns, flux) are unchanged, as x + (-0.0) == x + 0.0 for every x but -0.0
+        r = np.asarray(r, dtype=np.float64) + 0.0
         self.sync()
         self.next_id[keys], self.reward[keys], self.terminal[keys] = nid, r, term
+        self._derive(keys)
 
 
 class StepUniforms:
