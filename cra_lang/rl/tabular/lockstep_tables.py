@@ -89,23 +89,6 @@ def _tie_tables(n: int) -> tuple[np.ndarray, np.ndarray]:
 _TIES: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
-# b0 + b1<<8 + b2<<16 + b3<<24 (four 0/1 bytes read as one little-endian uint32) times this
-# puts b_j at bit 21 + j with no carries below: the tie bitmask of four columns in 3 ops
-_GATHER4 = np.uint32(1 + (1 << 7) + (1 << 14) + (1 << 21))
-_LITTLE = np.little_endian
-
-
-def _tie_bits(ties: np.ndarray, pow2: np.ndarray) -> np.ndarray:
-    """Row-wise bitmask (bit j: column j) of a C-contiguous bool array (N, n)."""
-    if ties.shape[1] == 4 and _LITTLE and ties.flags.c_contiguous:
-        code = ties.view(np.uint32).reshape(-1)
-        code *= _GATHER4
-        code >>= np.uint32(21)
-        code &= np.uint32(15)
-        return code
-    return ties @ pow2
-
-
 def pick(values: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Row-wise argmax of `values` (N, A), ties broken uniformly by `u` (N,) in [0, 1).
 
@@ -120,11 +103,9 @@ def pick(values: np.ndarray, u: np.ndarray) -> np.ndarray:
     if n_cols not in _TIES:
         _TIES[n_cols] = (*_tie_tables(n_cols), 1 << np.arange(n_cols, dtype=np.int64))
     pop, kth, pow2 = _TIES[n_cols]
-    bits = _tie_bits(values == rowmax(values)[:, None], pow2).astype(np.int64)
+    bits = (values == rowmax(values)[:, None]) @ pow2
     k = (u * pop[bits]).astype(np.int64)
-    bits *= n_cols
-    bits += k
-    return kth[bits]
+    return kth[bits * n_cols + k]
 
 
 def label_table(machine: Machine, propositions: Sequence[str]) -> np.ndarray:
