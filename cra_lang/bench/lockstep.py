@@ -139,16 +139,17 @@ def run_benchmark(cql_seeds: int, cql_steps: int, ql_seeds: int, ql_steps: int,
     """Every workload; the big runs `big_rounds` times each (median), interleaved."""
     res: dict[str, Any] = {"load_start": os.getloadavg(), "cores": cores,
                            "cpu_count": os.cpu_count(), "cpu_start": time.process_time()}
-    res["single"] = single_seed("cql", single_steps, rounds)
+    res["single"] = _said("single seed", single_seed("cql", single_steps, rounds))
     runs: dict[str, list[dict[str, Any]]] = {k: [] for k in
                                              ("cql", "cql32", "ql", "process", "pycrm")}
     for r in range(big_rounds):
-        runs["cql"].append(run_lockstep("cql", cql_seeds, cql_steps))
+        runs["cql"].append(_said("cql", run_lockstep("cql", cql_seeds, cql_steps)))
         if float32:
-            runs["cql32"].append(run_lockstep("cql", cql_seeds, cql_steps, q_dtype="float32"))
-        runs["ql"].append(run_lockstep("ql", ql_seeds, ql_steps))
-        runs["process"].append(process_runner("cql", cql_steps, cores))
-        runs["pycrm"].append(pycrm_cql(pycrm_steps, r))
+            runs["cql32"].append(_said("cql float32", run_lockstep(
+                "cql", cql_seeds, cql_steps, q_dtype="float32")))
+        runs["ql"].append(_said("ql", run_lockstep("ql", ql_seeds, ql_steps)))
+        runs["process"].append(_said("process", process_runner("cql", cql_steps, cores)))
+        runs["pycrm"].append(_said("pycrm", pycrm_cql(pycrm_steps, r)))
     res.update(runs)
     med = statistics.median
     for k in ("cql", "cql32", "ql", "process"):
@@ -158,22 +159,29 @@ def run_benchmark(cql_seeds: int, cql_steps: int, ql_seeds: int, ql_steps: int,
     res["pycrm_median_steps_per_s"] = med(x["steps_per_s"] for x in runs["pycrm"])
     res["cql_over_process"] = res["cql_median_aggregate"] / res["process_median_aggregate"]
     res["cql_over_pycrm"] = res["cql_median_aggregate"] / res["pycrm_median_steps_per_s"]
-    res["crm"] = crm_updates(crm_seeds, crm_steps, crm_warm, float32)
+    res["crm"] = crm_updates(crm_seeds, crm_steps, crm_warm)
     res["load_end"] = os.getloadavg()
     res["cpu_s"] = time.process_time() - res.pop("cpu_start")
     return res
 
 
-def crm_updates(seeds: int, steps: int, warm: int, float32: bool) -> list[dict[str, Any]]:
-    """The CRM update vs the bare-numpy limit, each case (and float32 Q when asked)."""
+def _said(what: str, figures: dict[str, Any]) -> dict[str, Any]:
+    """Print one workload's raw figures to stderr as it finishes (a long run shows its way)."""
+    import sys
+
+    shown = {k: v for k, v in figures.items() if not isinstance(v, list) or len(v) <= 5}
+    print(f"[lockstep bench] {what}: {json.dumps(shown, default=str)}", file=sys.stderr,
+          flush=True)
+    return figures
+
+
+def crm_updates(seeds: int, steps: int, warm: int) -> list[dict[str, Any]]:
+    """The CRM update vs the bare-numpy limit, each case, float64 and float32 Q."""
     from cra_lang.bench.lockstep_update import CASES, crm_update
 
-    out = []
-    for case in CASES:
-        out.append(crm_update(case, seeds, steps, warm))
-        if float32:
-            out.append(crm_update(case, seeds, steps, warm, q_dtype="float32"))
-    return out
+    return [_said("crm update", crm_update(case, seeds, steps, warm,
+                                           **({"q_dtype": d} if d else {})))
+            for case in CASES for d in (None, "float32")]
 
 
 def _target(ok: bool) -> str:
@@ -243,7 +251,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--crm-seeds", type=int, default=100)
     p.add_argument("--crm-steps", type=int, default=200, help="timed CRM update steps")
     p.add_argument("--crm-warm", type=int, default=100, help="CRM steps before timing")
-    p.add_argument("--no-float32", action="store_true", help="skip the float32 Q runs")
+    p.add_argument("--no-float32", action="store_true",
+                   help="skip the float32 CQL lockstep runs (the CRM update is timed in both)")
     p.add_argument("--quick", action="store_true", help="tiny sizes (a smoke test)")
     p.add_argument("--out", type=Path, help="write the raw figures as JSON here")
     args = p.parse_args(argv)

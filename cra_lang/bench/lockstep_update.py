@@ -51,18 +51,19 @@ class BareUpdate:
         tr = agent.trans
         self.q = np.array(agent.q_store)  # same shape, dtype and layout, its own memory
         self.qf, self.qa = self.q.reshape(-1), self.q.reshape(-1, agent.A)
-        self.next_id, self.factor, self.reward = tr.next_id, tr.factor, tr.reward_q
+        self.trans = tr  # read at each step: the engine's fill (just before) may regrow them
         ids = np.flatnonzero(~tr.is_terminal[: agent.n_fixed])[None, :]
         self.kbase, self.cfg_a = ids * tr.n_labels, ids * agent.A
         self.seed_obs, self.cap, self.A, self.lr = agent._seed_obs, agent.cap, agent.A, agent.lr
 
     def step(self, lab: np.ndarray, obs: np.ndarray, actions: np.ndarray,
              next_obs: np.ndarray) -> None:
+        tr = self.trans
         keys = self.kbase + lab[:, None]
-        nrow = ((self.seed_obs + next_obs) * self.cap)[:, None] + self.next_id[keys]
+        nrow = ((self.seed_obs + next_obs) * self.cap)[:, None] + tr.next_id[keys]
         target = self.qa.take(nrow, axis=0).max(axis=-1)
-        target *= self.factor[keys]
-        target += self.reward[keys]
+        target *= tr.factor[keys]
+        target += tr.reward_q[keys]
         idx = ((self.seed_obs + obs) * (self.cap * self.A) + actions)[:, None] + self.cfg_a
         cur = self.qf[idx]
         self.qf[idx] = cur + self.lr * (target - cur)
