@@ -140,6 +140,10 @@ def run_benchmark(cql_seeds: int, cql_steps: int, ql_seeds: int, ql_steps: int,
     res: dict[str, Any] = {"load_start": os.getloadavg(), "cores": cores,
                            "cpu_count": os.cpu_count(), "cpu_start": time.process_time()}
     res["single"] = _said("single seed", single_seed("cql", single_steps, rounds))
+    res["crm"] = crm_updates(crm_seeds, crm_steps, crm_warm)  # before the long runs
+    if big_rounds == 0:  # --crm-only
+        return {**res, "load_end": os.getloadavg(), "cpu_s": time.process_time()
+                - res.pop("cpu_start")}
     runs: dict[str, list[dict[str, Any]]] = {k: [] for k in
                                              ("cql", "cql32", "ql", "process", "pycrm")}
     for r in range(big_rounds):
@@ -159,7 +163,6 @@ def run_benchmark(cql_seeds: int, cql_steps: int, ql_seeds: int, ql_steps: int,
     res["pycrm_median_steps_per_s"] = med(x["steps_per_s"] for x in runs["pycrm"])
     res["cql_over_process"] = res["cql_median_aggregate"] / res["process_median_aggregate"]
     res["cql_over_pycrm"] = res["cql_median_aggregate"] / res["pycrm_median_steps_per_s"]
-    res["crm"] = crm_updates(crm_seeds, crm_steps, crm_warm)
     res["load_end"] = os.getloadavg()
     res["cpu_s"] = time.process_time() - res.pop("cpu_start")
     return res
@@ -236,6 +239,17 @@ def format_report(res: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def format_crm(res: dict[str, Any]) -> str:
+    """The report of a --crm-only run: the CRM update lines."""
+    lines = [f"load average at start {res['load_start'][0]:.2f}, end {res['load_end'][0]:.2f}"]
+    for c in res["crm"]:
+        lines.append(f"CRM update, {c['case']}, {c['seeds']} seeds, "
+                     f"{c['hyper'].get('q_dtype', 'float64')}: {c['pairs_per_step']:,} "
+                     f"updates/step, engine {c['engine_s_per_step'] * 1e3:.2f} ms/step, bare "
+                     f"numpy {c['bare_s_per_step'] * 1e3:.2f} ms: {c['engine_over_bare']:.2f}x")
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m cra_lang.bench.lockstep",
                                 description=__doc__.splitlines()[0])
@@ -251,6 +265,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--crm-seeds", type=int, default=100)
     p.add_argument("--crm-steps", type=int, default=200, help="timed CRM update steps")
     p.add_argument("--crm-warm", type=int, default=100, help="CRM steps before timing")
+    p.add_argument("--crm-only", action="store_true",
+                   help="only the single-seed pair and the CRM update (no many-seed runs)")
     p.add_argument("--no-float32", action="store_true",
                    help="skip the float32 CQL lockstep runs (the CRM update is timed in both)")
     p.add_argument("--quick", action="store_true", help="tiny sizes (a smoke test)")
@@ -265,10 +281,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.single_steps, args.rounds, args.pycrm_steps = 1000, 1, 1000
         args.crm_seeds, args.crm_steps, args.crm_warm = 3, 5, 5
     res = run_benchmark(args.cql_seeds, args.cql_steps, args.ql_seeds, args.ql_steps,
-                        args.single_steps, args.rounds, args.big_rounds, args.cores,
+                        args.single_steps, args.rounds, 0 if args.crm_only else args.big_rounds,
+                        args.cores,
                         args.pycrm_steps, args.crm_seeds, args.crm_steps, args.crm_warm,
                         not args.no_float32)
-    print(format_report(res))
+    print(format_report(res) if "cql" in res else format_crm(res))
     if args.out is not None:
         args.out.write_text(json.dumps(res, indent=1), encoding="utf-8")
     return 0

@@ -4,8 +4,9 @@ CRM updates every seed's Q at every configuration of the emulating RM's reachabl
 step.  The limit is that update with nothing else: the transition gathers and one vectorised
 Q-learning update, on arrays of the engine's shapes ([seed, observation, configuration,
 action] Q of the same dtype, the engine's own per-entry transition tables) fed the engine's
-own per-step observations, actions and labels (recorded from a driven run and replayed), so
-the two do the same arithmetic on the same memory layout; the ratio is the engine's overhead
+own per-step observations, actions and labels (replayed), written in the fastest numpy forms
+measured (row gathers by `take(axis=0)`, a column-loop max, in-place arithmetic), so the two
+do the same arithmetic on the same memory layout; the ratio is the engine's overhead
 (label reading, the fill checks, flux and update counts, Python).  Both are timed step by step
 in turn and summarised by medians, so load bursts hit both alike.
 """
@@ -19,6 +20,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from cra_lang.rl.tabular.lockstep_tables import rowmax
 
 ROOT = Path(__file__).resolve().parents[2]
 CASES = {  # name -> (spec, env id, preset, extra hyperparameters)
@@ -61,12 +64,15 @@ class BareUpdate:
         tr = self.trans
         keys = self.kbase + lab[:, None]
         nrow = ((self.seed_obs + next_obs) * self.cap)[:, None] + tr.next_id[keys]
-        target = self.qa.take(nrow, axis=0).max(axis=-1)
+        target = rowmax(self.qa.take(nrow, axis=0))  # the fastest max over 4 actions
         target *= tr.factor[keys]
         target += tr.reward_q[keys]
         idx = ((self.seed_obs + obs) * (self.cap * self.A) + actions)[:, None] + self.cfg_a
         cur = self.qf[idx]
-        self.qf[idx] = cur + self.lr * (target - cur)
+        target -= cur  # in place: no temporaries
+        target *= self.lr
+        target += cur
+        self.qf[idx] = target
 
 
 def crm_update(case: str, seeds: int, steps: int, warm: int, **hyper: Any) -> dict[str, Any]:
