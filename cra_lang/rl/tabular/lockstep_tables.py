@@ -61,13 +61,17 @@ def uniforms(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:
     return (z >> np.uint64(11)).astype(np.float64) * (1.0 / (1 << 53))
 
 
-def rowmax(values: np.ndarray) -> np.ndarray:
-    """max over the last axis of (N, A): a column loop, ~5x faster than .max(1) for small A."""
-    if values.shape[1] > 8 or values.shape[1] < 2:
-        return values.max(axis=1)
-    out = np.maximum(values[:, 0], values[:, 1])
-    for j in range(2, values.shape[1]):
-        np.maximum(out, values[:, j], out=out)
+def rowmax(values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """max over the last axis: a column loop, ~5x faster than .max(-1) for small A.
+
+    `values` may have any leading shape; `out` (the leading shape) receives the result.
+    """
+    n = values.shape[-1]
+    if n > 8 or n < 2:
+        return values.max(axis=-1, out=out)
+    out = np.maximum(values[..., 0], values[..., 1], out=out)
+    for j in range(2, n):
+        np.maximum(out, values[..., j], out=out)
     return out
 
 
@@ -132,7 +136,8 @@ class Transitions:
     """
 
     def __init__(self, machine: Machine, index: ConfigurationIndex, potential: Any = None,
-                 shaping_gamma: float = 1.0):
+                 shaping_gamma: float = 1.0, *, discount: float | None = None,
+                 dtype: Any = np.float64):
         if not machine.is_constant:
             raise ValueError(f"machine {machine.name!r} has reward terms over features; the "
                              f"lockstep engine handles constant rewards only (use the "
@@ -145,6 +150,11 @@ class Transitions:
         self.reward = np.empty(0, dtype=np.float64)
         self.terminal = np.empty(0, dtype=bool)
         self.is_terminal = np.empty(0, dtype=bool)  # per configuration id
+        # with a discount, per entry: γ or 0 (terminal next), and the reward in the learner's
+        # dtype (`reward` itself for float64) -- what a Q-learning target reads
+        self.discount, self.dtype = discount, np.dtype(dtype)
+        self.factor = np.empty(0, dtype=self.dtype)
+        self.reward_q = self.reward
         self.sync()
 
     def __len__(self) -> int:
@@ -163,6 +173,7 @@ class Transitions:
             rew[: self._cap * L] = self.reward
             term[: self._cap * L] = self.terminal
             self.next_id, self.reward, self.terminal, self._cap = nid, rew, term, cap
+            self._derive(slice(None))
         if self.is_terminal.shape[0] != n:
             self.is_terminal = self.machine.terminal[self.index.states]
 
@@ -170,11 +181,30 @@ class Transitions:
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(next ids, rewards, next terminal) of reading `labels` from configurations `ids`."""
         key = ids * self.n_labels + labels
+        nid = self.next_ids(key)
+        return nid, self.reward[key], self.terminal[key]
+
+    def next_ids(self, key: np.ndarray) -> np.ndarray:
+        """Next ids of the entries `key` (configuration id * labels + label), any shape;
+        missing entries are computed first (so `reward[key]` etc. are valid after)."""
         nid = self.next_id[key]
         if nid.size and nid.min() < 0:
             self._fill(key[nid < 0])
             nid = self.next_id[key]
-        return nid, self.reward[key], self.terminal[key]
+        return nid
+
+    def _derive(self, keys: Any) -> None:
+        """Refresh `factor` and `reward_q` at `keys` (all: a slice) from `terminal`/`reward`."""
+        if self.discount is None:
+            return
+        if isinstance(keys, slice):
+            self.factor = np.where(self.terminal, 0.0, self.discount).astype(self.dtype)
+            self.reward_q = self.reward if self.dtype == np.float64 else \
+                self.reward.astype(self.dtype)
+            return
+        self.factor[keys] = np.where(self.terminal[keys], 0.0, self.discount)
+        if self.reward_q is not self.reward:
+            self.reward_q[keys] = self.reward[keys]
 
     def _fill(self, keys: np.ndarray) -> None:
         keys = np.unique(keys)
@@ -188,8 +218,13 @@ class Transitions:
         if self.potential is not None:
             phi = self.potential.phi
             r = r + self.shaping_gamma * np.where(term, 0.0, phi(ns, nc)) - phi(states, counters)
+        # -0.0 -> +0.0: lets learners write r + γ·[not terminal]·max Q exactly as
+        # r + γ·(0 if terminal else max Q) (the two differ only for r = -0.0); sums of rewards
+        # (returns, flux) are unchanged, as x + (-0.0) == x + 0.0 for every x but -0.0
+        r = np.asarray(r, dtype=np.float64) + 0.0
         self.sync()
         self.next_id[keys], self.reward[keys], self.terminal[keys] = nid, r, term
+        self._derive(keys)
 
 
 class StepUniforms:
