@@ -93,6 +93,7 @@ def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
     units: list[Unit] = []
     for algo, seeds in by_algo.items():
         if not uses_lockstep(config, algo, constant):
+            _refuse_lockstep_only(config, algo)
             units += [Unit(algo, (s,), False) for s in seeds]
             continue
         size = chunk_size(config, algo, -(-len(seeds) // workers), workers)
@@ -100,6 +101,16 @@ def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
         units += [Unit(algo, tuple(seeds[i:i + size]), True, budget)
                   for i in range(0, len(seeds), size)]
     return units
+
+
+def _refuse_lockstep_only(config: ExperimentConfig, algo: str) -> None:
+    """Settings only the lockstep engine honours are an error on the process engine."""
+    dtype = config.hypers.get(algo, {}).get("q_dtype", "float64")
+    if dtype != "float64":
+        raise ExperimentError(f"{algo}: q_dtype={dtype} needs the lockstep engine, but {algo} "
+                              f"runs one process per seed here (--engine {config.engine}; "
+                              f"feature rewards and deep algorithms off PuckWorld use that "
+                              f"engine), whose Q tables are float64")
 
 
 def worker_budget(workers: int) -> int:

@@ -57,6 +57,14 @@ def test_a_loose_memory_bound_keeps_the_chunk_and_the_engine_checks_growth():
         run_unit(config, tiny, None)
 
 
+def test_float32_q_is_refused_where_the_process_engine_would_ignore_it():
+    config = letterworld(("cql",), seeds=2, engine="process")
+    h = {"cql": {**config.hypers["cql"], "q_dtype": "float32"}}
+    with pytest.raises(ExperimentError, match="q_dtype=float32 needs the lockstep engine"):
+        plan_units(replace(config, hypers=h), [("cql", 0)], workers=1)
+    assert plan_units(replace(config, hypers=h, engine="auto"), [("cql", 0)], workers=1)
+
+
 @pytest.mark.slow
 def test_curves_do_not_depend_on_the_chunking(tmp_path):
     config = letterworld(seeds=4)
