@@ -84,6 +84,8 @@ def merge_configs(old: ExperimentConfig, new: ExperimentConfig) -> ExperimentCon
     """
     a, b = old.identity(), new.identity()
     diff = sorted(k for k in set(a) | set(b) if k not in EXTENDABLE and a.get(k) != b.get(k))
+    if "spec_text" in diff and same_layout_free(old.spec_text, new.spec_text):
+        diff = [k for k in diff if k not in ("spec_text", "spec_sha256")]  # old text is kept
     diff += sorted(f"hyperparameters of {algo}" for algo in new.algos
                    if algo in old.hypers and old.hypers[algo] != new.hypers[algo])
     if diff:
@@ -92,6 +94,21 @@ def merge_configs(old: ExperimentConfig, new: ExperimentConfig) -> ExperimentCon
     hypers = {**new.hypers, **old.hypers}
     return dataclasses.replace(old, algos=algos, hypers=hypers,
                                seeds=max(old.seeds, new.seeds))
+
+
+def same_layout_free(a: str, b: str) -> bool:
+    """Whether two spec texts are one spec laid out differently (equal under `cra fmt`).
+
+    A spec reformatted after an experiment started (blank lines, alignment) compiles to the
+    same machine, so `--resume` may extend the experiment; comments still count.
+    """
+    from cra_lang.lang.diagnostics import CraError
+    from cra_lang.lang.fmt import format_text
+
+    try:
+        return format_text(a) == format_text(b)
+    except CraError:
+        return False
 
 
 def versions() -> dict[str, str]:

@@ -9,7 +9,7 @@ import pytest
 
 from cra_lang.cli.main import main
 from cra_lang.experiments.backends import run_experiment
-from cra_lang.experiments.config import ExperimentConfig
+from cra_lang.experiments.config import ExperimentConfig, ExperimentError, merge_configs
 from cra_lang.experiments.results import atomic_write_json
 from cra_lang.experiments.run import train_run
 from cra_lang.rl.evaluation import area_under_curve, steps_to_optimal, steps_to_solve
@@ -122,6 +122,18 @@ def test_resume_extends_an_experiment_by_algorithms_and_seeds(tmp_path):
     assert not (out / "ql" / "seed_1.json").exists()  # only this call's runs are run
     summary = json.loads((out / "summary.json").read_text())
     assert summary["ql"]["runs"] == 1 and summary["cql"]["runs"] == 2
+
+
+def test_resume_accepts_a_reformatted_spec_but_not_a_changed_one():
+    old = cfg(("ql",))
+    spaced = old.spec_text.replace(" -> ", "   ->  ")  # the same spec, laid out differently
+    assert spaced != old.spec_text
+    merged = merge_configs(old, ExperimentConfig(**{**old.__dict__, "spec_text": spaced}))
+    assert merged.spec_text == old.spec_text  # the experiment keeps the text it ran on
+    changed = old.spec_text.replace("reward 1", "reward 2", 1)
+    assert changed != old.spec_text
+    with pytest.raises(ExperimentError, match="spec_text"):
+        merge_configs(old, ExperimentConfig(**{**old.__dict__, "spec_text": changed}))
 
 
 def test_plot_writes_a_figure(tmp_path):
