@@ -85,9 +85,9 @@ def test_option_rows_equal_the_sb3_paths_generator(algo: str, spec: str) -> None
         w_x, _, w_r, w_next, w_done = sb3(o_obs, np.array(0), np.concatenate([g2, o_obs[12:]]),
                                          info)
         x = inputs(torch.as_tensor(np.tile(g, (ours.n, 1))),
-                   torch.as_tensor(r.src_u[0].copy()), torch.as_tensor(r.src_c[0]))
+                   torch.as_tensor(r.src_u[0].copy()), torch.as_tensor(r.src_c[0].copy()))
         x2 = inputs(torch.as_tensor(np.tile(g2, (ours.n, 1))),
-                    torch.as_tensor(r.dst_u[0]), torch.as_tensor(r.dst_c[0]))
+                    torch.as_tensor(r.dst_u[0].copy()), torch.as_tensor(r.dst_c[0].copy()))
         np.testing.assert_array_equal(x.numpy(), w_x)
         np.testing.assert_array_equal(x2.numpy(), w_next)
         np.testing.assert_allclose(r.reward[0], w_r, atol=1e-9)
