@@ -85,11 +85,7 @@ class DeepLockstep:
     def __init__(self, algo: DeepAlgo, machine: Machine, configs: Any, scale: float,
                  env_id: str, env_kwargs: dict[str, Any], hyper: DeepHyper,
                  seeds: Sequence[int], steps: int, device: torch.device):
-        self.algo, self.machine, self.hyper, self.steps = algo, machine, hyper, steps
-        self.seeds = [int(s) for s in seeds]
-        k = len(self.seeds)
-        self.env = BATCHED_ENVS[env_id](k, **env_kwargs)
-        self.env_factory = lambda n: BATCHED_ENVS[env_id](n, **env_kwargs)
+        k = self._start(algo, machine, hyper, seeds, steps, env_id, env_kwargs, device)
         self.gen = BatchedRows(algo, machine, configs, self.env.propositions, hyper.gamma,
                                hyper.omega)
         self.plan = plan(algo, machine, hyper, steps, self.gen.n)
@@ -102,9 +98,17 @@ class DeepLockstep:
         cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau)
         self.q = StackedQ(Layout(sizes), init_params(Layout(sizes), self.seeds), cfg, device)
         self.streams = SeedStreams(self.seeds, self.plan.batch)
-        self.device = device
-        self.eps = 1.0
-        self.updates = 0
+
+    def _start(self, algo: DeepAlgo, machine: Machine, hyper: DeepHyper, seeds: Sequence[int],
+               steps: int, env_id: str, env_kwargs: dict[str, Any],
+               device: torch.device) -> int:
+        """What every lockstep agent holds first: the run's settings and K batched envs."""
+        self.algo, self.machine, self.hyper, self.steps = algo, machine, hyper, steps
+        self.seeds = [int(s) for s in seeds]
+        self.env = BATCHED_ENVS[env_id](len(self.seeds), **env_kwargs)
+        self.env_factory = lambda n: BATCHED_ENVS[env_id](n, **env_kwargs)
+        self.device, self.eps, self.updates = device, 1.0, 0
+        return len(self.seeds)
 
     def encode(self, ground: np.ndarray, u: np.ndarray, c: np.ndarray) -> torch.Tensor:
         """Product observations (K, n, D) of ground (K, n, G) and configurations (K, n)."""

@@ -36,7 +36,7 @@ import torch
 
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.hierarchical import OptionSpace
-from cra_lang.rl.deep.lockstep_agent import BATCHED_ENVS, DeepLockstep, SeedStreams, epsilon, plan
+from cra_lang.rl.deep.lockstep_agent import DeepLockstep, SeedStreams, epsilon, plan
 from cra_lang.rl.deep.replay import StackedReplay, encode_product
 from cra_lang.rl.deep.rows import BatchedRows, Rows
 from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
@@ -171,17 +171,12 @@ class OptionLockstep(DeepLockstep):
     def __init__(self, algo: DeepAlgo, machine: Machine, gen_env: CRAEnv, scale: float,
                  env_id: str, env_kwargs: dict[str, Any], hyper: DeepHyper,
                  seeds: Sequence[int], steps: int, device: torch.device):
-        self.algo, self.machine, self.hyper, self.steps = algo, machine, hyper, steps
-        self.seeds = [int(s) for s in seeds]
-        k = len(self.seeds)
-        self.env = BATCHED_ENVS[env_id](k, **env_kwargs)
-        self.env_factory = lambda n: BATCHED_ENVS[env_id](n, **env_kwargs)
+        k = self._start(algo, machine, hyper, seeds, steps, env_id, env_kwargs, device)
         self.options = OptionSpace(gen_env, "configs" if algo.counterfactuals == "configs"
                                    else "states")
         self.gen = OptionRows(algo, machine, gen_env, self.options, self.env.propositions, hyper)
         self.plan = plan(algo, machine, hyper, steps, self.gen.n)
         self.features = not machine.is_constant
-        self.device, self.eps, self.updates = device, 1.0, 0
         g, ns, nk = self.env.obs_dim, machine.num_states, machine.num_counters
         self.inputs = OptionInputs(self.options, ns, nk, scale, device)
         self.replay = StackedReplay(k, self.plan.buffer_rows // self.gen.n, self.gen.n, g, ns,
