@@ -66,9 +66,8 @@ def _usage_error(args: argparse.Namespace) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from cra_lang.api import load
+    from cra_lang.cli.output import write_spec
     from cra_lang.lang.pattern import header, pattern_spec
     from cra_lang.lang.printer import Layout, format_spec
 
@@ -84,12 +83,4 @@ def run(args: argparse.Namespace) -> int:
     size = exp.size
     print(f"{args.pattern}: {size['states']} states, {size['counters']} counters, "
           f"{size['transitions']} transitions", file=sys.stderr)
-    if not args.output:
-        sys.stdout.write(text)
-        return 0
-    try:
-        Path(args.output).write_text(text, encoding="utf-8")
-    except OSError as err:
-        print(f"{args.output}: error: cannot write: {err.strerror or err}", file=sys.stderr)
-        return 2
-    return 0
+    return write_spec(text, args.output)

@@ -56,8 +56,7 @@ def _usage_error(args: argparse.Namespace) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
+    from cra_lang.cli.output import write_spec
     from cra_lang.lang.diagnostics import CraError
     from cra_lang.lang.fmt import format_text
     from cra_lang.lang.rm_front import import_rm, read_rm_file
@@ -81,12 +80,4 @@ def run(args: argparse.Namespace) -> int:
         return 1
     for line in notices:  # e.g. imported as a continuing task, and why
         print(line, file=sys.stderr)
-    if not args.output:
-        sys.stdout.write(spec)
-        return 0
-    try:
-        Path(args.output).write_text(spec, encoding="utf-8")
-    except OSError as err:
-        print(f"{args.output}: error: cannot write: {err.strerror or err}", file=sys.stderr)
-        return 2
-    return 0
+    return write_spec(spec, args.output)
