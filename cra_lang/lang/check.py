@@ -20,6 +20,7 @@ from cra_lang.lang.guards import (
     TABLE_BUDGET_BYTES,
     StateSpace,
     SymbolicSpace,
+    guard_key,
     table_bytes,
 )
 from cra_lang.lang.terms import TermError, compile_reward
@@ -139,62 +140,83 @@ class _Checker:
         self.resolved_ids: set[int] = set()
         self.rewards_ok = True
         defaults: dict[str, ir.Transition] = {}
+        states, props, resolved, resolved_ids = (self.states, self.props, self.resolved,
+                                                 self.resolved_ids)
+        gprop = ir.GProp
         for t in self.spec.transitions:
-            ok = True
-            for name, loc in ((t.source, t.source_loc), (t.target, t.target_loc)):
-                if name not in self.states:
-                    hint = ""
-                    kind = self.kinds.get(name)
-                    if kind:
-                        hint = f" ('{name}' is a {kind[0]})"
-                    self.error(f"unknown state '{name}'{did_you_mean(name, self.states)}{hint}",
-                               loc, "unknown-state")
-                    ok = False
-            src = self.states.get(t.source)
-            if src is not None and src.kind != "normal":
-                self.error(f"transition out of terminal state '{t.source}' ({src.kind}ing "
-                           f"states end the episode)", t.source_loc, "from-terminal",
-                           [("declared terminal here", src.loc)])
-                ok = False
-            for atom in _names_in_guard(t.guard):
-                if isinstance(atom, ir.GProp) and atom.name not in self.props:
-                    if atom.name in self.counters:
-                        self.error(f"'{atom.name}' is a counter, not a proposition; test it with "
-                                   f"'{atom.name} == 0' or '{atom.name} != 0'", atom.loc,
-                                   "unknown-proposition")
-                    else:
-                        self._unknown("proposition", atom.name, atom.loc, self.props)
-                    ok = False
-                elif isinstance(atom, ir.GZero) and atom.counter not in self.counters:
-                    self._unknown("counter", atom.counter, atom.loc, self.counters)
-                    ok = False
-            seen_updates: dict[str, ir.Update] = {}
-            for u in t.updates:
-                if u.counter not in self.counters:
-                    self._unknown("counter", u.counter, u.loc, self.counters)
-                    ok = False
-                elif u.counter in seen_updates:
-                    self.error(f"counter '{u.counter}' is updated twice in one transition",
-                               u.loc, "duplicate", [("first update", seen_updates[u.counter].loc)])
-                    ok = False
-                else:
-                    seen_updates[u.counter] = u
-            if t.reward is not None:
-                try:
-                    compile_reward(t.reward, self.features)
-                except TermError as err:
-                    self.diags.append(err.diagnostic)
-                    self.rewards_ok = False
-            if t.guard is None and src is not None:
-                if t.source in defaults:
-                    self.error(f"state '{t.source}' has two 'otherwise' transitions", t.loc,
-                               "duplicate", [("first 'otherwise'", defaults[t.source].loc)])
-                    ok = False
-                else:
+            # the commonest rule, checked without building anything: known states, a plain
+            # proposition or 'otherwise' (the first of its state), no updates, no reward; the
+            # full check below would find nothing to say about it either
+            src, g = states.get(t.source), t.guard
+            if (src is not None and src.kind == "normal" and t.target in states
+                    and not t.updates and t.reward is None
+                    and ((g.__class__ is gprop and g.name in props)  # type: ignore[union-attr]
+                         or (g is None and t.source not in defaults))):
+                if g is None:
                     defaults[t.source] = t
-            if ok:
-                self.resolved.append(t)
-                self.resolved_ids.add(id(t))
+                resolved.append(t)
+                resolved_ids.add(id(t))
+                continue
+            if self._rule_ok(t, defaults):
+                resolved.append(t)
+                resolved_ids.add(id(t))
+
+    def _rule_ok(self, t: ir.Transition, defaults: dict[str, ir.Transition]) -> bool:
+        """Names, updates and reward of one rule, with an error for each problem; True when
+        the rule is resolved (its semantics can be checked)."""
+        ok = True
+        for name, loc in ((t.source, t.source_loc), (t.target, t.target_loc)):
+            if name not in self.states:
+                hint = ""
+                kind = self.kinds.get(name)
+                if kind:
+                    hint = f" ('{name}' is a {kind[0]})"
+                self.error(f"unknown state '{name}'{did_you_mean(name, self.states)}{hint}",
+                           loc, "unknown-state")
+                ok = False
+        src = self.states.get(t.source)
+        if src is not None and src.kind != "normal":
+            self.error(f"transition out of terminal state '{t.source}' ({src.kind}ing "
+                       f"states end the episode)", t.source_loc, "from-terminal",
+                       [("declared terminal here", src.loc)])
+            ok = False
+        for atom in _names_in_guard(t.guard):
+            if isinstance(atom, ir.GProp) and atom.name not in self.props:
+                if atom.name in self.counters:
+                    self.error(f"'{atom.name}' is a counter, not a proposition; test it with "
+                               f"'{atom.name} == 0' or '{atom.name} != 0'", atom.loc,
+                               "unknown-proposition")
+                else:
+                    self._unknown("proposition", atom.name, atom.loc, self.props)
+                ok = False
+            elif isinstance(atom, ir.GZero) and atom.counter not in self.counters:
+                self._unknown("counter", atom.counter, atom.loc, self.counters)
+                ok = False
+        seen_updates: dict[str, ir.Update] = {}
+        for u in t.updates:
+            if u.counter not in self.counters:
+                self._unknown("counter", u.counter, u.loc, self.counters)
+                ok = False
+            elif u.counter in seen_updates:
+                self.error(f"counter '{u.counter}' is updated twice in one transition",
+                           u.loc, "duplicate", [("first update", seen_updates[u.counter].loc)])
+                ok = False
+            else:
+                seen_updates[u.counter] = u
+        if t.reward is not None:
+            try:
+                compile_reward(t.reward, self.features)
+            except TermError as err:
+                self.diags.append(err.diagnostic)
+                self.rewards_ok = False
+        if t.guard is None and src is not None:
+            if t.source in defaults:
+                self.error(f"state '{t.source}' has two 'otherwise' transitions", t.loc,
+                           "duplicate", [("first 'otherwise'", defaults[t.source].loc)])
+                ok = False
+            else:
+                defaults[t.source] = t
+        return ok
 
     # ------------------------------------------------------------------ table budget
     def table_budget(self) -> None:
@@ -228,20 +250,23 @@ class _Checker:
             return
         space = SymbolicSpace(Alphabet(tuple(self.props), spec.exclusive),
                               tuple(self.counters))
+        self._summaries: dict[tuple, tuple] = {}
         by_state: dict[str, list[ir.Transition]] = defaultdict(list)
         for t in self.resolved:
             by_state[t.source].append(t)
         # states with an unresolved rule are skipped: their coverage is unknown
-        broken = {t.source for t in spec.transitions if id(t) not in self.resolved_ids}
+        broken = set() if len(self.resolved) == len(spec.transitions) else {
+            t.source for t in spec.transitions if id(t) not in self.resolved_ids}
         satisfiable: list[ir.Transition] = []
         for st in spec.states:
             if st.kind != "normal" or st.name in broken:
                 continue
             satisfiable += self._state_rules(st, by_state.get(st.name, []), space)
         # rules of states we could not analyse still count as edges (over-approximation)
-        satisfiable += [t for t in spec.transitions
-                        if t.source in broken and t.source in self.states
-                        and t.target in self.states]
+        if broken:
+            satisfiable += [t for t in spec.transitions
+                            if t.source in broken and t.source in self.states
+                            and t.target in self.states]
         self._reachability(satisfiable)
 
     def _state_rules(self, st: ir.StateDecl, rules: list[ir.Transition],
@@ -253,13 +278,18 @@ class _Checker:
         that meets the union of the earlier ones.
         """
         spec = self.spec
-        view = space.state(t.guard for t in rules if t.guard is not None)
+        guarded = [t for t in rules if t.guard is not None]
+        default = None
+        if len(guarded) < len(rules):
+            default = next(t for t in rules if t.guard is None)
+        view, masks, overlap, gap, clean = self._summary(guarded, default is not None, space)
+        if clean and not any(t.updates for t in rules):
+            # nothing to report (no dead rule, no overlap, no gap, no decrement): every rule
+            # is live, as the loop below would find
+            return [*guarded, default] if default is not None else guarded
         bdd = view.bdd
-        explicit = [(t, view.guard(t.guard)) for t in rules if t.guard is not None]
-        default = next((t for t in rules if t.guard is None), None)
+        explicit = list(zip(guarded, masks, strict=True))
         live: list[ir.Transition] = []
-        # the union and "covered twice" in a balanced tree: cheap when there is no overlap
-        covered, overlap = view.union_and_overlap([m for _, m in explicit])
         earlier = FALSE
         for i, (t, m) in enumerate(explicit):
             if m == FALSE:
@@ -279,15 +309,16 @@ class _Checker:
                             t.loc, "nondeterministic", [("the other transition", t2.loc)])
             if overlap != FALSE:
                 earlier = bdd.disj(earlier, m)
-            self._decrement_warning(t, m, view)
-        gap = view.complement(covered)  # the inputs no explicit rule matches
+            if t.updates:
+                self._decrement_warning(t, m, view)
         if default is not None:
             if gap == FALSE:
                 self.warning(f"the 'otherwise' transition of '{st.name}' never fires: the "
                              f"other transitions cover every input", default.loc, "dead-rule")
             else:
                 live.append(default)
-                self._decrement_warning(default, gap, view)
+                if default.updates:
+                    self._decrement_warning(default, gap, view)
         elif gap != FALSE:
             lab, pat = view.witness(gap)  # type: ignore[misc]
             self.error(
@@ -296,6 +327,32 @@ class _Checker:
                 f"unmatched); add a transition or an 'otherwise' rule",
                 st.loc, "incomplete")
         return live
+
+    def _summary(self, guarded: list[ir.Transition], has_default: bool, space: SymbolicSpace
+                 ) -> tuple[StateSpace, list[int], int, int, bool]:
+        """(view, guard masks, inputs covered twice, gap, clean) of a state's rules.
+
+        Memoised by the guards' structure (`guard_key`) and whether there is an 'otherwise':
+        that is all these depend on, and a generated spec repeats a few shapes in thousands
+        of states.  `clean`: no guard is unsatisfiable, none overlaps another, and the gap is
+        empty exactly when there is no 'otherwise' (nothing the state's checks would report,
+        decrements aside); the diagnostics themselves are made per state, with its own
+        locations."""
+        keys = tuple(guard_key(t.guard) for t in guarded)  # type: ignore[arg-type]
+        shape = None if None in keys else (keys, has_default)
+        out = None if shape is None else self._summaries.get(shape)
+        if out is None:
+            view = space.state([t.guard for t in guarded])  # type: ignore[misc]
+            masks = [view.guard(t.guard) for t in guarded]
+            # the union and "covered twice" in a balanced tree: cheap when there is no overlap
+            covered, overlap = view.union_and_overlap(masks)
+            gap = view.complement(covered)  # the inputs no explicit rule matches
+            clean = (overlap == FALSE and FALSE not in masks
+                     and (gap != FALSE) == has_default)
+            out = (view, masks, overlap, gap, clean)
+            if shape is not None:
+                self._summaries[shape] = out
+        return out
 
     def _decrement_warning(self, t: ir.Transition, m: int, view: StateSpace) -> None:
         for u in t.updates:
@@ -319,8 +376,7 @@ class _Checker:
         seen = {start}
         stack = [start]
         while stack:
-            u = stack.pop()
-            for v in succ[u]:
+            for v in succ.get(stack.pop(), ()):
                 if v not in seen:
                     seen.add(v)
                     stack.append(v)

@@ -53,6 +53,45 @@ def fold_guard(g: ir.Guard, leaf: Callable[[ir.Guard], T], neg: Callable[[T], T]
     return ir.fold(g, ir.children, combine)
 
 
+GuardKey = tuple
+"""A guard's structure as a flat tuple (see `guard_key`): equal keys, equal formulas."""
+
+_LEAF_KEYS: dict[type, Callable[[ir.Guard], tuple]] = {
+    ir.GProp: lambda g: ("p", g.name),  # type: ignore[attr-defined]
+    ir.GZero: lambda g: ("z", g.counter, g.is_zero),  # type: ignore[attr-defined]
+    ir.GConst: lambda g: ("c", g.value),  # type: ignore[attr-defined]
+}
+
+
+def guard_key(g: ir.Guard) -> GuardKey | None:
+    """The structure of a guard, locations left out, as one flat tuple: its nodes in pre-order,
+    a connective with its number of arguments, so the tuple determines the tree.  Flat, so
+    hashing it needs no recursion however deep the guard; equal keys are the same formula,
+    which is what lets a state space evaluate a repeated guard once (`StateSpace.guard`).
+    None for a node of another class (a subclass: no key, no memo)."""
+    leaf = _LEAF_KEYS.get(g.__class__)
+    if leaf is not None:  # most guards: one atom
+        return (leaf(g),)
+    out: list = []
+    stack = [g]
+    while stack:
+        node = stack.pop()
+        cls = node.__class__
+        leaf = _LEAF_KEYS.get(cls)
+        if leaf is not None:
+            out.append(leaf(node))
+        elif cls is ir.GNot:
+            out.append(("not",))
+            stack.append(node.arg)  # type: ignore[attr-defined]
+        elif cls is ir.GAnd or cls is ir.GOr:
+            args = node.args  # type: ignore[attr-defined]
+            out.append(("and" if cls is ir.GAnd else "or", len(args)))
+            stack.extend(reversed(args))
+        else:
+            return None
+    return tuple(out)
+
+
 def guard_atoms(g: ir.Guard | None) -> Iterable[ir.Guard]:
     """The propositions, zero tests and constants of a guard (`ir.walk`: no recursion)."""
     return [] if g is None else [n for n in ir.walk(g) if not ir.children(n)]
@@ -158,6 +197,7 @@ class SymbolicSpace:
         self.counter_index = {c: i for i, c in enumerate(counters)}
         self._cubes: dict[int, int] = {}
         self._domains: dict[int, int] = {}
+        self._views: dict[tuple[int, ...], StateSpace] = {}
 
     def code_cube(self, code: int) -> int:
         """Exclusive labels: the BDD of 'the label's class is `code`' (cached)."""
@@ -183,14 +223,25 @@ class SymbolicSpace:
         return self.label_levels + len(self.counters) - 1 - self.counter_index[counter]
 
     def state(self, guards: Iterable[ir.Guard]) -> StateSpace:
-        """The space of one state, given its explicit guards (they fix its label classes)."""
-        guards = list(guards)
+        """The space of one state, given its explicit guards (they fix its label classes).
+
+        A state space depends only on the propositions the guards mention (exclusive
+        alphabets; nothing otherwise), so states that mention the same ones share one, and
+        with it its memo of evaluated guards."""
         mentioned: set[int] = set()
         if self.alphabet.exclusive:
+            index = self.prop_index
             for g in guards:
-                mentioned.update(self.prop_index[a.name] for a in guard_atoms(g)
-                                 if isinstance(a, ir.GProp))
-        return StateSpace(self, sorted(mentioned))
+                if g.__class__ is ir.GProp:
+                    mentioned.add(index[g.name])  # type: ignore[attr-defined]
+                else:
+                    mentioned.update(index[a.name] for a in guard_atoms(g)
+                                     if isinstance(a, ir.GProp))
+        key = tuple(sorted(mentioned))
+        view = self._views.get(key)
+        if view is None:
+            view = self._views[key] = StateSpace(self, list(key))
+        return view
 
 
 class StateSpace:
@@ -211,14 +262,24 @@ class StateSpace:
         else:
             self.domain = TRUE
             self.none_class = FALSE
+        self._guards: dict[GuardKey, int] = {}
 
     def guard(self, g: ir.Guard | None) -> int:
-        """The inputs (within the domain) on which the guard holds; None (otherwise) is true."""
+        """The inputs (within the domain) on which the guard holds; None (otherwise) is true.
+
+        Memoised by the guard's structure (`guard_key`): BDD nodes are hash-consed, so the
+        memo returns the very node a new evaluation would (a generated chain repeats one
+        guard in every state)."""
         if g is None:
             return self.domain
-        b = self.bdd
-        u = fold_guard(g, self._leaf, b.neg, b.conj, b.disj)
-        return b.conj(u, self.domain)
+        key = guard_key(g)
+        u = None if key is None else self._guards.get(key)
+        if u is None:
+            b = self.bdd
+            u = b.conj(fold_guard(g, self._leaf, b.neg, b.conj, b.disj), self.domain)
+            if key is not None:
+                self._guards[key] = u
+        return u
 
     def _leaf(self, g: ir.Guard) -> int:
         if isinstance(g, ir.GConst):
