@@ -16,10 +16,18 @@ same way, and only the ignored terminals match white space or `#`.  Otherwise (a
 the state wants an INT, not a SIGNED_NUMBER; a keyword where it wants a NAME) the state's
 terminals are tried one by one, in its lexer's order: exactly what its master regex does.
 
+Two shortcuts keep it to one small regex match per token.  The root regex is cut by the first
+character: an ASCII character selects the alternation of just the terminals that can start
+with it (in the root order, so the first alternative that matches is still the root lexer's;
+which terminals those are is read off their automata when the tables are built), any other
+character the whole root regex.  And each of these regexes ends in the blanks that may follow
+a token (`_blanks`), so a blank between two tokens on a line costs no WS token of its own.
+
 The data (see `tables_from_lark`):
 
-* `lexer`: the root lexer's master regexes (pattern, flags), the same after `_blanks` (what
-  is matched), its ignored and newline-carrying terminal types, and per retyped terminal the
+* `lexer`: the root lexer's master regexes (pattern, flags), its terminals in order with the
+  ASCII characters each can start with (None: any), the blanks that may end a token's regex,
+  its ignored and newline-carrying terminal types, and per retyped terminal the
   keywords of Lark's `UnlessCallback` (a NAME that spells a keyword becomes that keyword);
 * `terminals`: each terminal's own regex (pattern, flags);
 * `contexts`: per distinct contextual lexer, its terminals in order and its keyword retyping
@@ -32,6 +40,7 @@ The data (see `tables_from_lark`):
 
 from __future__ import annotations
 
+import functools
 import re
 from typing import Any
 
@@ -65,7 +74,13 @@ class Tables:
         self.end: int = data["end"]
         lexer = data["lexer"]
         self._patterns = lexer["patterns"]
-        self.matchers = [re.compile(p, f).match for p, f in lexer["spaced"]]
+        self._order: list[str] = lexer["order"]
+        self._first: dict[str, str | None] = lexer["first"]
+        self._blanks: str = lexer["blanks"]
+        self._flags: int = lexer["flags"]
+        # first character -> the `match` of its regex, compiled on first use (`matcher`)
+        self.dispatch: dict[str, Any] = {}
+        self._by_names: dict[tuple[str, ...], Any] = {}
         self.retype: dict[str, dict[str, str]] = lexer["keywords"]
         self.ignore = frozenset(lexer["ignore"])  # never retyped (`_unless`)
         self.newlines = frozenset(lexer["newlines"])
@@ -76,14 +91,27 @@ class Tables:
             self.state_context[state] = index
         self._compiled: dict[str, Any] = {}
 
-    def unspaced(self) -> list:
-        """The root lexer's own regexes (`spaced` minus the leading blanks), for the end of a
-        text in blanks."""
-        try:
-            return self._compiled[""]
-        except KeyError:
-            out = self._compiled[""] = [re.compile(p, f).match for p, f in self._patterns]
-            return out
+    def matcher(self, char: str) -> Any:
+        """`match(text, pos)` for a token that starts with `char`: the root lexer's regex cut
+        down to the terminals that can start with it, followed by the blanks a token may be
+        followed by (a match of the token's type as its `lastgroup`, or None); cached in
+        `dispatch`."""
+        if len(char) == 1 and char < "\x80":
+            names = tuple(t for t in self._order
+                          if self._first[t] is None or char in self._first[t])  # type: ignore[operator]
+            match = self._by_names.get(names)
+            if match is None:
+                alternation = "|".join(f"(?P<{t}>{self._terminals[t][0]})" for t in names)
+                match = self._by_names[names] = re.compile(
+                    f"(?:{alternation}){self._blanks}" if names else "(?!)", self._flags).match
+        else:  # the root lexer's own regexes, tried in turn (Lark splits long alternations)
+            match = self._by_names.get(())
+            if match is None:
+                regexes = [re.compile(f"(?:{p}){self._blanks}", f).match
+                           for p, f in self._patterns]
+                match = self._by_names[()] = functools.partial(_first_match, regexes)
+        self.dispatch[char] = match
+        return match
 
     def _regex(self, name: str) -> Any:
         try:
@@ -124,11 +152,14 @@ def tables_from_lark(parser: Any) -> dict[str, Any]:
     contextual = parser.parser.lexer
     root = contextual.root_lexer
     mres = root.scanner._mres  # built on first use, with `callback`
+    flags = root.scanner.g_regex_flags
     lexer = {"patterns": [[m.pattern, m.flags] for m in mres],
-             "spaced": [[_blanks(root) + f"(?:{m.pattern})", m.flags] for m in mres],
+             "order": [t.name for t in root.scanner.terminals],
+             "first": {t.name: _first_chars(t.pattern.to_regexp())
+                       for t in root.scanner.terminals},
+             "blanks": _blanks(root), "flags": flags,
              "ignore": sorted(root.ignore_types), "newlines": sorted(root.newline_types),
              "keywords": {t: _keywords(cb) for t, cb in _unless(root).items()}}
-    flags = root.scanner.g_regex_flags
     terminals = {t.name: [t.pattern.to_regexp(), flags] for t in root.terminals}
     contexts: list[list] = []
     seen: dict[str, int] = {}
@@ -152,7 +183,7 @@ WS = "(?:[ \t\x0c\r\n])+"
 
 
 def _blanks(root: Any) -> str:
-    """The regex the root lexer's regexes start with: blanks other than new lines, when the
+    """The regex the driver's token regexes end with: blanks other than new lines, when the
     grammar ignores white space (`%ignore WS`) and no other terminal can start with a blank
     (decided on the regexes' automata), so that the blanks between two tokens on a line cost
     no WS token (and no loop iteration).  A new line is still a WS token of its own."""
@@ -172,6 +203,31 @@ def _blanks(root: Any) -> str:
         except Exception:  # a regex the automata do not cover: no shortcut
             return ""
     return "[ \\t\\x0c\\r]*"
+
+
+def _first_chars(rx: str) -> str | None:
+    """The ASCII characters a match of `rx` can start with, read off its automaton (with the
+    lookaheads left out: more strings, so never a character too few); None when it may start
+    with any character or the automaton is out of reach (the terminal is then tried at every
+    character)."""
+    import interegular
+
+    try:
+        fsm = interegular.parse_pattern(_without_lookaheads(rx)).to_fsm()
+    except Exception:  # a regex the automata do not cover
+        return None
+    live = set(fsm.finals)  # the states from which a final one can be reached
+    grew = True
+    while grew:
+        grew = False
+        for state, row in fsm.map.items():
+            if state not in live and any(nxt in live for nxt in row.values()):
+                live.add(state)
+                grew = True
+    row = fsm.map.get(fsm.initial, {})
+    if row.get(fsm.alphabet[interegular.fsm.anything_else]) in live:
+        return None
+    return "".join(c for c in map(chr, range(128)) if row.get(fsm.alphabet[c]) in live)
 
 
 def _without_lookaheads(rx: str) -> str:
@@ -240,9 +296,8 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
     `callbacks[r](children)` reduces by rule `r` (None: a `?rule` of one child, whose value is
     the child's); returns the value of `start`, or `FAILED` at the first error."""
     actions, sizes, origins, end_state = tables.actions, tables.sizes, tables.origins, tables.end
-    matchers, retype, ignore = tables.matchers, tables.retype, tables.ignore
+    dispatch, retype, ignore = tables.dispatch, tables.retype, tables.ignore
     newlines, relex = tables.newlines, tables.relex
-    first_match = matchers[0]
     state = tables.start
     state_stack, value_stack = [state], []
     pos, line, line_start, n = 0, 1, 0, len(text)
@@ -250,19 +305,11 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
     count = text.count
     while True:
         if pos < n:
-            m = first_match(text, pos)
+            c = text[pos]
+            match = dispatch.get(c)
+            m = (match or tables.matcher(c))(text, pos)
             if m is None:
-                for match in matchers[1:]:
-                    m = match(text, pos)
-                    if m:
-                        break
-            if m is None:
-                for match in tables.unspaced():  # the text ends in blanks
-                    m = match(text, pos)
-                    if m:
-                        break
-                else:
-                    return FAILED
+                return FAILED
             type_ = m.lastgroup
             if type_ in ignore:
                 end = m.end()
@@ -272,18 +319,19 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
                         line, line_start = line + nl, text.rindex("\n", pos, end) + 1
                 pos = end
                 continue
-            value = m.group(type_)
-            pos = m.end() - len(value)  # after the blanks
+            end = m.end(type_)  # the token; the blanks after it end at `m.end()`
+            value = text[pos:end]
             if type_ in retype:
                 type_ = retype[type_].get(value, type_)
-            row = actions[state]
-            if type_ not in row:  # what this state's own lexer reads here (see the module doc)
+            code = actions[state].get(type_)
+            if code is None:  # what this state's own lexer reads here (see the module doc)
                 found = relex(state, text, pos)
                 if found is None or found[0] in ignore:
                     return FAILED
                 type_, m = found
                 value = m.group()
-            end = m.end()
+                end = m.end()
+                code = actions[state][type_]
             tok = _new_str(Token, value)
             tok.type, tok.value, tok.start_pos, tok.line = type_, value, pos, line
             tok.column = pos - line_start + 1
@@ -292,38 +340,47 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
                 if nl:
                     line, line_start = line + nl, text.rindex("\n", pos, end) + 1
             tok.end_line, tok.end_column, tok.end_pos = line, end - line_start + 1, end
-            pos = end
+            pos = m.end()
             last = tok
         else:
             type_ = "$END"
             tok = _end_token(last)
-        while True:
             code = actions[state].get(type_)
             if code is None:
                 return FAILED
-            if code >= 0:  # shift
-                if type_ == "$END":
-                    return FAILED
-                state = code
-                state_stack.append(state)
-                value_stack.append(tok)
-                break
+        while code < 0:  # reduce by rule ~code, then look `type_` up in the new state
             rule = ~code
-            size = sizes[rule]
             callback = callbacks[rule]
-            if callback is None:  # `?a: b`: the value and its span stay as they are
-                del state_stack[-1]
-            elif size:
-                children = value_stack[-size:]
-                del state_stack[-size:]
-                del value_stack[-size:]
-                value_stack.append(callback(children))
+            if callback is None:  # `?a: b`: the value and its span stay; only the state moves
+                state = state_stack[-1] = actions[state_stack[-2]][origins[rule]]
             else:
-                value_stack.append(callback([]))
-            state = actions[state_stack[-1]][origins[rule]]
-            state_stack.append(state)
-            if type_ == "$END" and state == end_state:
+                size = sizes[rule]
+                if size:
+                    value_stack[-size:] = (callback(value_stack[-size:]),)
+                    del state_stack[-size:]
+                else:
+                    value_stack.append(callback([]))
+                state = actions[state_stack[-1]][origins[rule]]
+                state_stack.append(state)
+            if state == end_state and type_ == "$END":
                 return value_stack[-1]
+            code = actions[state].get(type_)
+            if code is None:
+                return FAILED
+        if type_ == "$END":  # shift
+            return FAILED
+        state = code
+        state_stack.append(state)
+        value_stack.append(tok)
+
+
+def _first_match(matches: list, text: str, pos: int) -> Any:
+    """The first of several regexes' matches at `pos` (None if none matches)."""
+    for match in matches:
+        m = match(text, pos)
+        if m:
+            return m
+    return None
 
 
 def _end_token(last: Token | None) -> Token:

@@ -99,6 +99,24 @@ def write_tables(path: str | Path) -> None:
         f"TABLES = {body}\n", encoding="utf-8")
 
 
+def write_fast_tables(path: str | Path) -> None:
+    """Rewrite only `FAST` in `cra_tables.py` (`python -m cra_lang.lang.parser --write-fast`),
+    read off the `TABLES` already there: after a change to what `lalr.tables_from_lark`
+    records, without a new Lark build (which may number the LALR states differently)."""
+    import pprint
+
+    from lark import Lark
+
+    from cra_lang.lang import cra_tables
+
+    source = Path(path).read_text(encoding="utf-8")
+    head, rest = source.split("\nFAST = ", 1)
+    _, tail = rest.split("\nTABLES = ", 1)
+    fast = lalr.tables_from_lark(Lark.load(dict(cra_tables.TABLES)))
+    body = pprint.pformat(fast, width=99, compact=True)
+    Path(path).write_text(f"{head}\nFAST = {body}\n\nTABLES = {tail}", encoding="utf-8")
+
+
 def _shipped(name: str) -> Any:
     """The `cra_tables` module when its tables were built from this very grammar text."""
     if name != "cra.lark":
@@ -634,14 +652,21 @@ def _rule_callback(rule: list, transformer: _ToIR, failed: list, tok_cls: type =
     include = [tuple(x) for x in include]
     if expand1 and size == 1 and include and not include[0][1]:
         return None
-    user = None if name.startswith("_") else _user_method(transformer, name)
     inlined = any(expand for _, expand in include)
     kept = [i for i, _ in include]
+    if name.startswith("_"):
+        user = None
+        if not expand1:
+            fast = _inline_callback(size, include, tok_cls)
+            if fast is not None:
+                return fast
+    else:
+        if size and not expand1:
+            method = _method_callback(transformer, name, include, failed, tok_cls)
+            if method is not None:
+                return method
+        user = _user_method(transformer, name)
     val = _Val
-    if user is None and not expand1:
-        fast = _inline_callback(size, include, tok_cls)
-        if fast is not None:
-            return fast
 
     def filtered_of(children: list) -> list:
         if not inlined:
@@ -685,46 +710,106 @@ def _rule_callback(rule: list, transformer: _ToIR, failed: list, tok_cls: type =
     return callback
 
 
+def _method_callback(transformer: _ToIR, name: str, include: list, failed: list,
+                     tok_cls: type):
+    """The callback of a non-empty rule with a `_ToIR` method (every named rule but `?rule`s):
+    the general callback's work for that case, written out, the method's function called
+    directly; None when the rule has no such method."""
+    f = getattr(transformer, name, None)
+    func = getattr(f, "__func__", None)
+    if func is None:
+        return None
+    with_meta = getattr(f, "with_meta", False)
+    val, new = _Val, _new
+    kept = [i for i, _ in include]
+    inlined = any(expand for _, expand in include)
+
+    def callback(children: list):
+        if inlined:
+            filtered = []
+            for i, expand in include:
+                c = children[i]
+                if expand:  # an inlined `_rule`: its list (the first one extended in place)
+                    if filtered:
+                        filtered += c.value
+                    else:
+                        filtered = c.value
+                else:
+                    filtered.append(c.value if c.__class__ is val else c)
+        else:
+            filtered = []
+            for i in kept:
+                c = children[i]
+                filtered.append(c.value if c.__class__ is val else c)
+        out = new(val)
+        c = children[0]  # the span: the first and last children that have one (the outer two)
+        first = c if c.__class__ is tok_cls else c.first
+        c = children[-1]
+        last = c if c.__class__ is tok_cls else c.last
+        if first is None or last is None:
+            first, last = _span(children, tok_cls)
+        out.first, out.last, out.value = first, last, None
+        if not failed:
+            try:
+                out.value = func(transformer, out, filtered) if with_meta else func(
+                    transformer, filtered)
+            except _GrammarLevelError as err:
+                failed.append(err)
+        return out
+
+    return callback
+
+
 def _inline_callback(size: int, include: list, tok_cls: type):
     """The callback of the commonest `_rule`s (a value that is the list of its children), or
-    None: `_item: transition` (one child), `_trigger: "on" guard` (a token, then one child) and
-    `_items: _items _item` (left recursion: the list grows in place).  What `_rule_callback`'s
-    general callback does for them, with the span read off the two outer children."""
+    None: `_item: transition` (one child), `_trigger: "on" guard` (a token, then one child),
+    `_items: _items _item` and `_names: _names "," NAME` (left recursion: the list grows in
+    place).  What `_rule_callback`'s general callback does for them, with the span read off the
+    outer children; the child's own `_Val`, which nothing else holds, is reused for the result
+    (as Lark extends the left child's list in place)."""
     val = _Val
     if size == 1 and include == [(0, False)]:
         def one(children: list):
             c = children[0]
             if c.__class__ is val:
-                return val([c.value], c.first, c.last)
+                c.value = [c.value]
+                return c
             return val([c], c, c)
         return one
+    general = _general_inline(include, tok_cls)
     if size == 2 and include == [(1, False)]:
         def after_token(children: list):
             t, c = children
             if t.__class__ is not tok_cls or c.__class__ is not val or c.first is None:
-                return None
-            return val([c.value], t, c.last)
-        return _or_general(after_token, size, include, tok_cls)
+                return general(children)  # spans of children that matched no text
+            c.value, c.first = [c.value], t
+            return c
+        return after_token
     if size == 2 and include == [(0, True), (1, True)]:
         def grow(children: list):
             a, b = children
             if a.first is None or b.first is None:
-                return None
-            a.value += b.value  # in place, as Lark extends the left child's list
-            return val(a.value, a.first, b.last)
-        return _or_general(grow, size, include, tok_cls)
+                return general(children)
+            a.value += b.value
+            a.last = b.last
+            return a
+        return grow
+    if size >= 2 and include[0] == (0, True) and not any(e for _, e in include[1:]):
+        rest = [i for i, _ in include[1:]]
+
+        def extend(children: list):
+            a, c = children[0], children[-1]
+            last = c if c.__class__ is tok_cls else c.last
+            if a.first is None or last is None:
+                return general(children)
+            items = a.value
+            for i in rest:
+                c = children[i]
+                items.append(c.value if c.__class__ is val else c)
+            a.last = last
+            return a
+        return extend
     return None
-
-
-def _or_general(fast, size: int, include: list, tok_cls: type):
-    """`fast`, falling back to the general inline callback where it returns None (children
-    without a span: rules that matched no text)."""
-    general = _general_inline(include, tok_cls)
-
-    def callback(children: list):
-        out = fast(children)
-        return general(children) if out is None else out
-    return callback
 
 
 def _general_inline(include: list, tok_cls: type):
@@ -934,3 +1019,5 @@ def parse_file(path: str | Path, params: Mapping[str, int] | None = None
 
 if __name__ == "__main__" and sys.argv[1:] == ["--write-tables"]:
     write_tables(Path(__file__).with_name("cra_tables.py"))
+if __name__ == "__main__" and sys.argv[1:] == ["--write-fast"]:
+    write_fast_tables(Path(__file__).with_name("cra_tables.py"))
