@@ -3,9 +3,10 @@
     python scripts/check_before_after.py --before /tmp/main-2b9b5f2 --runs 3 FILE...
 
 Each run starts `python -m cra_lang.cli check FILE` once per tree (PYTHONPATH = the tree,
-bytecode cached as usual), alternating, and prints per file and tree the median CPU seconds
-(user + system of the child: what a loaded shared host distorts least) and wall seconds, with
-the load average before and after.  "before" is a checkout of the old commit (e.g.
+bytecode compiled first and cached as usual, whatever PYTHONDONTWRITEBYTECODE says),
+alternating, and prints per file and tree the median CPU seconds (user + system of the child:
+what a loaded shared host distorts least) and wall seconds, with the load average before and
+after.  "before" is a checkout of the old commit (e.g.
 `git archive 2b9b5f2 | tar -x -C /tmp/main-2b9b5f2`); "after" is this tree.
 """
 
@@ -23,9 +24,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def _env(tree: str) -> dict[str, str]:
+    """The children's environment: `tree` first on the path, bytecode written and read as
+    after `pip install` (a PYTHONDONTWRITEBYTECODE=1 shell would time the compiler too)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, "PYTHONPATH": tree}
+
+
 def once(tree: str, path: str) -> tuple[float, float]:
     """(CPU, wall) seconds of one `cra check` process run from `tree`."""
-    env = {**os.environ, "PYTHONPATH": tree}
+    env = _env(tree)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     subprocess.run([sys.executable, "-m", "cra_lang.cli", "check", path], cwd=tree, env=env,
@@ -45,6 +53,9 @@ def main() -> None:
     files = [str(Path(f).resolve()) for f in args.files]
     times: dict[tuple[str, str], list[tuple[float, float]]] = {
         (k, f): [] for k in trees for f in files}
+    for tree in trees.values():  # untimed: writes the bytecode of both trees
+        subprocess.run([sys.executable, "-m", "compileall", "-q", f"{tree}/cra_lang"],
+                       env=_env(tree), capture_output=True, check=False)
     print(f"load average {os.getloadavg()[0]:.1f}")
     for _ in range(args.runs):
         for f in files:

@@ -196,7 +196,16 @@ def _transition(source: str, target: str, guard: ir.Guard | None, updates: tuple
     return t
 
 
-FAST_BUILT = (Location, ir.GProp, ir.Transition)
+def _state_decl(name: str, kind: str, loc: Location) -> ir.StateDecl:
+    """`ir.StateDecl(name, kind, loc)` with its fields set directly, as `_location` (one per
+    state: a generated spec declares thousands)."""
+    d = _new(ir.StateDecl)
+    dd = d.__dict__
+    dd["name"], dd["kind"], dd["loc"] = name, kind, loc
+    return d
+
+
+FAST_BUILT = (Location, ir.GProp, ir.Transition, ir.StateDecl)
 """The classes built without their `__init__` (no `__post_init__`, no slots: checked by
 tests/lang/test_parser_fast.py, which also compares the objects with `__init__`-built ones)."""
 
@@ -310,7 +319,9 @@ class _ToIR:
         return float(c[0])
 
     def _states(self, c, kind):
-        return ("states", [ir.StateDecl(t.value, kind, _tok_loc(self.file, t)) for t in c])
+        file = self.file
+        return ("states", [_state_decl(t.value, kind, _location(
+            file, t.line or 1, t.column or 1, t.end_line, t.end_column)) for t in c])
 
     def states_decl(self, c):
         return self._states(c, "normal")
@@ -325,17 +336,20 @@ class _ToIR:
     @_meta
     def transition(self, meta, c):
         src, dst, trigger = c[0], c[1], c[2]
-        guard = None if _is_token(trigger) and trigger.type == "OTHERWISE" else trigger
+        guard = None if isinstance(trigger, str) and trigger.type == "OTHERWISE" else trigger
         updates: tuple[ir.Update, ...] = ()
         reward = None
-        for item in c[3:]:
-            if isinstance(item, tuple) and item and item[0] == "update":
-                updates = item[1]
-            elif isinstance(item, tuple) and item and item[0] == "reward":
-                reward = item[1]
+        if len(c) > 3:
+            for item in c[3:]:
+                if isinstance(item, tuple) and item and item[0] == "update":
+                    updates = item[1]
+                elif isinstance(item, tuple) and item and item[0] == "reward":
+                    reward = item[1]
+        file = self.file  # `_tok_loc` of the two names, written out (two per rule)
         return ("transition", _transition(
             src.value, dst.value, guard, updates, reward, self._loc(meta),
-            _tok_loc(self.file, src), _tok_loc(self.file, dst)))
+            _location(file, src.line or 1, src.column or 1, src.end_line, src.end_column),
+            _location(file, dst.line or 1, dst.column or 1, dst.end_line, dst.end_column)))
 
     def update(self, c):
         return ("update", tuple(c))
@@ -396,7 +410,8 @@ class _ToIR:
         tok = c[0]
         prop = _new(ir.GProp)
         d = prop.__dict__  # as `_location`: `ir.GProp(tok.value, loc)`, fields set directly
-        d["name"], d["loc"] = tok.value, _tok_loc(self.file, tok)
+        d["name"], d["loc"] = tok.value, _location(self.file, tok.line or 1, tok.column or 1,
+                                                    tok.end_line, tok.end_column)
         return prop
 
     @_meta

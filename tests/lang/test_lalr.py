@@ -91,9 +91,9 @@ def test_a_spec_that_parses_does_not_import_lark() -> None:
 
 
 def test_fast_built_ir_classes_equal_their_init_built_twins() -> None:
-    """`parser._location`, `_transition` and `g_prop` skip the frozen `__init__`: only sound for
-    classes without `__post_init__` or slots, and the objects must be equal, hash alike and
-    print alike."""
+    """`parser._location`, `_transition`, `_state_decl` and `g_prop` skip the frozen `__init__`:
+    only sound for classes without `__post_init__` or slots, and the objects must be equal,
+    hash alike and print alike."""
     from dataclasses import fields
 
     from cra_lang.lang import ir
@@ -107,6 +107,11 @@ def test_fast_built_ir_classes_equal_their_init_built_twins() -> None:
     t = P._transition("s", "t", None, (), None, loc, loc, loc)
     assert t == ir.Transition("s", "t", None, (), None, loc, loc, loc)
     assert [f.name for f in fields(ir.Transition)] == list(vars(t))
+    d = P._state_decl("s", "accept", loc)
+    assert d == ir.StateDecl("s", "accept", loc) and hash(d) == hash(ir.StateDecl("s", "accept",
+                                                                                  loc))
+    assert repr(d) == repr(ir.StateDecl("s", "accept", loc))
+    assert [f.name for f in fields(ir.StateDecl)] == list(vars(d))
     spec = P.parse("machine m\npropositions a\nstates s\nstart s\naccept t\ns -> t on a\n"
                    "s -> s otherwise\n", "f")
     g = spec.transitions[0].guard
