@@ -53,7 +53,7 @@ from cra_lang.rl.tabular.lockstep_tables import (
     PURPOSE_ACT,
     PURPOSE_EVAL,
     RANDOM_BLOCK,
-    StepUniforms,
+    ActDraws,
     Transitions,
     check_memory,
     label_table,
@@ -237,9 +237,15 @@ class LockstepQ:
                                              np.array([c0], dtype=np.int64).reshape(1, -1))[0])
         self.cur = np.full(self.S, self.init_id, dtype=np.int64)
         self.flux = np.zeros(self.S)
-        self.updates = np.zeros(self.S, dtype=np.int64)
+        self._updates = np.zeros(self.S, dtype=np.int64)
+        self._pending, self._pending_steps = self._updates, 0  # counts added per step, lazily
+        self._ones = np.ones(self.S, dtype=np.int64)
+        # operands as 1-element arrays: numpy takes them faster than Python scalars (and a
+        # float32 one rounds lr as float32 arithmetic with the Python float would)
+        self._L1 = np.array([self.trans.n_labels], dtype=np.int64)
+        self._lr1 = np.array([self.lr], dtype=self.dtype)
         self._init_pairs()
-        self._random = StepUniforms(stream_keys(self.seeds, PURPOSE_ACT), 2)
+        self._draws = ActDraws(stream_keys(self.seeds, PURPOSE_ACT), self.A, self.eps)
 
     # ------------------------------------------------------------------ storage
     def _grow(self) -> None:
@@ -264,6 +270,8 @@ class LockstepQ:
         self.qf, self.qa = q.reshape(-1), q.reshape(-1, self.A)
         self.seen, self.seenf = seen, seen.reshape(-1)
         self._seed_rows = self._ar_s * cap  # seed -> its first seen-mask entry
+        self._cap1 = np.array([cap], dtype=np.int64)
+        self._capA1 = np.array([cap * self.A], dtype=np.int64)
         self._pair_cache = None
 
     def _init_pairs(self) -> None:
@@ -303,24 +311,22 @@ class LockstepQ:
     def epsilon(self, step: int) -> float:
         return self.eps(step)
 
-    def _uniforms(self, t: int) -> np.ndarray:
-        """The two U[0,1) of step t for every seed: counter-based, keyed by (seed, t)."""
-        return self._random.at(t)
-
     def act(self, obs: np.ndarray, t: int) -> np.ndarray:
-        """ε-greedy actions for step t (1-based, as the single learner's step count + 1)."""
-        u = self._uniforms(t)
-        explore = u[:, 0] < self.epsilon(t - 1)
-        u1 = u[:, 1]
-        random = (u1 * self.A).astype(np.int64)
-        if explore.all():  # nothing greedy to compute (often, early, for few seeds)
-            return random
-        rows = self._seed_obs + obs
-        rows *= self.cap
-        rows += self.cur
-        greedy = pick(self.qa.take(rows, axis=0), u1)
-        np.copyto(greedy, random, where=explore)
-        return greedy
+        """ε-greedy actions for step t (1-based, as the single learner's step count + 1).
+
+        Seed s explores when u0 < ε(t - 1) and then takes floor(u1 · A); otherwise the greedy
+        action, ties broken by u1 (the draws of (s, t): `ActDraws`).  Read-only result.
+        """
+        d = self._draws
+        j = d.at(t)
+        mode = d.mode[j]
+        if mode == ActDraws.ALL:  # nothing greedy to compute (often, early, for few seeds)
+            return d.random[j]
+        rows = (self._seed_obs + obs) * self._cap1 + self.cur
+        greedy = pick(self.qa.take(rows, axis=0), d.u1[j])
+        if mode == ActDraws.NONE:
+            return greedy
+        return np.where(d.explore[j], d.random[j], greedy)
 
     # ------------------------------------------------------------------ learning
     def learn(self, obs: np.ndarray, actions: np.ndarray, next_obs: np.ndarray,
@@ -329,7 +335,7 @@ class LockstepQ:
         """One step for every seed; returns whether each seed's machine is now terminal."""
         lab = self.labels[label_masks]
         trans = self.trans
-        key = self.cur * trans.n_labels + lab
+        key = self.cur * self._L1 + lab
         nxt = trans.next_ids(key)
         self._grow()
         if not self.setup.fixed:  # seen now, so a source already in this step (as today)
@@ -339,35 +345,50 @@ class LockstepQ:
         else:
             if self.setup.fixed:  # outside the fixed set: no update (as the single learner)
                 ps = (self.cur < self.n_fixed).nonzero()[0]
-                sel = key[ps]
+                self._update(ps, self.cur[ps], nxt[ps], key[ps], obs, actions, next_obs,
+                             terminated)
             else:
-                ps, sel = self._ar_s, key
-            self._update(ps, self.cur[ps], nxt[ps], sel, obs, actions, next_obs, terminated)
+                self._update(self._ar_s, self.cur, nxt, key, obs, actions, next_obs, terminated)
         self.last_reward = trans.reward[key]
         self.cur = nxt
         return trans.is_terminal[nxt]
 
     def _target(self, boot: np.ndarray, keys: Any, rew: np.ndarray,
                 stop_env: np.ndarray | None) -> np.ndarray:
-        """r + γ·(0 if the episode stops else boot), in place of `boot`, for transition `keys`.
+        """r + γ·(0 if the episode stops else boot) for transition `keys` (`boot` is consumed).
 
         Written as boot·γ[not terminal] + r, equal bit for bit (Transitions stores +0.0 for a
         zero reward, and finite boot·0 + r == r then).  `rew`: the rewards at `keys` (float64).
+        Out-of-place expressions: on a step's small arrays they cost less than in-place ones,
+        and on large ones numpy reuses the temporaries itself.
         """
         if stop_env is not None:
             boot[stop_env] = 0.0
         tr = self.trans
-        boot *= tr.factor[keys]
-        boot += rew if tr.reward_q is tr.reward else tr.reward_q[keys]
-        return boot
+        return boot * tr.factor[keys] + (rew if tr.reward_q is tr.reward else tr.reward_q[keys])
 
     def _apply(self, idx: Any, target: np.ndarray) -> None:
         """Q[idx] += lr (target - Q[idx]) (no index repeats: one pair per (seed, config))."""
         cur = self.qf[idx]
-        target -= cur
-        target *= self.lr
-        target += cur
-        self.qf[idx] = target
+        self.qf[idx] = (target - cur) * self._lr1 + cur
+
+    def _count(self, counts: np.ndarray) -> None:
+        """Add `counts` to the per-seed update counts (summed lazily while they repeat)."""
+        if counts is not self._pending:
+            self._flush_counts()
+            self._pending = counts
+        self._pending_steps += 1
+
+    def _flush_counts(self) -> None:
+        if self._pending_steps:
+            self._updates += self._pending * self._pending_steps
+            self._pending_steps = 0
+
+    @property
+    def updates(self) -> np.ndarray:
+        """Per seed: Q updates so far (as the single learner counts them)."""
+        self._flush_counts()
+        return self._updates
 
     def _update_pairs(self, lab, obs, actions, next_obs, terminated) -> None:
         """The counterfactual update: every (seed, source configuration) pair at once."""
@@ -376,45 +397,48 @@ class LockstepQ:
         keys = kbase + (lab[:, None] if grid else lab[gather])
         nid = self.trans.next_ids(keys)
         self._grow()  # new successors may grow Q: offsets below use the capacity after it
-        cap = self.cap
-        nrow = (self._seed_obs + next_obs) * cap  # per seed: [seed, next obs, config 0] row
-        orow = (self._seed_obs + obs) * (cap * self.A) + actions  # flat [seed, obs, 0, action]
+        so = self._seed_obs
+        nrow = (so + next_obs) * self._cap1  # per seed: [seed, next obs, config 0] row
+        orow = (so + obs) * self._capA1 + actions  # flat [seed, obs, config 0, action]
         stop = None
         if grid:
             nrow, orow = nrow[:, None], orow[:, None]
-            if terminated.any():
+            if np.count_nonzero(terminated):  # (count_nonzero: cheaper than any())
                 stop = np.broadcast_to(terminated[:, None], keys.shape)
         else:
             nrow, orow = nrow[gather], orow[gather]
-            if terminated.any():
+            if np.count_nonzero(terminated):
                 stop = terminated[gather]
-        nrow = nrow + nid
         rew = self.trans.reward[keys]
-        orow = orow + cfg_a
-        self._apply(orow, self._target(rowmax(self.qa.take(nrow, axis=0)), keys, rew, stop))
-        if rew.any():  # all-zero adds nothing (flux starts at +0.0)
+        boot = rowmax(self.qa.take(nrow + nid, axis=0))
+        self._apply(orow + cfg_a, self._target(boot, keys, rew, stop))
+        if np.count_nonzero(rew):  # all-zero adds nothing (flux starts at +0.0)
             self.flux += np.bincount(self.pair_seed, weights=rew.reshape(-1), minlength=self.S)
-        self.updates += counts
+        self._count(counts)
 
     def _update(self, ps, pc, nid, keys, obs, actions, next_obs, terminated) -> None:
         """Q[s, c, obs_s, a_s] += lr (target - Q) for the seeds ps in configurations pc."""
-        cap, A, so = self.cap, self.A, self._seed_obs[ps]
-        boot = rowmax(self.qa.take((so + next_obs[ps]) * cap + nid, axis=0))
-        stop = terminated[ps] if terminated.any() else None
+        so = self._seed_obs
+        if ps is not self._ar_s:  # a subset of the seeds (outside a fixed set: no update)
+            so, obs, actions, next_obs, terminated = so[ps], obs[ps], actions[ps], \
+                next_obs[ps], terminated[ps]
+        boot = rowmax(self.qa.take((so + next_obs) * self._cap1 + nid, axis=0))
+        stop = terminated if np.count_nonzero(terminated) else None
         rew = self.trans.reward[keys]
-        idx = ((so + obs[ps]) * cap + pc) * A + actions[ps]
+        idx = ((so + obs) * self._cap1 + pc) * self.A + actions
         self._apply(idx, self._target(boot, keys, rew, stop))
-        if rew.any():
+        if np.count_nonzero(rew):
             self.flux += np.bincount(ps, weights=rew, minlength=self.S)
-        self.updates += np.bincount(ps, minlength=self.S)
+        self._count(self._ones if ps is self._ar_s else np.bincount(ps, minlength=self.S))
 
     def _see(self, ids: np.ndarray) -> None:
         """Mark each seed's new configuration seen; live ones become counterfactual sources."""
-        self.trans.sync()
         flat = self._seed_rows + ids
-        fresh = (~self.seenf[flat]).nonzero()[0]
-        if fresh.size == 0:
+        was = self.seenf[flat]
+        if np.count_nonzero(was) == was.size:  # the usual step: nothing new
             return
+        self.trans.sync()
+        fresh = (~was).nonzero()[0]
         self.seenf[flat[fresh]] = True
         if self.setup.counterfactual:
             src = fresh[~self.trans.is_terminal[ids[fresh]]]

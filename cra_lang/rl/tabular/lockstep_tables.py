@@ -24,6 +24,8 @@ PURPOSE_ACT = 1  # ε-greedy: two uniforms per training step (explore?, action /
 PURPOSE_EVAL = 2  # greedy evaluation: one uniform per evaluation step (tie-break)
 MAX_PROPOSITIONS = 20
 RANDOM_BLOCK = 1 << 18  # uniforms precomputed per block (elements), amortising numpy calls
+ACT_BLOCK = 1 << 13  # at most this many steps of ε-greedy draws per block (one seed: 8,192)
+SMALL_ROWS = 8  # rowmax: fewer rows than this take one `.max` call instead of a column loop
 
 
 def mix64(z: np.ndarray) -> np.ndarray:
@@ -62,12 +64,13 @@ def uniforms(keys: np.ndarray, counters: np.ndarray) -> np.ndarray:
 
 
 def rowmax(values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """max over the last axis: a column loop, ~5x faster than .max(-1) for small A.
+    """max over the last axis: a column loop, ~5x faster than .max(-1) for small A and 100+
+    rows; below `SMALL_ROWS` rows the single `.max` call is cheaper (measured, numpy 2.4).
 
     `values` may have any leading shape; `out` (the leading shape) receives the result.
     """
     n = values.shape[-1]
-    if n > 8 or n < 2:
+    if n > 8 or n < 2 or values.size < SMALL_ROWS * n:  # few rows: one reduce call is cheaper
         return values.max(axis=-1, out=out)
     out = np.maximum(values[..., 0], values[..., 1], out=out)
     for j in range(2, n):
@@ -76,14 +79,14 @@ def rowmax(values: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
 
 
 def _tie_tables(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """For every tie bitmask over n columns: its popcount, and its k-th set column (flat)."""
+    """For every tie bitmask over n columns: its popcount, and its k-th set column [mask, k]."""
     masks = np.arange(1 << n)
     cols = [[j for j in range(n) if (m >> j) & 1] for m in masks.tolist()]
     pop = np.array([len(c) for c in cols], dtype=np.int64)
     kth = np.zeros((1 << n, n), dtype=np.int64)
     for m, c in enumerate(cols):
         kth[m, : len(c)] = c
-    return pop, kth.reshape(-1)
+    return pop, kth
 
 
 _TIES: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -103,9 +106,10 @@ def pick(values: np.ndarray, u: np.ndarray) -> np.ndarray:
     if n_cols not in _TIES:
         _TIES[n_cols] = (*_tie_tables(n_cols), 1 << np.arange(n_cols, dtype=np.int64))
     pop, kth, pow2 = _TIES[n_cols]
-    bits = (values == rowmax(values)[:, None]) @ pow2
-    k = (u * pop[bits]).astype(np.int64)
-    return kth[bits * n_cols + k]
+    best = values.max(axis=1, keepdims=True) if values.shape[0] < SMALL_ROWS else \
+        rowmax(values)[:, None]
+    bits = (values == best) @ pow2
+    return kth[bits, (u * pop[bits]).astype(np.int64)]
 
 
 def label_table(machine: Machine, propositions: Sequence[str]) -> np.ndarray:
@@ -188,7 +192,8 @@ class Transitions:
         """Next ids of the entries `key` (configuration id * labels + label), any shape;
         missing entries are computed first (so `reward[key]` etc. are valid after)."""
         nid = self.next_id[key]
-        if nid.size and nid.min() < 0:
+        # argmin + item: a few times cheaper than min() on the small arrays of a step
+        if nid.size and nid.item(nid.argmin()) < 0:
             self._fill(key[nid < 0])
             nid = self.next_id[key]
         return nid
@@ -247,6 +252,54 @@ class StepUniforms:
                                   ).reshape(self.S, n, w)
             self.start, off = t, 0
         return self.block[:, off]
+
+
+def schedule_values(schedule: Any, steps: np.ndarray) -> np.ndarray:
+    """`EpsilonSchedule.__call__` at every step of `steps` in one pass, equal bit for bit.
+
+    The same float64 operations in the same order (an int / int true division is the
+    correctly rounded quotient in Python as in numpy; min(1.0, x) and np.minimum agree).
+    """
+    steps = np.asarray(steps, dtype=np.int64)
+    if schedule.decay_steps <= 0:
+        return np.full(steps.shape, float(schedule.start))
+    frac = np.minimum(1.0, steps / schedule.decay_steps)
+    return schedule.start + frac * (schedule.end - schedule.start)
+
+
+class ActDraws:
+    """ε-greedy's draws of every seed for each training step t, a block of steps at a time.
+
+    Step t reads the two uniforms `StepUniforms(keys, 2).at(t)` gives: u0 < ε(t - 1) says the
+    seed explores, floor(u1 · A) is its random action and u1 breaks greedy ties.  Working them
+    out for a whole block (the explore flags, the random actions, and whether no, some or
+    every seed explores) leaves a step a few row reads instead of five numpy calls and a
+    schedule call: one seed pays those per step.  Values depend only on (seed, t).
+    """
+
+    NONE, SOME, ALL = 0, 1, 2  # how many seeds explore at a step (`mode`)
+
+    def __init__(self, keys: np.ndarray, n_actions: int, schedule: Any):
+        self.keys, self.A, self.schedule = keys, int(n_actions), schedule
+        self.S = int(keys.shape[0])
+        self.start, self.n = 0, 0
+
+    def at(self, t: int) -> int:
+        """The row of step t in the current block (computing the block that holds t first)."""
+        j = t - self.start
+        if 0 <= j < self.n:
+            return j
+        S, n = self.S, max(1, min(ACT_BLOCK, RANDOM_BLOCK // (2 * self.S)))
+        u = uniforms(self.keys, np.arange(2 * t, 2 * (t + n), dtype=np.int64)).reshape(S, n, 2)
+        eps = schedule_values(self.schedule, np.arange(t - 1, t - 1 + n, dtype=np.int64))
+        self.explore = np.ascontiguousarray((u[:, :, 0] < eps).T)  # [step, seed]
+        self.u1 = np.ascontiguousarray(u[:, :, 1].T)
+        self.random = (self.u1 * self.A).astype(np.int64)
+        count = np.count_nonzero(self.explore, axis=1)
+        self.mode = np.where(count == S, self.ALL, np.where(count > 0, self.SOME, self.NONE)
+                             ).tolist()
+        self.start, self.n = t, n
+        return 0
 
 
 class LockstepMemoryError(MemoryError):
