@@ -81,6 +81,7 @@ class VectorLabelledEnv:
 
     propositions: tuple[str, ...] = ()
     exclusive: bool = False
+    terminates: bool = False  # whether `step` can report terminated (the batched envs never do)
 
     def __init__(self, template: LabelledEnv, num_envs: int):
         if num_envs < 1:
@@ -101,9 +102,27 @@ class VectorLabelledEnv:
         self._ptr = np.full(self.num_envs, BLOCK, dtype=np.int64)  # BLOCK: block used up
         self.obs = np.zeros(self.num_envs, dtype=np.int64)
         self.task = np.full(self.num_envs, -1, dtype=np.int64)
-        self.t = np.zeros(self.num_envs, dtype=np.int64)
+        # a lane's step count is the clock (steps of the batch) minus its `_t0`: an unmasked
+        # step only advances the clock, and truncation is one comparison
+        self._clock = 0
+        self._t0 = np.zeros(self.num_envs, dtype=np.int64)
         self._false = np.zeros(self.num_envs, dtype=bool)  # `terminated`: never, shared
         self._false.setflags(write=False)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Steps each lane has taken since its last reset."""
+        return self._clock - self._t0
+
+    def _restart(self, lanes: np.ndarray) -> None:
+        """The lanes' step counts start again from 0."""
+        self._t0[lanes] = self._clock
+
+    def _tick(self, mask: np.ndarray | None) -> None:
+        """One step of the lanes in `mask` (all when None): lanes outside it do not age."""
+        self._clock += 1
+        if mask is not None:
+            self._t0 += ~np.asarray(mask, dtype=bool)
 
     # -- per-lane random streams --------------------------------------------------------------
     def _draw(self, gen: np.random.Generator, options: dict[str, Any]) -> int:
@@ -133,7 +152,7 @@ class VectorLabelledEnv:
         """
         ptr = self._ptr[lanes]
         spent = ptr >= BLOCK
-        if spent.any():
+        if np.count_nonzero(spent):
             for i in lanes[spent].tolist():
                 self._buf[i] = self._draw_block(self._lane_generator(i), BLOCK)
             ptr[spent] = 0
@@ -174,7 +193,7 @@ class VectorLabelledEnv:
             task = np.array([self._task_for(int(i), None if seeds is None else seeds[i],
                                             options) for i in lanes.tolist()], dtype=np.int64)
         self.task[lanes] = task
-        self.t[lanes] = 0
+        self._restart(lanes)
         self._reset_lanes(lanes, task)
         return self.obs.copy()
 
@@ -190,7 +209,7 @@ class VectorLabelledEnv:
             return self.reset(mask=mask)[lanes]
         task = self._buffered(lanes)
         self.task[lanes] = task
-        self.t[lanes] = 0
+        self._restart(lanes)
         self._reset_lanes(lanes, task)
         return self.obs[lanes]
 
@@ -200,16 +219,18 @@ class VectorLabelledEnv:
         actions = np.asarray(actions, dtype=np.int64)
         if mask is None:  # the training path: every lane, no copies beyond the observation
             labels = self._step(actions, None)
-            self.t += 1
-            trunc = self.t >= self.max_steps if self.max_steps > 0 else self._false
+            self._tick(None)
+            # t >= max_steps, i.e. t0 <= clock - max_steps
+            trunc = self._t0 <= self._clock - self.max_steps if self.max_steps > 0 else \
+                self._false
             return self.obs.copy(), labels, self._false, trunc
         lanes = np.flatnonzero(mask)
         out_labels = np.zeros(self.num_envs, dtype=np.int64)
         out_labels[lanes] = self._step(actions[lanes], lanes)
-        self.t[lanes] += 1
+        self._tick(mask)
         truncated = np.zeros(self.num_envs, dtype=bool)
         if self.max_steps > 0:
-            truncated[lanes] = self.t[lanes] >= self.max_steps
+            truncated[lanes] = self._t0[lanes] <= self._clock - self.max_steps
         return self.obs.copy(), out_labels, self._false, truncated
 
     def _reset_lanes(self, lanes: np.ndarray, task: np.ndarray) -> None:
@@ -233,9 +254,11 @@ def _grid_moves(width: int, height: int) -> np.ndarray:
 class VectorLetterWorld(VectorLabelledEnv):
     """`LetterWorld` over a batch.
 
-    Lane state: ``code = cell * 2 + (A replaced)`` and ``left`` (A observations left before the
-    replacement).  One table maps (code, action) to the next cell's code (before this step's
-    replacement) and the letter observed, so a step is a handful of gathers.
+    Lane state: ``code4 = (cell * 2 + (A replaced)) * 4`` and ``left4`` (4 x the A observations
+    left before the replacement).  Tables over ``code4 + action`` give the next code4 (before
+    this step's replacement), 4 if the step observes A (else 0) and the label mask, so a step
+    is four gathers and four array operations, none with a Python scalar (numpy takes those
+    more slowly, which a batch of one seed pays on every step).
     """
 
     single_class: type[LetterWorld] = LetterWorld
@@ -259,11 +282,14 @@ class VectorLetterWorld(VectorLabelledEnv):
         cell, replaced = codes // 2, codes % 2
         nxt = moves[cell]  # (codes, 4)
         letter = np.where(nxt != cell[:, None], shown[nxt, replaced[:, None]], NONE)
-        self.table = ((nxt * 2 + replaced[:, None]) * 4 + letter).reshape(-1)
-        self.obs_of = self._observation(cell, replaced.astype(bool), shown)
-        self.letter_mask = np.array([0, 1 << 0, 1 << 1, 1 << 2], dtype=np.int64)
-        self.code = np.full(self.num_envs, self.start * 2, dtype=np.int64)
-        self.left = np.ones(self.num_envs, dtype=np.int64)
+        letter_mask = np.array([0, 1 << 0, 1 << 1, 1 << 2], dtype=np.int64)
+        self.next4 = ((nxt * 2 + replaced[:, None]) * 4).reshape(-1)  # [code4 + action]
+        self.seen_a4 = np.where(letter == LETTER_A, 4, 0).reshape(-1)
+        self.label_of = letter_mask[letter].reshape(-1)
+        self.obs_of = self._observation(cell, replaced.astype(bool), shown)  # [code]
+        self.obs_of4 = np.repeat(self.obs_of, 4)  # [code4]
+        self.code4 = np.full(self.num_envs, self.start * 8, dtype=np.int64)
+        self.left4 = np.full(self.num_envs, 4, dtype=np.int64)
 
     def _observation(self, cell: np.ndarray, replaced: np.ndarray,
                      shown: np.ndarray) -> np.ndarray:
@@ -289,27 +315,29 @@ class VectorLetterWorld(VectorLabelledEnv):
         return gen.integers(env.n_min, env.n_max + 1, size=k).astype(np.int64)
 
     def _reset_lanes(self, lanes: np.ndarray, task: np.ndarray) -> None:
-        self.code[lanes] = self.start * 2
-        self.left[lanes] = task
+        self.code4[lanes] = self.start * 8
+        self.left4[lanes] = task * 4
         self.obs[lanes] = self.obs_of[self.start * 2]
 
     def _step(self, actions: np.ndarray, lanes: np.ndarray | None) -> np.ndarray:
         if lanes is None:
-            code, left = self.code, self.left
+            code4, left4 = self.code4, self.left4
         else:
-            code, left = self.code[lanes], self.left[lanes]
-        packed = self.table[code * 4 + actions]
-        letter = packed & 3
-        is_a = letter == LETTER_A
-        left = left - is_a
-        code = (packed >> 2) + (is_a & (left == 0))  # the N-th A turns into B now
+            code4, left4 = self.code4[lanes], self.left4[lanes]
+        key = code4 + actions
+        a4 = self.seen_a4[key]
+        # the N-th A turns into B now: A observed with one left (left4 == a4 == 4); left4 ==
+        # a4 == 0 (A replaced already) adds a4 = 0, so the replaced bit (4) is added once
+        hit4 = a4 * (left4 == a4)
+        left4 = left4 - a4
+        code4 = self.next4[key] + hit4
         if lanes is None:
-            self.code, self.left = code, left
-            self.obs = self.obs_of[code]
+            self.code4, self.left4 = code4, left4
+            self.obs = self.obs_of4[code4]
         else:
-            self.code[lanes], self.left[lanes] = code, left
-            self.obs[lanes] = self.obs_of[code]
-        return self.letter_mask[letter]
+            self.code4[lanes], self.left4[lanes] = code4, left4
+            self.obs[lanes] = self.obs_of4[code4]
+        return self.label_of[key]
 
 
 class VectorLetterWorldMarkov(VectorLetterWorld):
@@ -404,6 +432,8 @@ class VectorOfficeWorldMail(VectorOfficeWorld):
 class GenericVectorEnv(VectorLabelledEnv):
     """Any Discrete-observation `LabelledEnv`, one ordinary instance per lane (slow, exact)."""
 
+    terminates = True
+
     def __init__(self, make: Callable[[], LabelledEnv], num_envs: int):
         template = make()
         if not hasattr(template.observation_space, "n"):
@@ -420,7 +450,7 @@ class GenericVectorEnv(VectorLabelledEnv):
             obs, info = self.envs[i].reset(seed=seed, options=options)
             self.obs[i] = int(obs)
             self.task[i] = int(info.get("n", info.get("mail", -1)))
-        self.t[lanes] = 0
+        self._restart(lanes)
         return self.obs.copy()
 
     def reset_lanes(self, lanes: np.ndarray) -> np.ndarray:
@@ -439,7 +469,7 @@ class GenericVectorEnv(VectorLabelledEnv):
             self.obs[i] = int(obs)
             labels[i] = label_mask(info["labels"], self.propositions)
             term[i], trunc[i] = bool(te), bool(tr)
-        self.t[lanes] += 1
+        self._tick(mask)
         return self.obs.copy(), labels, term, trunc
 
 

@@ -74,6 +74,39 @@ def test_batched_equals_single_step_by_step(env_id, kwargs, cls):
     assert resets > 20  # resets (and their N / mail draws) were exercised
 
 
+@pytest.mark.parametrize(("env_id", "kwargs", "cls"), CASES)
+def test_masked_steps_and_lane_resets_equal_single_envs(env_id, kwargs, cls):
+    """Evaluation steps (a random subset of lanes moves) and the training loop's lane resets
+    (`reset_lanes`) keep every lane equal to its single env, truncation included."""
+    vec = make_vector_env(env_id, kwargs, 5)
+    seeds = [3, 4, 5, 6, 8]
+    singles = _singles(env_id, kwargs, 5)
+    obs = vec.reset(seeds=seeds)
+    for i, env in enumerate(singles):
+        assert obs[i] == env.reset(seed=seeds[i])[0]
+    rng = np.random.default_rng(5)
+    truncations = 0
+    for step in range(600):
+        actions = rng.choice(4, size=5, p=[0.2, 0.2, 0.2, 0.4])
+        mask = rng.random(5) < 0.7 if step % 2 else None
+        obs, labels, term, trunc = vec.step(actions, mask=mask)
+        moved = np.arange(5) if mask is None else np.flatnonzero(mask)
+        for i in moved:
+            o, _, te, tr, info = singles[i].step(int(actions[i]))
+            assert (obs[i], bool(term[i]), bool(trunc[i])) == (o, te, tr)
+            assert mask_labels(labels[i], vec.propositions) == info["labels"]
+        assert not trunc[np.setdiff1d(np.arange(5), moved)].any()
+        done = np.flatnonzero(trunc | (rng.random(5) < 0.02))
+        truncations += int(trunc.sum())
+        if done.size:
+            first = vec.reset_lanes(done)
+            for k, i in enumerate(done):
+                o, info = singles[i].reset()
+                assert first[k] == o and vec.task[i] == info.get("n", info.get("mail", -1))
+            assert vec.t[done].tolist() == [0] * done.size
+    assert truncations > 0 or "max_steps" not in kwargs
+
+
 def test_letterworld_labels_are_exercised():
     """The random walk really observes A, B and C (else the equality test proves little)."""
     vec = make_vector_env("LetterWorld-v0", {"max_steps": 1000}, 16)

@@ -507,6 +507,11 @@ class TaskTracker:
         self.trans.sync()
         return nid, r, term, self.task.accepting[self.index.states[nid]]
 
+    def advance(self, ids: np.ndarray, label_masks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(next ids, rewards) of one step of the given lanes: what a training step needs."""
+        key = ids * self.trans.n_labels + self.labels[label_masks]
+        return self.trans.next_ids(key), self.trans.reward[key]
+
 
 def _evaluate(agent: Any, tracker: TaskTracker, env: VectorLabelledEnv,
               eval_seeds: np.ndarray, episodes: int, t: int) -> dict[str, np.ndarray]:
@@ -625,21 +630,36 @@ def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
             progress(t)
 
     record(0)
-    obs = env.reset(seeds=seeds)
+    _train_steps(agent, env, tracker, setup, curves, env.reset(seeds=seeds), int(config.steps),
+                 int(config.eval_every), record)
+    wall = time.perf_counter() - start
+    return _finish(config, algo, seeds, agent, curves, wall)
+
+
+def _train_steps(agent: Any, env: VectorLabelledEnv, tracker: TaskTracker, setup: Setup,
+                 curves: _Curves, obs: np.ndarray, steps: int, eval_every: int,
+                 record: Callable[[int], None]) -> None:
+    """Steps 1..`steps` of every seed from `obs`: act, env step, learn, episode ends and
+    resets, `record(t)` every `eval_every` steps and at the last."""
+    S = agent.S
     # the task machine is the learned one (QL, CQL): its rewards and configurations are shared
     shared = setup.machine is setup.task and setup.potential is None
     tcfg = np.full(S, tracker.init_id, dtype=np.int64)
     ep_ret = np.zeros(S)
-    for t in range(1, config.steps + 1):
-        actions = agent.act(obs, t)
-        nxt, masks, term, trunc = env.step(actions)
-        m_done = agent.learn(obs, actions, nxt, masks, term, trunc)
+    act, env_step, learn, terminates = agent.act, env.step, agent.learn, env.terminates
+    for t in range(1, steps + 1):
+        actions = act(obs, t)
+        nxt, masks, term, trunc = env_step(actions)
+        m_done = learn(obs, actions, nxt, masks, term, trunc)
         if shared:
-            ep_ret += agent.last_reward
+            r = agent.last_reward
         else:
-            tcfg, r, _, _ = tracker.step(tcfg, masks)
+            tcfg, r = tracker.advance(tcfg, masks)
+        if np.count_nonzero(r):  # + 0.0 changes no return (returns are never -0.0)
             ep_ret += r
-        done = m_done | term | trunc
+        done = m_done | trunc
+        if terminates:
+            done |= term
         d = done.nonzero()[0]
         if d.size:
             states = agent.index.states[agent.cur[d]] if shared else \
@@ -651,10 +671,8 @@ def train_lockstep(config: Any, algo: str, seeds: Sequence[int],
             tcfg[d] = tracker.init_id
             ep_ret[d] = 0.0
         obs = nxt
-        if t % config.eval_every == 0 or t == config.steps:
+        if t % eval_every == 0 or t == steps:
             record(t)
-    wall = time.perf_counter() - start
-    return _finish(config, algo, seeds, agent, curves, wall)
 
 
 def _finish(config: Any, algo: str, seeds: list[int], agent: Any, curves: _Curves,
