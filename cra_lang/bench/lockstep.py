@@ -114,22 +114,46 @@ def pycrm_cql(steps: int, seed: int) -> dict[str, Any]:
 
 
 def single_seed(algo: str, steps: int, rounds: int) -> dict[str, Any]:
-    """One seed in the engine vs today's learner, interleaved; medians of steps/s."""
+    """One seed in the engine vs today's learner, interleaved; medians of steps/s.
+
+    Both run once untimed first (500 steps: imports, compiled tables), then round r trains
+    seed r in each; wall and CPU seconds of every run are kept.
+    """
     from cra_lang.experiments.run import train_run
     from cra_lang.rl.tabular.lockstep import train_lockstep
 
+    warm = make_config(algo, 500)
+    train_lockstep(warm, algo, [0])
+    train_run(warm, algo, 0)
     cfg = make_config(algo, steps)
-    engine: list[float] = []
-    process: list[float] = []
+    load = os.getloadavg()
+    runs: dict[str, list[float]] = {k: [] for k in ("engine", "process", "engine_cpu",
+                                                    "process_cpu")}
     for r in range(rounds):
-        w, _ = _timed(lambda r=r: train_lockstep(cfg, algo, [r]))
-        engine.append(steps / w)
-        w, _ = _timed(lambda r=r: train_run(cfg, algo, r))
-        process.append(steps / w)
-    e, p = statistics.median(engine), statistics.median(process)
-    return {"algo": algo, "steps": steps, "rounds": rounds, "engine_steps_per_s": engine,
-            "process_steps_per_s": process, "engine_median": e, "process_median": p,
-            "engine_over_process": e / p, "load": os.getloadavg()}
+        for name, fn in (("engine", lambda r=r: train_lockstep(cfg, algo, [r])),
+                         ("process", lambda r=r: train_run(cfg, algo, r))):
+            cpu = time.process_time()
+            w, _ = _timed(fn)
+            runs[f"{name}_cpu"].append(time.process_time() - cpu)
+            runs[name].append(steps / w)
+    e, p = statistics.median(runs["engine"]), statistics.median(runs["process"])
+    return {"algo": algo, "steps": steps, "rounds": rounds, "engine_steps_per_s": runs["engine"],
+            "process_steps_per_s": runs["process"], "engine_cpu_s": runs["engine_cpu"],
+            "process_cpu_s": runs["process_cpu"], "engine_median": e, "process_median": p,
+            "engine_over_process": e / p, "load_start": load, "load": os.getloadavg()}
+
+
+def format_single(s: dict[str, Any]) -> str:
+    """The report of a --single-only run: the one-seed pair with CPU seconds and load."""
+    med = statistics.median
+    return (f"load average at start {s['load_start'][0]:.2f}, end {s['load'][0]:.2f}\n"
+            f"one {s['algo'].upper()} seed, {s['steps']:,} steps, median of {s['rounds']} "
+            f"interleaved rounds: engine {s['engine_median']:,.0f} steps/s (runs "
+            f"{[round(x) for x in s['engine_steps_per_s']]}, median CPU "
+            f"{med(s['engine_cpu_s']):.2f} s), today's learner {s['process_median']:,.0f} "
+            f"steps/s (runs {[round(x) for x in s['process_steps_per_s']]}, median CPU "
+            f"{med(s['process_cpu_s']):.2f} s): engine/today {s['engine_over_process']:.3f}  "
+            f"[target >= 0.5: {_target(s['engine_over_process'] >= 0.5)}]")
 
 
 def run_benchmark(cql_seeds: int, cql_steps: int, ql_seeds: int, ql_steps: int,
@@ -267,6 +291,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--crm-warm", type=int, default=100, help="CRM steps before timing")
     p.add_argument("--crm-only", action="store_true",
                    help="only the single-seed pair and the CRM update (no many-seed runs)")
+    p.add_argument("--single-only", action="store_true",
+                   help="only the single-seed pair (cql-engine-1 / cql-process-1)")
     p.add_argument("--no-float32", action="store_true",
                    help="skip the float32 CQL lockstep runs (the CRM update is timed in both)")
     p.add_argument("--quick", action="store_true", help="tiny sizes (a smoke test)")
@@ -280,6 +306,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.cql_seeds, args.cql_steps, args.ql_seeds, args.ql_steps = 4, 2000, 8, 2000
         args.single_steps, args.rounds, args.pycrm_steps = 1000, 1, 1000
         args.crm_seeds, args.crm_steps, args.crm_warm = 3, 5, 5
+    if args.single_only:
+        single = _said("single seed", single_seed("cql", args.single_steps, args.rounds))
+        print(format_single(single))
+        if args.out is not None:
+            args.out.write_text(json.dumps({"single": single}, indent=1), encoding="utf-8")
+        return 0
     res = run_benchmark(args.cql_seeds, args.cql_steps, args.ql_seeds, args.ql_steps,
                         args.single_steps, args.rounds, 0 if args.crm_only else args.big_rounds,
                         args.cores,
