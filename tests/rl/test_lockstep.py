@@ -16,6 +16,8 @@ from cra_lang.envs.vector import make_vector_env
 from cra_lang.experiments.run import ExperimentConfig
 from cra_lang.rl.presets import get_preset
 from cra_lang.rl.registry import get_algorithm
+from cra_lang.rl.tabular import lockstep_tables
+from cra_lang.rl.tabular.common import EpsilonSchedule
 from cra_lang.rl.tabular.lockstep import (
     LockstepQ,
     build_setup,
@@ -26,10 +28,15 @@ from cra_lang.rl.tabular.lockstep import (
 )
 from cra_lang.rl.tabular.lockstep_hier import LockstepHierarchical
 from cra_lang.rl.tabular.lockstep_tables import (
+    SMALL_ROWS,
+    ActDraws,
     LockstepMemoryError,
+    StepUniforms,
     Transitions,
     label_table,
     pick,
+    rowmax,
+    schedule_values,
     stream_keys,
     uniforms,
 )
@@ -73,6 +80,57 @@ def test_pick_is_argmax_with_uniform_ties():
     u = uniforms(stream_keys([1], 1), np.arange(40_000))[0]
     counts = np.bincount(pick(np.zeros((u.size, 4)), u), minlength=4)
     assert counts.min() > 9_500 and counts.max() < 10_500
+
+
+@pytest.mark.parametrize("n_cols", [2, 3, 4, 5])
+def test_pick_and_rowmax_agree_with_a_reference_at_every_batch_size(n_cols):
+    """Few rows (one `.max` call) and many (the column loop) give the same choices and maxima
+    as the definition: the floor(u * n)-th of the n tied columns, in column order."""
+    rng = np.random.default_rng(n_cols)
+    vals = rng.integers(0, 3, size=(300, n_cols)).astype(np.float64)  # many ties
+    u = rng.random(300)
+    best = vals.max(axis=1)
+    ref = [int(np.flatnonzero(v == m)[int(x * np.count_nonzero(v == m))])
+           for v, m, x in zip(vals, best, u, strict=True)]
+    assert pick(vals, u).tolist() == ref
+    for n in (1, SMALL_ROWS - 1, SMALL_ROWS, 40):  # each row alone and in blocks of n
+        got = [pick(vals[i:i + n], u[i:i + n]) for i in range(0, 300, n)]
+        assert np.concatenate(got).tolist() == ref
+        assert np.array_equal(np.concatenate([rowmax(vals[i:i + n]) for i in range(0, 300, n)]),
+                              best)
+
+
+@pytest.mark.parametrize("schedule", [EpsilonSchedule(1.0, 0.01, 1234),
+                                      EpsilonSchedule(0.1, 0.1, 0),
+                                      EpsilonSchedule(0.3, 0.05, 7),
+                                      EpsilonSchedule(0.9, 0.0, 100_000)])
+def test_schedule_values_equal_the_schedule_bit_for_bit(schedule):
+    steps = np.concatenate([np.arange(3000), [99_999, 100_000, 100_001, 250_000]])
+    got = schedule_values(schedule, steps)
+    assert got.dtype == np.float64
+    assert got.tolist() == [schedule(int(t)) for t in steps]
+
+
+def test_act_draws_are_the_step_uniforms_worked_out(monkeypatch):
+    """Explore flags, random actions, tie-break draws and modes of `ActDraws` are those of
+    `StepUniforms(keys, 2).at(t)` and the schedule, across block boundaries."""
+    monkeypatch.setattr(lockstep_tables, "ACT_BLOCK", 7)
+    keys = stream_keys([0, 4, 9], 1)
+    schedule = EpsilonSchedule(1.0, 0.0, 60)
+    draws, ref = ActDraws(keys, 4, schedule), StepUniforms(keys, 2)
+    modes = set()
+    for t in [*range(1, 80), 5, 200, 3]:  # forwards, then jumps back and ahead
+        j = draws.at(t)
+        u = ref.at(t)
+        explore = u[:, 0] < schedule(t - 1)
+        assert np.array_equal(draws.explore[j], explore)
+        assert np.array_equal(draws.u1[j], u[:, 1])
+        assert np.array_equal(draws.random[j], (u[:, 1] * 4).astype(np.int64))
+        mode = ActDraws.ALL if explore.all() else ActDraws.SOME if explore.any() else \
+            ActDraws.NONE
+        assert draws.mode[j] == mode
+        modes.add(mode)
+    assert modes == {ActDraws.ALL, ActDraws.SOME, ActDraws.NONE}
 
 
 def test_transitions_and_labels_match_the_machine():

@@ -65,6 +65,7 @@ from cra_lang.rl.tabular.lockstep_tables import (
 )
 
 EVAL_SEED_BASE = 1_000_000  # evaluation seeds as train_run: base + seed * episodes + i
+INPLACE_MIN = 4096  # update arrays from this size on are worked in place (fewer temporaries)
 
 
 @dataclass(frozen=True)
@@ -359,18 +360,31 @@ class LockstepQ:
 
         Written as boot·γ[not terminal] + r, equal bit for bit (Transitions stores +0.0 for a
         zero reward, and finite boot·0 + r == r then).  `rew`: the rewards at `keys` (float64).
-        Out-of-place expressions: on a step's small arrays they cost less than in-place ones,
-        and on large ones numpy reuses the temporaries itself.
+        Small arrays (a few seeds) take out-of-place expressions, which numpy runs faster
+        than in-place ones at these sizes; large ones (CRM's pairs) work in place.
         """
         if stop_env is not None:
             boot[stop_env] = 0.0
         tr = self.trans
-        return boot * tr.factor[keys] + (rew if tr.reward_q is tr.reward else tr.reward_q[keys])
+        factor = tr.factor[keys]
+        rew = rew if tr.reward_q is tr.reward else tr.reward_q[keys]
+        if boot.size < INPLACE_MIN:
+            return boot * factor + rew
+        boot *= factor
+        boot += rew
+        return boot
 
     def _apply(self, idx: Any, target: np.ndarray) -> None:
-        """Q[idx] += lr (target - Q[idx]) (no index repeats: one pair per (seed, config))."""
+        """Q[idx] += lr (target - Q[idx]) (no index repeats: one pair per (seed, config));
+        the same operations in place or not (see `_target`)."""
         cur = self.qf[idx]
-        self.qf[idx] = (target - cur) * self._lr1 + cur
+        if target.size < INPLACE_MIN:
+            self.qf[idx] = (target - cur) * self._lr1 + cur
+            return
+        target -= cur
+        target *= self.lr
+        target += cur
+        self.qf[idx] = target
 
     def _count(self, counts: np.ndarray) -> None:
         """Add `counts` to the per-seed update counts (summed lazily while they repeat)."""
@@ -413,7 +427,8 @@ class LockstepQ:
         boot = rowmax(self.qa.take(nrow + nid, axis=0))
         self._apply(orow + cfg_a, self._target(boot, keys, rew, stop))
         if np.count_nonzero(rew):  # all-zero adds nothing (flux starts at +0.0)
-            self.flux += np.bincount(self.pair_seed, weights=rew.reshape(-1), minlength=self.S)
+            w = rew.reshape(-1) if grid else rew
+            self.flux = self.flux + np.bincount(self.pair_seed, weights=w, minlength=self.S)
         self._count(counts)
 
     def _update(self, ps, pc, nid, keys, obs, actions, next_obs, terminated) -> None:

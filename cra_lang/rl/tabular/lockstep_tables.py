@@ -106,8 +106,8 @@ def pick(values: np.ndarray, u: np.ndarray) -> np.ndarray:
     if n_cols not in _TIES:
         _TIES[n_cols] = (*_tie_tables(n_cols), 1 << np.arange(n_cols, dtype=np.int64))
     pop, kth, pow2 = _TIES[n_cols]
-    best = values.max(axis=1, keepdims=True) if values.shape[0] < SMALL_ROWS else \
-        rowmax(values)[:, None]
+    best = np.maximum.reduce(values, axis=1, keepdims=True) if values.shape[0] < SMALL_ROWS \
+        else rowmax(values)[:, None]
     bits = (values == best) @ pow2
     return kth[bits, (u * pop[bits]).astype(np.int64)]
 
