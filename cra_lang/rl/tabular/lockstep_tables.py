@@ -298,6 +298,8 @@ class ActDraws:
         count = np.count_nonzero(self.explore, axis=1)
         self.mode = np.where(count == S, self.ALL, np.where(count > 0, self.SOME, self.NONE)
                              ).tolist()
+        for rows in (self.explore, self.u1, self.random):  # handed out as views: read-only
+            rows.setflags(write=False)
         self.start, self.n = t, n
         return 0
 
