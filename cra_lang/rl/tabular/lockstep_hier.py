@@ -63,9 +63,17 @@ class LockstepHierarchical:
         self.expanded_union = np.zeros(0, dtype=bool)
         self.opt_table = np.full((0, self.L), -1, dtype=np.int64)
         self.n_opts = np.zeros(0, dtype=np.int64)
+        self.opt_off = np.zeros((0, self.L), dtype=np.int64)  # max(option, 0) * O, per column
+        self.width = 1  # columns of opt_table in use: the most options of any configuration
+        self._synced = (-1, -1)  # (index size, option count) the arrays were last grown to
         self.phi = np.zeros(0)
         self.opt_src = np.empty(0, dtype=np.int64)
         self.opt_dst = np.empty(0, dtype=np.int64)
+        # per (option, label), flat option * L + label: the option reward r_tau and the factor
+        # of the bootstrap (gamma while the source configuration stays, 0 once it changed)
+        self.opt_rew = np.empty(0, dtype=np.float64)
+        self.opt_fac = np.empty(0, dtype=self.dtype)
+        self._pair_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.q_opt = np.empty((self.S, 0, self.O, self.A), dtype=self.dtype)
         self.q_high = np.empty((self.S, 0, self.O), dtype=self.dtype)
         self.pair_seed = np.empty(0, dtype=np.int64)
@@ -87,8 +95,11 @@ class LockstepHierarchical:
     # ------------------------------------------------------------------ storage
     def _sync(self) -> None:
         """Grow per-configuration and per-option arrays to the union index and option table."""
+        n, n_opt = len(self.index), self.opt_src.shape[0]
+        if (n, n_opt) == self._synced:
+            return
+        self._synced = (n, n_opt)
         self.trans.sync()
-        n = len(self.index)
         if n > self.ccap:
             cap = max(n, 2 * self.ccap, 16)
             grow = cap - self.ccap
@@ -97,10 +108,11 @@ class LockstepHierarchical:
             self.opt_table = np.concatenate([self.opt_table,
                                              np.full((grow, self.L), -1, dtype=np.int64)])
             self.n_opts = np.concatenate([self.n_opts, np.zeros(grow, dtype=np.int64)])
+            self.opt_off = np.concatenate([self.opt_off,
+                                           np.zeros((grow, self.L), dtype=np.int64)])
             self.ccap = cap
         if self.setup.potential is not None and self.phi.shape[0] != n:
             self.phi = self.setup.potential.phi(self.index.states, self.index.counters)
-        n_opt = self.opt_src.shape[0]
         if n_opt > self.ocap:
             cap = max(n_opt, 2 * self.ocap, 16)
             check_memory(self.S * cap * self.O * (self.A + 1) * self.dtype.itemsize,
@@ -111,6 +123,7 @@ class LockstepHierarchical:
             self.q_opt, self.q_high, self.ocap = q_opt, q_high, cap
             self.qo_a, self.qo_f = q_opt.reshape(-1, self.A), q_opt.reshape(-1)
             self.qh_f = q_high.reshape(-1)
+            self._pair_cache = None
 
     def _expand_union(self, cids: np.ndarray) -> None:
         """Create the options of configurations no seed had entered (one per distinct target)."""
@@ -133,10 +146,31 @@ class LockstepHierarchical:
             start = self.opt_src.shape[0]
             self.opt_src = np.concatenate([self.opt_src, np.full(succ.shape, cid)])
             self.opt_dst = np.concatenate([self.opt_dst, succ])
+            self._option_label_tables(cid, succ)
             self._sync()
             self.opt_table[cid, : succ.size] = np.arange(start, start + succ.size)
+            self.opt_off[cid, : succ.size] = np.arange(start, start + succ.size) * self.O
             self.n_opts[cid] = succ.size
+            self.width = max(self.width, int(succ.size))
         self._sync()
+
+    def _option_label_tables(self, cid: int, dst: np.ndarray) -> None:
+        """Append r_tau and the bootstrap factor over every label of the options cid -> dst.
+
+        An option's reward and whether it ends depend only on (option, label), so they are
+        computed once here (the same expressions as the per-step update had) and gathered
+        per step.  The successors are the ones `_expand_union` just added: no new ids.
+        """
+        L = self.L
+        nx, rb, _ = self.trans.lookup(np.full(L, cid, dtype=np.int64), np.arange(L))
+        changed = nx != cid
+        r_opt = rb[None, :] + np.where(changed[None, :],
+                                       np.where(nx[None, :] == dst[:, None], self.r_plus,
+                                                self.r_minus), 0.0)
+        fac = np.broadcast_to(np.where(changed, 0.0, self.gamma).astype(self.dtype),
+                              r_opt.shape)
+        self.opt_rew = np.concatenate([self.opt_rew, r_opt.reshape(-1)])
+        self.opt_fac = np.concatenate([self.opt_fac, fac.reshape(-1)])
 
     def _observe_reachable(self, horizon: int | None) -> None:
         """Every seed owns the options of every configuration reachable within `horizon` from
@@ -167,6 +201,7 @@ class LockstepHierarchical:
             self.pair_seed = np.concatenate([self.pair_seed, np.repeat(s, k)])
             self.pair_opt = np.concatenate([self.pair_opt, self.opt_table[c][take]])
             self._pair_counts = np.bincount(self.pair_seed, minlength=self.S)
+            self._pair_cache = None
 
     # ------------------------------------------------------------------ acting
     def epsilon(self, step: int) -> float:
@@ -178,25 +213,35 @@ class LockstepHierarchical:
 
     def _option_values(self, seeds: np.ndarray, cids: np.ndarray, obs: np.ndarray
                        ) -> tuple[np.ndarray, np.ndarray]:
-        """Q_high of the options of each (seed, configuration) at obs; -inf pads; option ids."""
-        opts = self.opt_table[cids]
-        flat = ((seeds * self.ocap)[:, None] + np.maximum(opts, 0)) * self.O + obs[:, None]
-        vals = self.qh_f[flat] if self.ocap else np.zeros(opts.shape)
-        return np.where(opts >= 0, vals, -np.inf), opts
+        """Q_high of the options of each (seed, configuration) at obs; -inf pads; option ids.
+
+        `width` columns (the most options any configuration has): the padding beyond is -inf
+        and never ties with a real option, so picks and maxima equal those over all L columns.
+        """
+        w = self.width
+        opts = self.opt_table[cids, :w]
+        if not self.ocap:
+            return np.full(opts.shape, -np.inf), opts
+        flat = self.opt_off[cids, :w] + (seeds * (self.ocap * self.O) + obs)[:, None]
+        return np.where(opts >= 0, self.qh_f[flat], -np.inf), opts
+
+    def _choose(self, need: np.ndarray, obs: np.ndarray, u: np.ndarray, eps: float) -> None:
+        """ε-greedy option choice of the seeds `need` (none running) at obs; -1 where the
+        configuration has no options."""
+        c = self.cur[need]
+        k = self.n_opts[c]
+        vals, opts = self._option_values(need, c, obs)
+        kk = np.where(u[:, 0] < eps, (u[:, 1] * k).astype(np.int64), pick(vals, u[:, 1]))
+        chosen = opts[np.arange(need.size), np.minimum(kk, opts.shape[1] - 1)]
+        self.option[need] = np.where(k > 0, chosen, -1)
+        self.opt_obs[need], self.opt_ret[need], self.opt_t[need] = obs, 0.0, 0
 
     def act(self, obs: np.ndarray, t: int) -> np.ndarray:
         u = self._uniforms(t)
         eps = self.epsilon(t - 1)
         need = (self.option < 0).nonzero()[0]
         if need.size:
-            c = self.cur[need]
-            k = self.n_opts[c]
-            vals, opts = self._option_values(need, c, obs[need])
-            greedy_k = pick(vals, u[need, 1]) if vals.shape[1] else np.zeros_like(k)
-            kk = np.where(u[need, 0] < eps, (u[need, 1] * k).astype(np.int64), greedy_k)
-            chosen = opts[np.arange(need.size), np.minimum(kk, self.L - 1)]
-            self.option[need] = np.where(k > 0, chosen, -1)
-            self.opt_obs[need], self.opt_ret[need], self.opt_t[need] = obs[need], 0.0, 0
+            self._choose(need, obs[need], u[need], eps)
         has = self.option >= 0
         random = (u[:, 3] * self.A).astype(np.int64)
         if not has.any():
@@ -221,41 +266,66 @@ class LockstepHierarchical:
         self.cur, self.last_reward = nxt, r
         return term
 
+    def _pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Index parts of the (seed, option) pairs, cached until the pairs or the capacity
+        change: (label-table base option * L, Q row base (seed * ocap + option) * O, its
+        flat base * A)."""
+        if self._pair_cache is None:
+            qrow = (self.pair_seed * self.ocap + self.pair_opt) * self.O
+            self._pair_cache = (self.pair_opt * self.L, qrow, qrow * self.A)
+        return self._pair_cache
+
     def _update_options(self, lab, obs, actions, next_obs, terminated) -> None:
-        ps, po = self.pair_seed, self.pair_opt
-        src, dst = self.opt_src[po], self.opt_dst[po]
-        nx, rb, _ = self.trans.lookup(src, lab[ps])
-        self._sync()
-        changed = nx != src
-        r_opt = rb + np.where(changed, np.where(nx == dst, self.r_plus, self.r_minus), 0.0)
-        cont = ~changed & ~terminated[ps]
-        base = (ps * self.ocap + po) * self.O
-        boot = np.where(cont, rowmax(self.qo_a.take(base + next_obs[ps], axis=0)), 0.0)
-        idx = (base + obs[ps]) * self.A + actions[ps]  # one (obs, action) per seed: no repeats
+        """Every (seed, option) pair's counterfactual Q-learning update at once.
+
+        target = r_tau + gamma * [source stays and env goes on] * max Q(next obs), written as
+        max Q * factor + r_tau (factor gamma or 0 from the label tables, the env's end zeroing
+        the max first): equal bit for bit, as Q stays finite and r_tau is never -0.0.
+        """
+        ps = self.pair_seed
+        tbase, qrow, qflat = self._pairs()
+        key = tbase + lab[ps]
+        boot = rowmax(self.qo_a.take(qrow + next_obs[ps], axis=0))
+        if terminated.any():
+            boot[terminated[ps]] = 0.0
+        boot *= self.opt_fac[key]
+        r_opt = self.opt_rew[key]
+        target = boot + r_opt  # float64 (r_tau is), as r_tau + gamma * boot was
+        idx = qflat + (obs * self.A + actions)[ps]  # one (obs, action) per seed: no repeats
         cur = self.qo_f[idx]
-        self.qo_f[idx] = cur + self.lr * (r_opt + self.gamma * boot - cur)
+        target -= cur
+        target *= self.lr
+        target += cur
+        self.qo_f[idx] = target
         self.updates += self._pair_counts
-        self.flux += np.bincount(ps, weights=r_opt, minlength=self.S)
+        if r_opt.any():  # all-zero adds nothing (flux starts at +0.0)
+            self.flux += np.bincount(ps, weights=r_opt, minlength=self.S)
 
     def _update_high(self, nxt, done, r_high, next_obs, terminated, truncated) -> None:
-        """SMDP Q-learning over options for the seeds whose running option ends now."""
-        rs = (self.option >= 0).nonzero()[0]
-        if rs.size == 0:
+        """SMDP Q-learning over options for the seeds whose running option ends now.
+
+        Elementwise over all S seeds (a seed without a running option computes values nobody
+        reads), so that only the ending seeds are gathered.
+        """
+        running = self.option >= 0
+        if not running.any():
             return
-        ret = self.opt_ret[rs] + self.gamma ** self.opt_t[rs] * r_high[rs]
-        ends = (nxt[rs] != self.cur[rs]) | done[rs] | terminated[rs] | truncated[rs]
-        go = rs[~ends]
-        self.opt_ret[go], self.opt_t[go] = ret[~ends], self.opt_t[go] + 1
-        e = rs[ends]
+        ret = self.opt_ret + self.gamma ** self.opt_t * r_high
+        stay = nxt == self.cur
+        stop = done | terminated
+        ends = running & (~stay | stop | truncated)
+        go = running & ~ends
+        self.opt_ret = np.where(go, ret, self.opt_ret)
+        self.opt_t += go
+        e = ends.nonzero()[0]
         if e.size == 0:
             return
         opt, nobs = self.option[e], next_obs[e]
         own = self.qh_f[(e * self.ocap + opt) * self.O + nobs]
         vals, opts = self._option_values(e, nxt[e], nobs)
-        best = np.where((opts >= 0).any(1), rowmax(vals) if vals.shape[1] else 0.0, 0.0)
-        boot = np.where(done[e] | terminated[e], 0.0,
-                        np.where(nxt[e] == self.cur[e], own, best))
-        target = ret[ends] + self.gamma ** (self.opt_t[e] + 1) * boot
+        best = np.where(opts[:, 0] >= 0, rowmax(vals), 0.0)
+        boot = np.where(stop[e], 0.0, np.where(stay[e], own, best))
+        target = ret[e] + self.gamma ** (self.opt_t[e] + 1) * boot
         hi = (e * self.ocap + opt) * self.O + self.opt_obs[e]
         cur = self.qh_f[hi]
         self.qh_f[hi] = cur + self.lr_high * (target - cur)
