@@ -9,10 +9,11 @@ Here options live in one union table (created when any seed first enters their s
 configuration; the options of a configuration are the same for every seed, ordered by the
 packed configuration key so that the order does not depend on which seeds share the batch),
 while each seed owns the (seed, option) pairs of the configurations *it* has entered: a seed
-never learns options it does not have.  Q tables are stacked [seed, option, obs, action] and
-[seed, option, obs] (float64, or float32 with `q_dtype=float32`: stored as float32, updated in
-float64 arithmetic).  With `eager_options` every seed owns the options of every
-configuration reachable within the horizon from the start (reward_machines' HRM).
+never learns options it does not have.  Q tables are stored [seed, obs, option, action] and
+[seed, obs, option] (a seed's options at one observation contiguous; `q_opt` / `q_high` view
+them as [seed, option, obs, ...]; float64, or float32 with `q_dtype=float32`: stored as
+float32, the update's target in float64).  With `eager_options` every seed owns the options of
+every configuration reachable within the horizon from the start (reward_machines' HRM).
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ class LockstepHierarchical:
         self.expanded_union = np.zeros(0, dtype=bool)
         self.opt_table = np.full((0, self.L), -1, dtype=np.int64)
         self.n_opts = np.zeros(0, dtype=np.int64)
-        self.opt_off = np.zeros((0, self.L), dtype=np.int64)  # max(option, 0) * O, per column
+        self.opt_col = np.zeros((0, self.L), dtype=np.int64)  # max(option, 0): pads read 0
         self.width = 1  # columns of opt_table in use: the most options of any configuration
         self._synced = (-1, -1)  # (index size, option count) the arrays were last grown to
         self.phi = np.zeros(0)
@@ -76,6 +77,8 @@ class LockstepHierarchical:
         self._pair_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.q_opt = np.empty((self.S, 0, self.O, self.A), dtype=self.dtype)
         self.q_high = np.empty((self.S, 0, self.O), dtype=self.dtype)
+        self.qo_store = np.empty((self.S, self.O, 0, self.A), dtype=self.dtype)
+        self.qh_store = np.empty((self.S, self.O, 0), dtype=self.dtype)
         self.pair_seed = np.empty(0, dtype=np.int64)
         self.pair_opt = np.empty(0, dtype=np.int64)
         self._ar_s = np.arange(self.S, dtype=np.int64)
@@ -108,7 +111,7 @@ class LockstepHierarchical:
             self.opt_table = np.concatenate([self.opt_table,
                                              np.full((grow, self.L), -1, dtype=np.int64)])
             self.n_opts = np.concatenate([self.n_opts, np.zeros(grow, dtype=np.int64)])
-            self.opt_off = np.concatenate([self.opt_off,
+            self.opt_col = np.concatenate([self.opt_col,
                                            np.zeros((grow, self.L), dtype=np.int64)])
             self.ccap = cap
         if self.setup.potential is not None and self.phi.shape[0] != n:
@@ -117,13 +120,25 @@ class LockstepHierarchical:
             cap = max(n_opt, 2 * self.ocap, 16)
             check_memory(self.S * cap * self.O * (self.A + 1) * self.dtype.itemsize,
                          self.memory_budget, self.S, "option Q tables")
-            q_opt = np.full((self.S, cap, self.O, self.A), self.q_init, dtype=self.dtype)
-            q_high = np.full((self.S, cap, self.O), self.q_init, dtype=self.dtype)
-            q_opt[:, : self.ocap], q_high[:, : self.ocap] = self.q_opt, self.q_high
-            self.q_opt, self.q_high, self.ocap = q_opt, q_high, cap
-            self.qo_a, self.qo_f = q_opt.reshape(-1, self.A), q_opt.reshape(-1)
-            self.qh_f = q_high.reshape(-1)
+            self._grow_q(cap)
             self._pair_cache = None
+
+    def _grow_q(self, cap: int) -> None:
+        """Option Q tables for `cap` options, stored [seed, obs, option, action] and
+        [seed, obs, option]: one step's updates of a seed (all its options at one obs) touch
+        one contiguous block.  `q_opt` / `q_high` view them as [seed, option, obs, ...]."""
+        qo, qh = self._table((self.S, self.O, cap, self.A)), self._table((self.S, self.O, cap))
+        qo[:, :, : self.ocap], qh[:, :, : self.ocap] = self.qo_store, self.qh_store
+        self.qo_store, self.qh_store, self.ocap = qo, qh, cap
+        self.q_opt, self.q_high = qo.transpose(0, 2, 1, 3), qh.transpose(0, 2, 1)
+        self.qo_a, self.qo_f, self.qh_f = qo.reshape(-1, self.A), qo.reshape(-1), qh.reshape(-1)
+        self._pair_cache = None
+
+    def _table(self, shape: tuple[int, ...]) -> np.ndarray:
+        """A table filled with q_init (+0.0: np.zeros, calloc'd pages the kernel zeroes)."""
+        if self.q_init == 0.0 and not np.signbit(self.q_init):
+            return np.zeros(shape, dtype=self.dtype)
+        return np.full(shape, self.q_init, dtype=self.dtype)
 
     def _expand_union(self, cids: np.ndarray) -> None:
         """Create the options of configurations no seed had entered (one per distinct target)."""
@@ -149,7 +164,7 @@ class LockstepHierarchical:
             self._option_label_tables(cid, succ)
             self._sync()
             self.opt_table[cid, : succ.size] = np.arange(start, start + succ.size)
-            self.opt_off[cid, : succ.size] = np.arange(start, start + succ.size) * self.O
+            self.opt_col[cid, : succ.size] = np.arange(start, start + succ.size)
             self.n_opts[cid] = succ.size
             self.width = max(self.width, int(succ.size))
         self._sync()
@@ -222,31 +237,31 @@ class LockstepHierarchical:
         opts = self.opt_table[cids, :w]
         if not self.ocap:
             return np.full(opts.shape, -np.inf), opts
-        flat = self.opt_off[cids, :w] + (seeds * (self.ocap * self.O) + obs)[:, None]
+        flat = self.opt_col[cids, :w] + ((seeds * self.O + obs) * self.ocap)[:, None]
         return np.where(opts >= 0, self.qh_f[flat], -np.inf), opts
 
     def _choose(self, need: np.ndarray, obs: np.ndarray, u: np.ndarray, eps: float) -> None:
-        """ε-greedy option choice of the seeds `need` (none running) at obs; -1 where the
-        configuration has no options."""
+        """ε-greedy option choice of the seeds `need` (none running, options to choose) at obs."""
         c = self.cur[need]
-        k = self.n_opts[c]
         vals, opts = self._option_values(need, c, obs)
-        kk = np.where(u[:, 0] < eps, (u[:, 1] * k).astype(np.int64), pick(vals, u[:, 1]))
-        chosen = opts[np.arange(need.size), np.minimum(kk, opts.shape[1] - 1)]
-        self.option[need] = np.where(k > 0, chosen, -1)
+        kk = np.where(u[:, 0] < eps, (u[:, 1] * self.n_opts[c]).astype(np.int64),
+                      pick(vals, u[:, 1]))
+        self.option[need] = opts[np.arange(need.size), kk]
         self.opt_obs[need], self.opt_ret[need], self.opt_t[need] = obs, 0.0, 0
 
     def act(self, obs: np.ndarray, t: int) -> np.ndarray:
         u = self._uniforms(t)
         eps = self.epsilon(t - 1)
-        need = (self.option < 0).nonzero()[0]
+        # seeds with no running option in a configuration that has options (none: a trap or
+        # a configuration whose every label loops; such seeds act at random, option -1)
+        need = ((self.option < 0) & (self.n_opts[self.cur] > 0)).nonzero()[0]
         if need.size:
             self._choose(need, obs[need], u[need], eps)
         has = self.option >= 0
         random = (u[:, 3] * self.A).astype(np.int64)
         if not has.any():
             return random
-        rows = (self._ar_s * self.ocap + np.maximum(self.option, 0)) * self.O + obs
+        rows = (self._ar_s * self.O + obs) * self.ocap + np.maximum(self.option, 0)
         greedy = pick(self.qo_a.take(rows, axis=0), u[:, 3])
         return np.where((u[:, 2] < eps) | ~has, random, greedy)
 
@@ -266,13 +281,11 @@ class LockstepHierarchical:
         self.cur, self.last_reward = nxt, r
         return term
 
-    def _pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Index parts of the (seed, option) pairs, cached until the pairs or the capacity
-        change: (label-table base option * L, Q row base (seed * ocap + option) * O, its
-        flat base * A)."""
+    def _pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """Index parts of the (seed, option) pairs, cached until the pairs change: (label-table
+        base option * L, option * A: the pair's offset in its seed's [seed, obs] block)."""
         if self._pair_cache is None:
-            qrow = (self.pair_seed * self.ocap + self.pair_opt) * self.O
-            self._pair_cache = (self.pair_opt * self.L, qrow, qrow * self.A)
+            self._pair_cache = (self.pair_opt * self.L, self.pair_opt * self.A)
         return self._pair_cache
 
     def _update_options(self, lab, obs, actions, next_obs, terminated) -> None:
@@ -282,16 +295,19 @@ class LockstepHierarchical:
         max Q * factor + r_tau (factor gamma or 0 from the label tables, the env's end zeroing
         the max first): equal bit for bit, as Q stays finite and r_tau is never -0.0.
         """
-        ps = self.pair_seed
-        tbase, qrow, qflat = self._pairs()
+        ps, po = self.pair_seed, self.pair_opt
+        tbase, opt_a = self._pairs()
         key = tbase + lab[ps]
-        boot = rowmax(self.qo_a.take(qrow + next_obs[ps], axis=0))
+        cap, A = self.ocap, self.A
+        seed_obs = self._ar_s * self.O
+        boot = rowmax(self.qo_a.take(((seed_obs + next_obs) * cap)[ps] + po, axis=0))
         if terminated.any():
             boot[terminated[ps]] = 0.0
         boot *= self.opt_fac[key]
         r_opt = self.opt_rew[key]
         target = boot + r_opt  # float64 (r_tau is), as r_tau + gamma * boot was
-        idx = qflat + (obs * self.A + actions)[ps]  # one (obs, action) per seed: no repeats
+        # one (obs, action) per seed and distinct options: no index repeats
+        idx = ((seed_obs + obs) * (cap * A) + actions)[ps] + opt_a
         cur = self.qo_f[idx]
         target -= cur
         target *= self.lr
@@ -321,12 +337,12 @@ class LockstepHierarchical:
         if e.size == 0:
             return
         opt, nobs = self.option[e], next_obs[e]
-        own = self.qh_f[(e * self.ocap + opt) * self.O + nobs]
+        own = self.qh_f[(e * self.O + nobs) * self.ocap + opt]
         vals, opts = self._option_values(e, nxt[e], nobs)
         best = np.where(opts[:, 0] >= 0, rowmax(vals), 0.0)
         boot = np.where(stop[e], 0.0, np.where(stay[e], own, best))
         target = ret[e] + self.gamma ** (self.opt_t[e] + 1) * boot
-        hi = (e * self.ocap + opt) * self.O + self.opt_obs[e]
+        hi = (e * self.O + self.opt_obs[e]) * self.ocap + opt
         cur = self.qh_f[hi]
         self.qh_f[hi] = cur + self.lr_high * (target - cur)
         self.option[e] = -1
@@ -366,7 +382,7 @@ class GreedyOptionLanes:
             vals, opts = a._option_values(s[need], c[need], obs[need])
             opt[need] = opts[np.arange(need.size), pick(vals, u[need, 0])]
             self.option[lanes] = opt
-        rows = (s * a.ocap + np.maximum(opt, 0)) * a.O + obs
+        rows = (s * a.O + obs) * a.ocap + np.maximum(opt, 0)
         greedy = pick(a.qo_a.take(rows, axis=0), u[:, 1]) if a.ocap else np.zeros_like(opt)
         return np.where(opt < 0, (u[:, 1] * a.A).astype(np.int64), greedy)
 
