@@ -90,6 +90,30 @@ class Tables:
         for state, index in data["state_context"].items():
             self.state_context[state] = index
         self._compiled: dict[str, Any] = {}
+        self.line_match, self.line_states = self._line_shortcut()
+
+    def _line_shortcut(self) -> tuple[Any, frozenset[int]]:
+        """The `match` of a rule line's tokens after its first (`-> NAME NAME [NAME]`, see
+        `_line`) and the states where it is tried (those that shift `->`); (None, {})
+        unless these tables lex such a line as the reasoning in `_line` assumes."""
+        none: tuple[Any, frozenset[int]] = (None, frozenset())
+        arrow = [t for t, (rx, _) in self._terminals.items() if rx == "\\->"]
+        if (self._blanks != _LINE_BLANKS or self._terminals.get("NAME", [None])[0] != _LINE_NAME
+                or len(arrow) != 1 or {"NAME", arrow[0]} & (self.newlines | self.ignore)
+                or arrow[0] in self.retype or set(self.retype) - {"NAME"}):
+            return none
+        for c in _LINE_NAME_START:  # NAME is the first terminal tried at a name's first letter
+            if next(t for t in self._order if self._first[t] is None or c in self._first[t]) \
+                    != "NAME":
+                return none
+        before = tuple(t for t in self._order if self._first[t] is None or "-" in self._first[t])
+        before = before[:before.index(arrow[0])] if arrow[0] in before else None
+        if before is None or any(self._terminals[t][0] != _LINE_NOT_ARROW.get(t) for t in before):
+            return none  # every terminal tried before `->` at a '-' cannot match "->"
+        self.arrow = arrow[0]
+        states = frozenset(s for s, row in enumerate(self.actions) if row.get(arrow[0], -1) >= 0)
+        n, b = "([A-Za-z_][A-Za-z0-9_]*+)", "[ \\t\\x0c\\r]*+"  # possessive: maximal munch
+        return re.compile(f"(->){b}{n}{b}{n}{b}(?:{n}{b})?").match, states
 
     def matcher(self, char: str) -> Any:
         """`match(text, pos)` for a token that starts with `char`: the root lexer's regex cut
@@ -177,6 +201,15 @@ def tables_from_lark(parser: Any) -> dict[str, Any]:
             "terminals": terminals, "contexts": contexts, "state_context": state_context,
             "start": table.start_states["start"], "end": table.end_states["start"]}
 
+
+_LINE_NAME = "[A-Za-z_][A-Za-z0-9_]*"
+_LINE_NAME_START = "ABCDEFGHIJKLMNOPQRSTUVWXYZ_abcdefghijklmnopqrstuvwxyz"
+_LINE_BLANKS = "[ \\t\\x0c\\r]*"
+_LINE_NOT_ARROW = {"SIGNED_NUMBER": "[+-]?[0-9]+(\\.[0-9]+)?([eE][+-]?[0-9]+)?",
+                   "SIGNED_INT": "[+-]?[0-9]+", "ADD_OP": "(?:\\+=|\\-=)"}
+"""The terminals the '-' regex tries before `->` and their regexes, none of which matches a
+text that starts with "->" (a digit or '=' must follow the '-'): `Tables._line_shortcut`
+enables the line shortcut only for tables whose terminals are exactly these."""
 
 WS = "(?:[ \t\x0c\r\n])+"
 """Lark's `common.WS`."""
@@ -298,12 +331,18 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
     actions, sizes, origins, end_state = tables.actions, tables.sizes, tables.origins, tables.end
     dispatch, retype, ignore = tables.dispatch, tables.retype, tables.ignore
     newlines, relex = tables.newlines, tables.relex
+    line_match, line_states = tables.line_match, tables.line_states
     state = tables.start
     state_stack, value_stack = [state], []
     pos, line, line_start, n = 0, 1, 0, len(text)
     last = None
     count = text.count
     while True:
+        if pos < n and state in line_states:
+            lm = line_match(text, pos)
+            if lm is not None:  # a rule line's first tokens at once (`_line`)
+                state, pos, last = _line(tables, lm, state, state_stack, value_stack, line,
+                                         line_start, last)
         if pos < n:
             c = text[pos]
             match = dispatch.get(c)
@@ -372,6 +411,44 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
         state = code
         state_stack.append(state)
         value_stack.append(tok)
+
+
+def _line(tables: Tables, lm: Any, state: int, state_stack: list, value_stack: list, line: int,
+          line_start: int, last: Any) -> tuple[int, int, Any]:
+    """Shift the tokens of a rule line after its first name (`-> NAME NAME [NAME]`, matched by
+    `tables.line_match` where `->` is next) as `drive`'s loop would, one regex match for all of
+    them (the first name is read by the loop: before it, the previous line's rule is reduced
+    with that name as the lookahead); returns the new state, the position after the last token
+    shifted (and its blanks) and that token.
+
+    The tokens are the loop's: at a name's first letter the loop's regex tries NAME first,
+    whose match is maximal (no later part of that regex can fail), as the possessive groups
+    here are; at "->" every terminal tried before `->` needs a digit or '=' after the '-'
+    (`Tables._line_shortcut` checks both on the tables); blanks after a token are the same
+    `[ \\t\\x0c\\r]*`; a NAME is retyped by the same keywords.  The first token that the
+    current state does not shift outright (no action: the state's own lexer may read it
+    otherwise; or a reduction first) and everything after it is left to the loop, which lexes
+    it again from its first character, as it would have."""
+    actions, keywords, arrow = tables.actions, tables.retype["NAME"], tables.arrow
+    text = lm.string
+    for group in range(1, 5):
+        start, end = lm.span(group)
+        if start < 0:  # the optional last name is absent
+            return state, lm.end(), last
+        value = text[start:end]
+        type_ = arrow if group == 1 else keywords.get(value, "NAME")
+        code = actions[state].get(type_)
+        if code is None or code < 0:
+            return state, start, last
+        tok = _new_str(Token, value)
+        tok.type, tok.value, tok.start_pos, tok.line = type_, value, start, line
+        tok.column = start - line_start + 1
+        tok.end_line, tok.end_column, tok.end_pos = line, end - line_start + 1, end
+        state = code
+        state_stack.append(state)
+        value_stack.append(tok)
+        last = tok
+    return state, lm.end(), last
 
 
 def _first_match(matches: list, text: str, pos: int) -> Any:

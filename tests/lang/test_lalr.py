@@ -54,12 +54,33 @@ TRICKY = [
     "machine",
     "s -> 5",
     "machine m\r\nstates s\r\n\r\n\tstart s",
+    # rule lines read by the line shortcut (`lalr._line`), and lines it must leave to the loop
+    "machine m\npropositions a, b, on2\nstates s, t, _u\nstart s\naccept t\n"
+    "s->t on a\ns\t->\x0ct  on\ta and b\n_u -> s on not a\ns -> t on(a)\ns -> t on true\n"
+    "s -> t on on2 or a_1\ns -> t otherwise do n += 1\nt -> s otherwise reward 1 # c\n"
+    "t -> t otherwise#c\n_u -> _u otherwise",
+    "machine m\npropositions a\nstates s, t\nstart s\ns -> ton a\n",
+    "machine m\npropositions a\nstates s, t\nstart s\ns -> t onA\n",
+    "machine m\npropositions a\nstates s, t\nstart s\ns -> t otherwisereward 1\n",
+    "machine m\npropositions a\nstates s, t\nstart s\non -> t on a\n",
+    "machine m\npropositions a\nstates s, t\nstart s\ns -> states on a\n",
+    "machine m\npropositions a\nstates s, t\nstart s\ns -> t on a -> b\n",
+    "machine m\npropositions a\nstates s, t\nstart s\ns -> -> t on a\n",
+    "machine m\npropositions a\nstates s, t\nstart s\ns -> t on a",
 ]
 
 
 @pytest.mark.parametrize("text", TRICKY)
 def test_drive_equals_lark_on_tricky_tokens(text: str) -> None:
     assert _outcome(text, True) == _outcome(text, False)
+
+
+def test_line_shortcut_is_enabled_on_the_shipped_tables() -> None:
+    """The reasoning of `lalr._line` holds for the shipped grammar (else the shortcut is off and
+    a 20,000-state chain parses ~10% slower: say so here rather than silently)."""
+    tables = P.fast_tables()
+    assert tables.line_match is not None and tables.line_states
+    assert tables.line_match("s0 -> s1 on A\n", 3).group(0) == "-> s1 on A"
 
 
 def test_drive_equals_lark_on_mutants() -> None:
