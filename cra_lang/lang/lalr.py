@@ -110,10 +110,14 @@ class Tables:
         before = before[:before.index(arrow[0])] if arrow[0] in before else None
         if before is None or any(self._terminals[t][0] != _LINE_NOT_ARROW.get(t) for t in before):
             return none  # every terminal tried before `->` at a '-' cannot match "->"
+        at_newline = [t for t in self._order if self._first[t] is None or "\n" in self._first[t]]
+        if at_newline[:1] != ["WS"] or self._terminals["WS"][0] != WS or not (
+                {"WS"} <= self.ignore & self.newlines):
+            return none  # the new line after a rule line: one WS token, ignored (`_line`)
         self.arrow = arrow[0]
         states = frozenset(s for s, row in enumerate(self.actions) if row.get(arrow[0], -1) >= 0)
         n, b = "([A-Za-z_][A-Za-z0-9_]*+)", "[ \\t\\x0c\\r]*+"  # possessive: maximal munch
-        return re.compile(f"(->){b}{n}{b}{n}{b}(?:{n}{b})?").match, states
+        return re.compile(f"(->){b}{n}{b}{n}{b}(?:{n}{b})?(\n[ \\t\\x0c\\r\\n]*+)?").match, states
 
     def matcher(self, char: str) -> Any:
         """`match(text, pos)` for a token that starts with `char`: the root lexer's regex cut
@@ -341,8 +345,8 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
         if pos < n and state in line_states:
             lm = line_match(text, pos)
             if lm is not None:  # a rule line's first tokens at once (`_line`)
-                state, pos, last = _line(tables, lm, state, state_stack, value_stack, line,
-                                         line_start, last)
+                state, pos, last, line, line_start = _line(
+                    tables, lm, state, state_stack, value_stack, line, line_start, last)
         if pos < n:
             c = text[pos]
             match = dispatch.get(c)
@@ -414,12 +418,14 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
 
 
 def _line(tables: Tables, lm: Any, state: int, state_stack: list, value_stack: list, line: int,
-          line_start: int, last: Any) -> tuple[int, int, Any]:
+          line_start: int, last: Any) -> tuple[int, int, Any, int, int]:
     """Shift the tokens of a rule line after its first name (`-> NAME NAME [NAME]`, matched by
     `tables.line_match` where `->` is next) as `drive`'s loop would, one regex match for all of
     them (the first name is read by the loop: before it, the previous line's rule is reduced
     with that name as the lookahead); returns the new state, the position after the last token
-    shifted (and its blanks) and that token.
+    shifted (and its blanks), that token, and the line and its start there.  When every token
+    matched is shifted, the new line after them is skipped too: the loop reads it as one WS
+    token (the first terminal tried at a new line, `(?:[ \\t\\x0c\\r\\n])+`), which it ignores.
 
     The tokens are the loop's: at a name's first letter the loop's regex tries NAME first,
     whose match is maximal (no later part of that regex can fail), as the possessive groups
@@ -434,12 +440,12 @@ def _line(tables: Tables, lm: Any, state: int, state_stack: list, value_stack: l
     for group in range(1, 5):
         start, end = lm.span(group)
         if start < 0:  # the optional last name is absent
-            return state, lm.end(), last
+            break
         value = text[start:end]
         type_ = arrow if group == 1 else keywords.get(value, "NAME")
         code = actions[state].get(type_)
         if code is None or code < 0:
-            return state, start, last
+            return state, start, last, line, line_start
         tok = _new_str(Token, value)
         tok.type, tok.value, tok.start_pos, tok.line = type_, value, start, line
         tok.column = start - line_start + 1
@@ -448,7 +454,10 @@ def _line(tables: Tables, lm: Any, state: int, state_stack: list, value_stack: l
         state_stack.append(state)
         value_stack.append(tok)
         last = tok
-    return state, lm.end(), last
+    end = lm.end()
+    if lm.start(5) >= 0:  # the new line(s) after the rule
+        line, line_start = line + text.count("\n", lm.start(5), end), text.rindex("\n", 0, end) + 1
+    return state, end, last, line, line_start
 
 
 def _first_match(matches: list, text: str, pos: int) -> Any:

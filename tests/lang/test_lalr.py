@@ -67,6 +67,8 @@ TRICKY = [
     "machine m\npropositions a\nstates s, t\nstart s\ns -> t on a -> b\n",
     "machine m\npropositions a\nstates s, t\nstart s\ns -> -> t on a\n",
     "machine m\npropositions a\nstates s, t\nstart s\ns -> t on a",
+    "machine m\r\npropositions a\r\nstates s, t\r\nstart s\r\ns -> t on a\r\n\r\n"
+    "t -> t otherwise\n\n \t\n# c\ns -> s otherwise \n\x0c\n  t -> s on a # c\n\n",
 ]
 
 
@@ -80,7 +82,7 @@ def test_line_shortcut_is_enabled_on_the_shipped_tables() -> None:
     a 20,000-state chain parses ~10% slower: say so here rather than silently)."""
     tables = P.fast_tables()
     assert tables.line_match is not None and tables.line_states
-    assert tables.line_match("s0 -> s1 on A\n", 3).group(0) == "-> s1 on A"
+    assert tables.line_match("s0 -> s1 on A\n\n  s1", 3).group(0) == "-> s1 on A\n\n  "
 
 
 def test_drive_equals_lark_on_mutants() -> None:
