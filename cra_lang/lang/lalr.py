@@ -436,28 +436,29 @@ def _line(tables: Tables, lm: Any, state: int, state_stack: list, value_stack: l
     otherwise; or a reduction first) and everything after it is left to the loop, which lexes
     it again from its first character, as it would have."""
     actions, keywords, arrow = tables.actions, tables.retype["NAME"], tables.arrow
-    text = lm.string
-    for group in range(1, 5):
-        start, end = lm.span(group)
-        if start < 0:  # the optional last name is absent
+    regs, values, column = lm.regs, lm.groups(), 1 - line_start
+    for group in (1, 2, 3, 4):
+        value = values[group - 1]
+        if value is None:  # the optional last name is absent
             break
-        value = text[start:end]
+        start, end = regs[group]
         type_ = arrow if group == 1 else keywords.get(value, "NAME")
         code = actions[state].get(type_)
         if code is None or code < 0:
             return state, start, last, line, line_start
         tok = _new_str(Token, value)
         tok.type, tok.value, tok.start_pos, tok.line = type_, value, start, line
-        tok.column = start - line_start + 1
-        tok.end_line, tok.end_column, tok.end_pos = line, end - line_start + 1, end
+        tok.column, tok.end_line = start + column, line
+        tok.end_column, tok.end_pos = end + column, end
         state = code
         state_stack.append(state)
         value_stack.append(tok)
         last = tok
-    end = lm.end()
-    if lm.start(5) >= 0:  # the new line(s) after the rule
-        line, line_start = line + text.count("\n", lm.start(5), end), text.rindex("\n", 0, end) + 1
-    return state, end, last, line, line_start
+    start, end = regs[5]
+    if start >= 0:  # the new line(s) after the rule
+        text = lm.string
+        line, line_start = line + text.count("\n", start, end), text.rindex("\n", 0, end) + 1
+    return state, regs[0][1], last, line, line_start
 
 
 def _first_match(matches: list, text: str, pos: int) -> Any:
