@@ -678,6 +678,8 @@ def _rule_callback(rule: list, transformer: _ToIR, failed: list, tok_cls: type =
     else:
         if size and not expand1:
             method = _method_callback(transformer, name, include, failed, tok_cls)
+            if method is not None and name == "transition" and size == 4:
+                return _plain_rule_callback(transformer, include, failed, tok_cls, method)
             if method is not None:
                 return method
         user = _user_method(transformer, name)
@@ -773,6 +775,38 @@ def _method_callback(transformer: _ToIR, name: str, include: list, failed: list,
         return out
 
     return callback
+
+
+def _plain_rule_callback(transformer: _ToIR, include: list, failed: list, tok_cls: type,
+                         method):
+    """The callback of `transition: NAME "->" NAME _trigger` (no update, no reward: most rules
+    of a large spec), `method` (the `_method_callback`) and `_ToIR.transition` written out as
+    one function for the usual children (two names, a `_trigger` of one value that has a
+    span); anything else goes to `method`.  Same `_Val`, same IR (`tests/lang/test_parser_fast`
+    compares the parse with Lark's tree transformed by `_ToIR` itself)."""
+    if include != [(0, False), (2, False), (3, True)] or (
+            type(transformer).transition is not _ToIR.transition):
+        return method
+    val, new, file = _Val, _new, transformer.file
+
+    def transition(children: list):
+        src, _, dst, trig = children
+        if (failed or src.__class__ is not tok_cls or dst.__class__ is not tok_cls
+                or trig.__class__ is not val or trig.last is None or len(trig.value) != 1):
+            return method(children)
+        trigger = trig.value[0]
+        guard = None if isinstance(trigger, str) and trigger.type == "OTHERWISE" else trigger
+        last = trig.last
+        out = new(val)
+        out.first, out.last = src, last
+        out.value = ("transition", _transition(
+            src.value, dst.value, guard, (), None,
+            _location(file, src.line, src.column, last.end_line, last.end_column),
+            _location(file, src.line or 1, src.column or 1, src.end_line, src.end_column),
+            _location(file, dst.line or 1, dst.column or 1, dst.end_line, dst.end_column)))
+        return out
+
+    return transition
 
 
 def _inline_callback(size: int, include: list, tok_cls: type):

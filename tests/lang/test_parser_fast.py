@@ -80,3 +80,17 @@ def test_a_syntax_error_after_a_grammar_level_error_is_reported_first() -> None:
         P.parse(text, "f.cra")
     assert err.value.diagnostics[0].code == "syntax"
     assert err.value.diagnostics[0].location.line == 7
+
+
+def test_plain_rules_take_the_written_out_callback_and_equal_the_reference() -> None:
+    """`transition: NAME "->" NAME _trigger` reduces by `_plain_rule_callback`'s function, and
+    rules of every other shape (updates, rewards, guards, spans) still equal the reference."""
+    tables = P.fast_tables()
+    callbacks = [P._rule_callback(rule, P._ToIR("f.cra"), []) for rule in tables.rules]
+    plain = [cb for rule, cb in zip(tables.rules, callbacks, strict=True)
+             if rule[0] == "transition" and rule[1] == 4]
+    assert plain and all(cb.__name__ == "transition" for cb in plain)
+    text = ("machine m\ncounters n = 0\npropositions a, b\nstates s, t\nstart s\naccept t\n"
+            "s -> t on a\ns -> s on not (a or b) and b\nt -> s otherwise\n"
+            "s -> t on b do n += 1\nt -> t otherwise reward 2\ns->s on true do n -= 1 reward n\n")
+    assert _fast(text, "f.cra") == _reference(text, "f.cra")
