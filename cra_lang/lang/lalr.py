@@ -336,6 +336,7 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
     dispatch, retype, ignore = tables.dispatch, tables.retype, tables.ignore
     newlines, relex = tables.newlines, tables.relex
     line_match, line_states = tables.line_match, tables.line_states
+    units: dict[tuple[int, int, str], tuple[int, int | None]] = {}
     state = tables.start
     state_stack, value_stack = [state], []
     pos, line, line_start, n = 0, 1, 0, len(text)
@@ -395,7 +396,18 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
             rule = ~code
             callback = callbacks[rule]
             if callback is None:  # `?a: b`: the value and its span stay; only the state moves
-                state = state_stack[-1] = actions[state_stack[-2]][origins[rule]]
+                below = state_stack[-2]
+                if type_ != "$END":  # a run of them at once (`_units`), memoised per parse
+                    key = (below, rule, type_)
+                    hit = units.get(key)
+                    if hit is None:
+                        hit = units[key] = _units(actions, callbacks, origins, below, rule, type_)
+                    state, code = hit
+                    state_stack[-1] = state
+                    if code is None:
+                        return FAILED
+                    continue
+                state = state_stack[-1] = actions[below][origins[rule]]
             else:
                 size = sizes[rule]
                 if size:
@@ -415,6 +427,19 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
         state = code
         state_stack.append(state)
         value_stack.append(tok)
+
+
+def _units(actions: list, callbacks: list, origins: list, below: int, rule: int,
+           type_: str) -> tuple[int, int | None]:
+    """(state, action on `type_`) after reducing by the `?a: b` rule `rule` and every such rule
+    that follows it with `type_` next, above the state `below`: what `drive`'s loop computes
+    one of them at a time (each moves only the top state; `below` stays under it)."""
+    while True:
+        state = actions[below][origins[rule]]
+        code = actions[state].get(type_)
+        if code is None or code >= 0 or callbacks[~code] is not None:
+            return state, code
+        rule = ~code
 
 
 def _line(tables: Tables, lm: Any, state: int, state_stack: list, value_stack: list, line: int,
