@@ -787,7 +787,7 @@ def _plain_rule_callback(transformer: _ToIR, include: list, failed: list, tok_cl
     if include != [(0, False), (2, False), (3, True)] or (
             type(transformer).transition is not _ToIR.transition):
         return method
-    val, new, file = _Val, _new, transformer.file
+    val, new, file, Transition = _Val, _new, transformer.file, ir.Transition
 
     def transition(children: list):
         src, _, dst, trig = children
@@ -799,11 +799,21 @@ def _plain_rule_callback(transformer: _ToIR, include: list, failed: list, tok_cl
         last = trig.last
         out = new(val)
         out.first, out.last = src, last
-        out.value = ("transition", _transition(
-            src.value, dst.value, guard, (), None,
-            _location(file, src.line, src.column, last.end_line, last.end_column),
-            _location(file, src.line or 1, src.column or 1, src.end_line, src.end_column),
-            _location(file, dst.line or 1, dst.column or 1, dst.end_line, dst.end_column)))
+        # `_transition` and its three `_location`s, written out (one call instead of five)
+        loc, src_loc, dst_loc, t = new(Location), new(Location), new(Location), new(Transition)
+        d = loc.__dict__
+        d["file"], d["line"], d["column"] = file, src.line, src.column
+        d["end_line"], d["end_column"] = last.end_line, last.end_column
+        d = src_loc.__dict__
+        d["file"], d["line"], d["column"] = file, src.line or 1, src.column or 1
+        d["end_line"], d["end_column"] = src.end_line, src.end_column
+        d = dst_loc.__dict__
+        d["file"], d["line"], d["column"] = file, dst.line or 1, dst.column or 1
+        d["end_line"], d["end_column"] = dst.end_line, dst.end_column
+        d = t.__dict__
+        d["source"], d["target"], d["guard"], d["updates"] = src.value, dst.value, guard, ()
+        d["reward"], d["loc"], d["source_loc"], d["target_loc"] = None, loc, src_loc, dst_loc
+        out.value = ("transition", t)
         return out
 
     return transition
