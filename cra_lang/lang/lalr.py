@@ -117,7 +117,8 @@ class Tables:
         self.arrow = arrow[0]
         states = frozenset(s for s, row in enumerate(self.actions) if row.get(arrow[0], -1) >= 0)
         n, b = "([A-Za-z_][A-Za-z0-9_]*+)", "[ \\t\\x0c\\r]*+"  # possessive: maximal munch
-        return re.compile(f"(->){b}{n}{b}{n}{b}(?:{n}{b})?(\n[ \\t\\x0c\\r\\n]*+)?").match, states
+        return re.compile(
+            f"(->){b}{n}{b}{n}{b}(?:{n}{b})?(\n[ \\t\\x0c\\r\\n]*+)?(?:{n}{b})?").match, states
 
     def matcher(self, char: str) -> Any:
         """`match(text, pos)` for a token that starts with `char`: the root lexer's regex cut
@@ -340,30 +341,35 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
     state = tables.start
     state_stack, value_stack = [state], []
     pos, line, line_start, n = 0, 1, 0, len(text)
-    last = None
+    last = pending = None
     count = text.count
     while True:
         if pos < n and state in line_states:
             lm = line_match(text, pos)
             if lm is not None:  # a rule line's first tokens at once (`_line`)
-                state, pos, last, line, line_start = _line(
+                state, pos, last, line, line_start, pending = _line(
                     tables, lm, state, state_stack, value_stack, line, line_start, last)
         if pos < n:
-            c = text[pos]
-            match = dispatch.get(c)
-            m = (match or tables.matcher(c))(text, pos)
-            if m is None:
-                return FAILED
-            type_ = m.lastgroup
-            if type_ in ignore:
-                end = m.end()
-                if type_ in newlines:
-                    nl = count("\n", pos, end)
-                    if nl:
-                        line, line_start = line + nl, text.rindex("\n", pos, end) + 1
-                pos = end
-                continue
-            end = m.end(type_)  # the token; the blanks after it end at `m.end()`
+            if pending is not None:  # the next line's first name, matched by `_line`
+                type_ = "NAME"
+                end, after = pending
+                pending = None
+            else:
+                c = text[pos]
+                match = dispatch.get(c)
+                m = (match or tables.matcher(c))(text, pos)
+                if m is None:
+                    return FAILED
+                type_ = m.lastgroup
+                if type_ in ignore:
+                    end = m.end()
+                    if type_ in newlines:
+                        nl = count("\n", pos, end)
+                        if nl:
+                            line, line_start = line + nl, text.rindex("\n", pos, end) + 1
+                    pos = end
+                    continue
+                end, after = m.end(type_), m.end()  # the token; the blanks after it
             value = text[pos:end]
             if type_ in retype:
                 type_ = retype[type_].get(value, type_)
@@ -374,7 +380,7 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
                     return FAILED
                 type_, m = found
                 value = m.group()
-                end = m.end()
+                end = after = m.end()
                 code = actions[state][type_]
             tok = _new_str(Token, value)
             tok.type, tok.value, tok.start_pos, tok.line = type_, value, pos, line
@@ -384,7 +390,7 @@ def drive(tables: Tables, text: str, callbacks: list) -> Any:
                 if nl:
                     line, line_start = line + nl, text.rindex("\n", pos, end) + 1
             tok.end_line, tok.end_column, tok.end_pos = line, end - line_start + 1, end
-            pos = m.end()
+            pos = after
             last = tok
         else:
             type_ = "$END"
@@ -443,14 +449,18 @@ def _units(actions: list, callbacks: list, origins: list, below: int, rule: int,
 
 
 def _line(tables: Tables, lm: Any, state: int, state_stack: list, value_stack: list, line: int,
-          line_start: int, last: Any) -> tuple[int, int, Any, int, int]:
+          line_start: int, last: Any) -> tuple[int, int, Any, int, int, Any]:
     """Shift the tokens of a rule line after its first name (`-> NAME NAME [NAME]`, matched by
     `tables.line_match` where `->` is next) as `drive`'s loop would, one regex match for all of
     them (the first name is read by the loop: before it, the previous line's rule is reduced
     with that name as the lookahead); returns the new state, the position after the last token
-    shifted (and its blanks), that token, and the line and its start there.  When every token
-    matched is shifted, the new line after them is skipped too: the loop reads it as one WS
-    token (the first terminal tried at a new line, `(?:[ \\t\\x0c\\r\\n])+`), which it ignores.
+    shifted (and its blanks), that token, the line and its start there, and the span of the
+    next token when it is a name (its end, and the end of its blanks), or None.  When every
+    token matched is shifted, the new line after them is skipped too (the loop reads it as one
+    WS token, the first terminal tried at a new line, `(?:[ \\t\\x0c\\r\\n])+`, and ignores
+    it), and a name after that is matched for the loop, which takes it as the NAME its own
+    regex would match there (the same maximal run and blanks) and goes on as usual: retyped,
+    looked up, re-read by the state's lexer if need be.
 
     The tokens are the loop's: at a name's first letter the loop's regex tries NAME first,
     whose match is maximal (no later part of that regex can fail), as the possessive groups
@@ -470,7 +480,7 @@ def _line(tables: Tables, lm: Any, state: int, state_stack: list, value_stack: l
         type_ = arrow if group == 1 else keywords.get(value, "NAME")
         code = actions[state].get(type_)
         if code is None or code < 0:
-            return state, start, last, line, line_start
+            return state, start, last, line, line_start, None
         tok = _new_str(Token, value)
         tok.type, tok.value, tok.start_pos, tok.line = type_, value, start, line
         tok.column, tok.end_line = start + column, line
@@ -483,7 +493,10 @@ def _line(tables: Tables, lm: Any, state: int, state_stack: list, value_stack: l
     if start >= 0:  # the new line(s) after the rule
         text = lm.string
         line, line_start = line + text.count("\n", start, end), text.rindex("\n", 0, end) + 1
-    return state, regs[0][1], last, line, line_start
+    start, end = regs[6]
+    if start < 0:
+        return state, regs[0][1], last, line, line_start, None
+    return state, start, last, line, line_start, (end, regs[0][1])
 
 
 def _first_match(matches: list, text: str, pos: int) -> Any:

@@ -82,7 +82,7 @@ def test_line_shortcut_is_enabled_on_the_shipped_tables() -> None:
     a 20,000-state chain parses ~10% slower: say so here rather than silently)."""
     tables = P.fast_tables()
     assert tables.line_match is not None and tables.line_states
-    assert tables.line_match("s0 -> s1 on A\n\n  s1", 3).group(0) == "-> s1 on A\n\n  "
+    assert tables.line_match("s0 -> s1 on A\n\n  s1 ->", 3).group(0) == "-> s1 on A\n\n  s1 "
 
 
 def test_drive_equals_lark_on_mutants() -> None:
