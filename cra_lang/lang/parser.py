@@ -678,6 +678,8 @@ def _rule_callback(rule: list, transformer: _ToIR, failed: list, tok_cls: type =
     else:
         if size and not expand1:
             method = _method_callback(transformer, name, include, failed, tok_cls)
+            if method is not None and name == "transition" and size == 4:
+                return _plain_rule_callback(transformer, include, failed, tok_cls, method)
             if method is not None:
                 return method
         user = _user_method(transformer, name)
@@ -773,6 +775,48 @@ def _method_callback(transformer: _ToIR, name: str, include: list, failed: list,
         return out
 
     return callback
+
+
+def _plain_rule_callback(transformer: _ToIR, include: list, failed: list, tok_cls: type,
+                         method):
+    """The callback of `transition: NAME "->" NAME _trigger` (no update, no reward: most rules
+    of a large spec), `method` (the `_method_callback`) and `_ToIR.transition` written out as
+    one function for the usual children (two names, a `_trigger` of one value that has a
+    span); anything else goes to `method`.  Same `_Val`, same IR (`tests/lang/test_parser_fast`
+    compares the parse with Lark's tree transformed by `_ToIR` itself)."""
+    if include != [(0, False), (2, False), (3, True)] or (
+            type(transformer).transition is not _ToIR.transition):
+        return method
+    val, new, file, Transition = _Val, _new, transformer.file, ir.Transition
+
+    def transition(children: list):
+        src, _, dst, trig = children
+        if (failed or src.__class__ is not tok_cls or dst.__class__ is not tok_cls
+                or trig.__class__ is not val or trig.last is None or len(trig.value) != 1):
+            return method(children)
+        trigger = trig.value[0]
+        guard = None if isinstance(trigger, str) and trigger.type == "OTHERWISE" else trigger
+        last = trig.last
+        out = new(val)
+        out.first, out.last = src, last
+        # `_transition` and its three `_location`s, written out (one call instead of five)
+        loc, src_loc, dst_loc, t = new(Location), new(Location), new(Location), new(Transition)
+        d = loc.__dict__
+        d["file"], d["line"], d["column"] = file, src.line, src.column
+        d["end_line"], d["end_column"] = last.end_line, last.end_column
+        d = src_loc.__dict__
+        d["file"], d["line"], d["column"] = file, src.line or 1, src.column or 1
+        d["end_line"], d["end_column"] = src.end_line, src.end_column
+        d = dst_loc.__dict__
+        d["file"], d["line"], d["column"] = file, dst.line or 1, dst.column or 1
+        d["end_line"], d["end_column"] = dst.end_line, dst.end_column
+        d = t.__dict__
+        d["source"], d["target"], d["guard"], d["updates"] = src.value, dst.value, guard, ()
+        d["reward"], d["loc"], d["source_loc"], d["target_loc"] = None, loc, src_loc, dst_loc
+        out.value = ("transition", t)
+        return out
+
+    return transition
 
 
 def _inline_callback(size: int, include: list, tok_cls: type):
