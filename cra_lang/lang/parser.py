@@ -743,16 +743,7 @@ def _method_callback(transformer: _ToIR, name: str, include: list, failed: list,
 
     def callback(children: list):
         if inlined:
-            filtered = []
-            for i, expand in include:
-                c = children[i]
-                if expand:  # an inlined `_rule`: its list (the first one extended in place)
-                    if filtered:
-                        filtered += c.value
-                    else:
-                        filtered = c.value
-                else:
-                    filtered.append(c.value if c.__class__ is val else c)
+            filtered = _inlined_children(children, include)
         else:
             filtered = []
             for i in kept:
@@ -871,18 +862,25 @@ def _inline_callback(size: int, include: list, tok_cls: type):
     return None
 
 
+def _inlined_children(children: list, include: list) -> list:
+    """A rule's kept children with each inlined `_rule`'s list spliced in (the first such list
+    is extended in place rather than copied: it is not referenced elsewhere)."""
+    filtered: list = []
+    for i, expand in include:
+        c = children[i]
+        if expand:
+            if filtered:
+                filtered += c.value
+            else:
+                filtered = c.value
+        else:
+            filtered.append(c.value if c.__class__ is _Val else c)
+    return filtered
+
+
 def _general_inline(include: list, tok_cls: type):
     def callback(children: list):
-        filtered: list = []
-        for i, expand in include:
-            c = children[i]
-            if expand:
-                if filtered:
-                    filtered += c.value
-                else:
-                    filtered = c.value
-            else:
-                filtered.append(c.value if c.__class__ is _Val else c)
+        filtered = _inlined_children(children, include)
         first, last = _span(children, tok_cls)
         return _Val(filtered, first, last)
     return callback
