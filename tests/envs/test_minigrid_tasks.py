@@ -115,22 +115,22 @@ def test_flat_observation_shows_n_and_the_door() -> None:
     assert not np.array_equal(obs2, obs3)
 
 
+def _train(out: Path, env: str, algos: str, steps: int, seeds: int, preset: str) -> dict:
+    """`cra train` on the DoorCycles spec with the shipped labelling function; its summary."""
+    assert main(["train", str(SPEC), "--env", env, "--labels",
+                 "cra_lang.envs.minigrid_tasks:labels", "--algo", algos, "--steps", str(steps),
+                 "--seeds", str(seeds), "--eval-every", "300", "--eval-episodes", "1", "--preset",
+                 preset, "--quiet", "--workers", "1", "--out", str(out)]) == 0
+    return json.loads((out / "summary.json").read_text())
+
+
 def test_cra_train_tabular_on_a_tiny_budget(tmp_path: Path) -> None:
-    out = tmp_path / "o"
-    assert main(["train", str(SPEC), "--env", "DoorCycles-Symbolic-v0", "--labels",
-                 "cra_lang.envs.minigrid_tasks:labels", "--algo", "ql,cql,crm", "--steps", "600",
-                 "--seeds", "2", "--eval-every", "300", "--eval-episodes", "1", "--preset",
-                 "reward-machines", "--quiet", "--workers", "1", "--out", str(out)]) == 0
-    summary = json.loads((out / "summary.json").read_text())
+    summary = _train(tmp_path / "o", "DoorCycles-Symbolic-v0", "ql,cql,crm", 600, 2,
+                     "reward-machines")
     assert {a: summary[a]["runs"] for a in ("ql", "cql", "crm")} == {"ql": 2, "cql": 2, "crm": 2}
 
 
 def test_cra_train_deep_on_the_flat_observation(tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3", reason="needs the deep extra")
-    out = tmp_path / "o"
-    assert main(["train", str(SPEC), "--env", "DoorCycles-Flat-v0", "--labels",
-                 "cra_lang.envs.minigrid_tasks:labels", "--algo", "dqn,cdqn", "--steps", "300",
-                 "--seeds", "1", "--eval-every", "300", "--eval-episodes", "1", "--preset",
-                 "smoke", "--quiet", "--workers", "1", "--out", str(out)]) == 0
-    summary = json.loads((out / "summary.json").read_text())
+    summary = _train(tmp_path / "o", "DoorCycles-Flat-v0", "dqn,cdqn", 300, 1, "smoke")
     assert {a: summary[a]["runs"] for a in ("dqn", "cdqn")} == {"dqn": 1, "cdqn": 1}
