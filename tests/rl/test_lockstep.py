@@ -36,7 +36,6 @@ from cra_lang.rl.tabular.lockstep_tables import (
     label_table,
     pick,
     rowmax,
-    schedule_values,
     stream_keys,
     uniforms,
 )
@@ -106,7 +105,7 @@ def test_pick_and_rowmax_agree_with_a_reference_at_every_batch_size(n_cols):
                                       EpsilonSchedule(0.9, 0.0, 100_000)])
 def test_schedule_values_equal_the_schedule_bit_for_bit(schedule):
     steps = np.concatenate([np.arange(3000), [99_999, 100_000, 100_001, 250_000]])
-    got = schedule_values(schedule, steps)
+    got = schedule.at(steps)
     assert got.dtype == np.float64
     assert got.tolist() == [schedule(int(t)) for t in steps]
 

@@ -32,6 +32,19 @@ class EpsilonSchedule:
         frac = min(1.0, step / self.decay_steps)
         return self.start + frac * (self.end - self.start)
 
+    def at(self, steps: np.ndarray) -> np.ndarray:
+        """`self(step)` at every step of `steps` in one pass, equal bit for bit.
+
+        The same float64 operations in the same order (an int / int true division is the
+        correctly rounded quotient in Python as in numpy; min(1.0, x) and np.minimum agree),
+        so the lockstep engine's block of ε values matches the single-seed learner's.
+        """
+        steps = np.asarray(steps, dtype=np.int64)
+        if self.decay_steps <= 0:
+            return np.full(steps.shape, float(self.start))
+        frac = np.minimum(1.0, steps / self.decay_steps)
+        return self.start + frac * (self.end - self.start)
+
 
 class GrowingTable:
     """A float array whose leading axis grows (capacity doubling) as configurations appear.

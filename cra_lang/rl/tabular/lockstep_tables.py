@@ -254,19 +254,6 @@ class StepUniforms:
         return self.block[:, off]
 
 
-def schedule_values(schedule: Any, steps: np.ndarray) -> np.ndarray:
-    """`EpsilonSchedule.__call__` at every step of `steps` in one pass, equal bit for bit.
-
-    The same float64 operations in the same order (an int / int true division is the
-    correctly rounded quotient in Python as in numpy; min(1.0, x) and np.minimum agree).
-    """
-    steps = np.asarray(steps, dtype=np.int64)
-    if schedule.decay_steps <= 0:
-        return np.full(steps.shape, float(schedule.start))
-    frac = np.minimum(1.0, steps / schedule.decay_steps)
-    return schedule.start + frac * (schedule.end - schedule.start)
-
-
 class ActDraws:
     """ε-greedy's draws of every seed for each training step t, a block of steps at a time.
 
@@ -291,7 +278,7 @@ class ActDraws:
             return j
         S, n = self.S, max(1, min(ACT_BLOCK, RANDOM_BLOCK // (2 * self.S)))
         u = uniforms(self.keys, np.arange(2 * t, 2 * (t + n), dtype=np.int64)).reshape(S, n, 2)
-        eps = schedule_values(self.schedule, np.arange(t - 1, t - 1 + n, dtype=np.int64))
+        eps = self.schedule.at(np.arange(t - 1, t - 1 + n, dtype=np.int64))
         self.explore = np.ascontiguousarray((u[:, :, 0] < eps).T)  # [step, seed]
         self.u1 = np.ascontiguousarray(u[:, :, 1].T)
         self.random = (self.u1 * self.A).astype(np.int64)
