@@ -156,6 +156,11 @@ DEEP_SCHEMA: dict[str, Param] = _schema(
     Param("net_arch", "ints", doc="hidden layer sizes of the Q network"),
     Param("eval_every", "int", 1, doc="env steps between greedy evaluations"),
     Param("eval_episodes", "int", 1, doc="greedy episodes per evaluation"),
+    Param("obs_normalize", "choice", choices=("off", "box"),
+          doc="ground observation scaling before the product encoding: off = raw; box = each "
+              "dimension with finite Box bounds [low, high] mapped affinely to [-1, 1] "
+              "(infinite or empty bounds, and Discrete spaces, left as they are); both deep "
+              "trainers (rl/deep/normalize.py)"),
 )
 
 
@@ -226,13 +231,22 @@ class DeepHyper:
     net_arch: tuple[int, ...] = (64, 64)
     eval_every: int = 5000  # env steps between greedy evaluations
     eval_episodes: int = 5
+    # "off" (raw ground observations) or "box" (finite Box bounds mapped to [-1, 1]):
+    # `cra_lang.rl.deep.normalize`, applied where ground observations enter either trainer
+    obs_normalize: str = "off"
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_hyper(self, DEEP_SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """The fields, leaving out later additions at their defaults: an experiment written
+        before they existed keeps its identity, so `--resume` still extends it."""
+        d = asdict(self)
+        for name, default in _LATER_DEEP_FIELDS.items():
+            if d[name] == default:
+                del d[name]
+        return d
 
     def continuous_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for SB3's SAC and TD3: the off-policy core, no ε, no hard target.
@@ -271,6 +285,8 @@ class DeepHyper:
             **self.extra,
         }
 
+
+_LATER_DEEP_FIELDS: dict[str, Any] = {"obs_normalize": "off"}
 
 Hyper = TabularHyper | DeepHyper
 

@@ -98,6 +98,21 @@ def test_later_fields_are_written_only_when_set():
         TabularHyper(reject_options=2)
 
 
+def test_obs_normalize_is_a_choice_left_out_of_the_dict_when_off():
+    """obs_normalize (off/box) is typed like the other fields and, at its default, leaves a
+    deep preset's dict as it was before it existed (experiments written then still resume)."""
+    h = DeepHyper("x")
+    assert h.obs_normalize == "off" and "obs_normalize" not in h.to_dict()
+    assert DeepHyper(**h.to_dict()) == h
+    box = replace(h, obs_normalize="box")
+    assert box.to_dict()["obs_normalize"] == "box" and DeepHyper(**box.to_dict()) == box
+    assert DEEP_SCHEMA["obs_normalize"].parse("box") == "box"
+    with pytest.raises(ValueError, match="obs_normalize='on': must be one of off, box"):
+        DEEP_SCHEMA["obs_normalize"].parse("on")
+    with pytest.raises(ValueError):
+        DeepHyper("x", obs_normalize="on")
+
+
 def test_puck_search_is_the_search_point_it_names():
     """The shipped `puck-search` preset holds exactly the values its committed search point
     trained with (A.4 + target_update_interval 250 + learning_rate 1e-3), name aside."""

@@ -4,6 +4,7 @@ The only torch/SB3 importers in cra-lang: nothing the CLI loads at startup impor
 One concept per module, imports in this order (no cycles):
 
     buffer        the counterfactual replay buffer (any SB3 off-policy agent)
+    normalize     obs_normalize: the ground-observation scaling both trainers apply
     env           product envs of a run (Products, Decoder, the info-sharing vec env)
     generators    counterfactual experience: StatesAt/StateGenerator (CRM), Shaped (+RS)
     evaluation    greedy episodes and the evaluation callback

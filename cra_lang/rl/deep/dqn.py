@@ -43,7 +43,7 @@ def build_dqn(algo: DeepAlgo, machine: Machine, env_id: str, preset: DeepHyper, 
     """(SB3 DQN, generator env) for a non-hierarchical algorithm."""
     from stable_baselines3 import DQN
 
-    products = Products.of(env_id, machine, env_kwargs)
+    products = Products.of(env_id, machine, env_kwargs, preset.obs_normalize)
     gen_env = products.make()
     venv = vec_env([lambda i=i: products.make(seed + 1000 * i) for i in range(n_envs)])
     venv.seed(seed)

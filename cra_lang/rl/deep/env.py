@@ -16,6 +16,7 @@ import numpy as np
 
 from cra_lang.machine.counterfactual import ConfigurationSet, configuration_set
 from cra_lang.machine.machine import Machine
+from cra_lang.rl.deep.normalize import scaled_ground
 from cra_lang.rl.product import CRAEnv
 
 
@@ -26,12 +27,16 @@ def counter_scale(configs: ConfigurationSet) -> float:
 
 
 def make_product(env_id: str, machine: Machine, seed: int | None = None,
-                 env_kwargs: dict[str, Any] | None = None, scale: float | None = None
-                 ) -> CRAEnv:
-    """A product env of the registered ground env `env_id`, seeded when `seed` is given."""
+                 env_kwargs: dict[str, Any] | None = None, scale: float | None = None,
+                 obs_normalize: str = "off") -> CRAEnv:
+    """A product env of the registered ground env `env_id`, seeded when `seed` is given.
+
+    `obs_normalize` scales the ground observation before the product encoding
+    (`normalize.scaled_ground`; "off": the ground env as it is).
+    """
     import cra_lang.envs  # noqa: F401 - registers the environments
 
-    ground = gym.make(env_id, **(env_kwargs or {}))
+    ground = scaled_ground(gym.make(env_id, **(env_kwargs or {})), obs_normalize)
     env = CRAEnv(ground, machine, configurations=configuration_set(machine, "reachable-or-seen"),
                  counter_scale=scale)
     if seed is not None:
@@ -42,22 +47,26 @@ def make_product(env_id: str, machine: Machine, seed: int | None = None,
 
 @dataclass(frozen=True)
 class Products:
-    """How one run makes its product envs: same ground env, machine and counter scale."""
+    """How one run makes its product envs: same ground env, machine, counter scale and
+    ground-observation scaling (`DeepHyper.obs_normalize`)."""
 
     env_id: str
     machine: Machine
     env_kwargs: dict[str, Any] | None
     scale: float
+    obs_normalize: str = "off"
 
     @classmethod
-    def of(cls, env_id: str, machine: Machine,
-           env_kwargs: dict[str, Any] | None = None) -> Products:
+    def of(cls, env_id: str, machine: Machine, env_kwargs: dict[str, Any] | None = None,
+           obs_normalize: str = "off") -> Products:
         """The scale comes from the configuration set of a probe env (Appendix C)."""
-        probe = make_product(env_id, machine, env_kwargs=env_kwargs)
-        return cls(env_id, machine, env_kwargs, counter_scale(probe.configs))
+        probe = make_product(env_id, machine, env_kwargs=env_kwargs,
+                             obs_normalize=obs_normalize)
+        return cls(env_id, machine, env_kwargs, counter_scale(probe.configs), obs_normalize)
 
     def make(self, seed: int | None = None) -> CRAEnv:
-        return make_product(self.env_id, self.machine, seed, self.env_kwargs, self.scale)
+        return make_product(self.env_id, self.machine, seed, self.env_kwargs, self.scale,
+                            self.obs_normalize)
 
 
 @dataclass(frozen=True)

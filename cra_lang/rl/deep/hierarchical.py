@@ -257,7 +257,7 @@ def build_hierarchical(algo: DeepAlgo, machine: Machine, env_id: str, preset: De
     """(option-level SB3 DQN, greedy evaluator, callbacks that drive the high level)."""
     from stable_baselines3 import DQN
 
-    products = Products.of(env_id, machine, env_kwargs)
+    products = Products.of(env_id, machine, env_kwargs, preset.obs_normalize)
     gen_env = products.make()
     options = OptionSpace(gen_env, "configs" if algo.counterfactuals == "configs" else "states")
     enc = OptionEncoder(gen_env, options)

@@ -17,6 +17,7 @@ import torch
 
 from cra_lang.envs.vector_puck import VectorPuckWorld
 from cra_lang.machine.machine import Machine
+from cra_lang.rl.deep.normalize import scaled_batches
 from cra_lang.rl.deep.replay import StackedReplay
 from cra_lang.rl.deep.rows import BatchedRows
 from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
@@ -108,6 +109,9 @@ class DeepLockstep:
         self.env = BATCHED_ENVS[env_id](len(self.seeds), **env_kwargs)
         self.env_factory = lambda n: BATCHED_ENVS[env_id](n, **env_kwargs)
         self.device, self.eps, self.updates = device, 1.0, 0
+        # ground-observation scaling (obs_normalize; "off" leaves both as they are)
+        self.env, self.env_factory = scaled_batches(self.env, self.env_factory,
+                                                    hyper.obs_normalize, env_id, env_kwargs)
         return len(self.seeds)
 
     def encode(self, ground: np.ndarray, u: np.ndarray, c: np.ndarray) -> torch.Tensor:
