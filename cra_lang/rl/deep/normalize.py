@@ -67,8 +67,12 @@ class BoxScaling:
     def __call__(self, x: Any) -> np.ndarray:
         """Scaled float32 observations (..., G): the last axis is the flat ground."""
         x = np.asarray(x, dtype=np.float32)
-        if self.part is None:
-            return (x - self.low) / self.span * 2 - 1
+        if self.part is None:  # in place after the first op: ~2 us less per call
+            y = np.subtract(x, self.low)
+            y /= self.span
+            y *= 2
+            y -= 1
+            return y
         y = x.copy()
         y[..., self.part] = (x[..., self.part] - self.low) / self.span * 2 - 1
         return y
