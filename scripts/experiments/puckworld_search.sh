@@ -5,6 +5,8 @@
 # Table A.4; a3-sparse on the sparse spec) and changes only what its name says; docs/deep.md ("Searching for a PuckWorld setup that learns")
 # has the space, the budget and the outcome.
 # Usage: scripts/experiments/puckworld_search.sh [POINT...]   (default: every point, in order)
+#   POINT: <spec>_tui<N>_lr<X>[_norm][,<key>=<value>...], e.g. dense_tui250_lr1e-3_norm
+#   (_norm: obs_normalize=box, the ground observation's Box bounds mapped to [-1, 1])
 #   env: STEPS (30000), SEEDS (3), PY (.venv/bin/python; the interpreter with cra_lang installed)
 # Points run one after another; to use both cores, start two invocations with disjoint points.
 # Results: docs/results/puckworld/search/<point>/ (summary.json: final greedy success with CIs)
@@ -25,12 +27,15 @@ run() {  # NAME SPEC SET...   (SPEC: a file name under specs/puckworld/ without 
     --preset "$preset" --steps "$STEPS" --seeds "$SEEDS" --engine lockstep --workers 1 \
     --eval-every 5000 --eval-episodes 10 --quiet --out "$OUT/$name" --resume "${sets[@]}"
 }
-point() {  # NAME = <spec>_tui<N>_lr<X>[,<key>=<value>...]: spec t1t2t3_<spec>.cra, its thesis preset
-  # with target_update_interval N, learning_rate X and any further field overrides
-  local re='^(dense|dense_fail100|sparse)_tui([0-9]+)_lr([0-9.e-]+)(,.*)?$'
+point() {  # NAME = <spec>_tui<N>_lr<X>[_norm][,<key>=<value>...]: spec t1t2t3_<spec>.cra, its
+  # thesis preset with target_update_interval N, learning_rate X, obs_normalize=box with _norm,
+  # and any further field overrides
+  local re='^(dense|dense_fail100|sparse)_tui([0-9]+)_lr([0-9.e-]+)(_norm)?(,.*)?$'
   [[ $1 =~ $re ]] || { echo "unknown point $1" >&2; exit 2; }
-  local spec=${BASH_REMATCH[1]} tui=${BASH_REMATCH[2]} lr=${BASH_REMATCH[3]} more=${BASH_REMATCH[4]}
+  local spec=${BASH_REMATCH[1]} tui=${BASH_REMATCH[2]} lr=${BASH_REMATCH[3]}
+  local norm=${BASH_REMATCH[4]} more=${BASH_REMATCH[5]}
   local sets=("target_update_interval=$tui" "learning_rate=$lr")
+  [ -n "$norm" ] && sets+=("obs_normalize=box")
   [ -n "$more" ] && IFS=, read -ra extra <<< "${more#,}" && sets+=("${extra[@]}")
   run "$1" "t1t2t3_$spec" "${sets[@]}"
 }

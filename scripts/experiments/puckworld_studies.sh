@@ -9,7 +9,10 @@
 #   SPEC: t1t2t3_dense | t1t2t3_sparse | t1t2t3_dense_fail100 (specs/puckworld/SPEC.cra)
 #   env: SEEDS (3), STEPS (100000), EVAL (10000), WORKERS (1), DEVICE (auto),
 #        ALGOS (dqn,crm-dqn,cdqn,cdqn+rs), ENGINE (lockstep), PY (.venv/bin/python),
-#        SETS ("key=value ..." preset overrides), NAME (the folder; default PRESET_SPEC)
+#        SETS ("key=value ..." preset overrides, each passed as --set, e.g.
+#        "target_update_interval=250 learning_rate=1e-3 obs_normalize=box"),
+#        NAME (the folder; default PRESET_SPEC: give one whenever SETS is set, since a folder's
+#        experiment identity includes the overrides and --resume refuses a different one)
 # HCRA-DQN and HRM-DQN run on the SB3 path (one process per seed) and are not in the default
 # list: pass ALGOS=hcra-dqn to add them to a study folder.
 # Results: docs/results/puckworld/studies/<NAME>/ (+ success.png, return.png).  A study whose
