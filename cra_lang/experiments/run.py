@@ -92,27 +92,27 @@ def uses_lockstep(config: ExperimentConfig, algo: str, constant_rewards: bool) -
     """Whether `algo`'s seeds run in the lockstep engine under `config.engine`.
 
     Tabular: the built-in algorithms on constant-reward specs.  Deep: DQN, CRM-DQN, CDQN, their
-    +RS variants, HCRA-DQN and HRM-DQN on an environment with a batched implementation
-    (`deep_lockstep`).
+    +RS variants, HCRA-DQN and HRM-DQN on an environment with a Box observation and Discrete
+    actions (`deep_lockstep`).
     """
     from cra_lang.rl.tabular.lockstep import lockstep_variant
 
     if config.engine == "process":
         return False
     if get_algorithm(algo).family == DEEP:
-        return deep_lockstep(algo, config.env_id)
+        return deep_lockstep(algo, config.env_id, config.env_kwargs)
     return lockstep_variant(algo) is not None and constant_rewards
 
 
-def deep_lockstep(algo: str, env_id: str) -> bool:
-    """Whether the deep lockstep trainer runs `algo` on `env_id` (imports no torch)."""
+def deep_lockstep(algo: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> bool:
+    """Whether the deep lockstep trainer runs `algo` on `env_id` (imports no torch): the
+    discrete-action deep algorithms on what `cra_lang.envs.vector_box` can step (PuckWorld-v0
+    batched, any other labelled env with a Box observation and Discrete actions generic)."""
+    from cra_lang.envs.vector_box import supports_box_lanes
     from cra_lang.rl.registry import deep_variant
 
     a = deep_variant(algo)
-    return not a.continuous and env_id in DEEP_LOCKSTEP_ENVS
-
-
-DEEP_LOCKSTEP_ENVS = ("PuckWorld-v0",)  # cra_lang.rl.deep.lockstep.BATCHED_ENVS
+    return not a.continuous and supports_box_lanes(env_id, env_kwargs)
 
 
 def _check_engine(config: ExperimentConfig, task: Any) -> None:
@@ -126,8 +126,8 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
         why = ("its reward terms read features" if not task.is_constant
                else "they are not tabular algorithms")
         if all(get_algorithm(a).family == DEEP for a in refused):
-            why = (f"the deep lockstep trainer runs the discrete-action deep algorithms on "
-                   f"{', '.join(DEEP_LOCKSTEP_ENVS)}")
+            why = ("the deep lockstep trainer runs the discrete-action deep algorithms on "
+                   "labelled envs with a Box observation and Discrete actions")
         raise ExperimentError(f"--engine lockstep cannot run {', '.join(refused)} ({why}); "
                               f"use --engine process or auto")
 

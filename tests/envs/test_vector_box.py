@@ -85,7 +85,7 @@ def test_a_finished_lane_is_not_stepped_until_reset() -> None:
     lanes.reset(seeds=[0, 1])
     assert isinstance(lanes, GenericBoxVectorEnv)
     while True:
-        obs, _, term, trunc = lanes.step(np.array([0, 1]))
+        obs, _, term, _ = lanes.step(np.array([0, 1]))
         if term[0]:
             break
     counted = lanes.envs[0].unwrapped._t

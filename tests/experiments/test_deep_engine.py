@@ -8,7 +8,7 @@ import pytest
 
 from cra_lang.experiments.backends import plan_units, run_unit
 from cra_lang.experiments.config import ExperimentConfig, ExperimentError
-from cra_lang.experiments.run import DEEP_LOCKSTEP_ENVS, uses_lockstep, validate
+from cra_lang.experiments.run import deep_lockstep, uses_lockstep, validate
 from cra_lang.rl.presets import deep_hyper
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -69,8 +69,27 @@ def test_chunking_does_not_change_curves() -> None:
     assert three[1]["steps"] == [0, 75, 150] and three[1]["family"] == "deep"
 
 
-def test_the_engine_knows_the_trainers_batched_envs() -> None:
+def test_the_engine_asks_the_trainers_own_table() -> None:
+    """One table decides (cra_lang/envs/vector_box.py): the engine and the trainer agree."""
     pytest.importorskip("torch")
-    from cra_lang.rl.deep.lockstep import BATCHED_ENVS
+    from cra_lang.rl.deep.lockstep import supports
 
-    assert set(DEEP_LOCKSTEP_ENVS) == set(BATCHED_ENVS)
+    door = {"env": "DoorCycles-Flat-v0", "labels": "cra_lang.envs.minigrid_tasks:labels",
+            "propositions": ["n1", "n2", "n3", "opened", "closed", "goal"], "exclusive": True}
+    cases = [("cdqn", "PuckWorld-v0", None), ("hrm-dqn", "PuckWorld-v0", None),
+             ("cdqn", "OfficeWorld-v0", None), ("dqn", "LabelledGym-v0", door),
+             ("cdqn", "DoorCycles-Flat-v0", None)]
+    for algo, env_id, kwargs in cases:
+        assert deep_lockstep(algo, env_id, kwargs) == supports(algo, env_id, kwargs)
+    assert deep_lockstep("cdqn", "PuckWorld-v0") and not deep_lockstep("cdqn", "OfficeWorld-v0")
+
+
+def test_deciding_the_engine_imports_no_torch() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys; from cra_lang.experiments.run import deep_lockstep; "
+            "assert deep_lockstep('cdqn', 'PuckWorld-v0'); "
+            "assert not deep_lockstep('cdqn', 'OfficeWorld-v0'); "
+            "assert 'torch' not in sys.modules, 'torch imported'")
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

@@ -1,10 +1,13 @@
 """The deep lockstep trainer: K seeds of DQN, CRM-DQN, CDQN(β) or their +RS variants at once.
 
 One process trains K seeds of one algorithm as SB3's DQN would train each (Algorithms 3, 4):
-K PuckWorlds stepped as one batch (`cra_lang.envs.vector_puck`), one batched machine step for
-every seed's counterfactual rows (`rows`), K replay buffers (`replay`), K online and target
-networks updated together (`stacked`), per-seed ε-greedy exploration, and greedy evaluation
-per seed on the same episode seeds as the SB3 path (10,000 + 100·seed onwards).
+K environments stepped together (`cra_lang.envs.vector_box.box_lanes`: PuckWorld batched in
+numpy, any other Box-observation labelled env as one instance per seed; an episode ends when
+the machine or the ground env terminates, or the ground env truncates, as `CRAEnv`'s
+episodes do), one batched machine step for every seed's counterfactual rows (`rows`), K
+replay buffers (`replay`), K online and target networks updated together (`stacked`),
+per-seed ε-greedy exploration, and greedy evaluation per seed on the same episode seeds as the
+SB3 path (10,000 + 100·seed onwards).
 
 The schedule is SB3's `DQN.learn` with one env per seed: random actions before
 `learning_starts`, then ε-greedy with ε linear from 1 to `exploration_final_eps` over
@@ -29,8 +32,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from cra_lang.envs.vector_box import supports_box_lanes
 from cra_lang.rl.deep.lockstep_agent import (
-    BATCHED_ENVS,
     DeepLockstep,
     Plan,
     SeedStreams,
@@ -43,13 +46,14 @@ from cra_lang.rl.registry import deep_variant
 EVAL_SEED_BASE = 10_000  # the SB3 path's greedy_evaluator seeds: 10,000 + 100·seed + episode
 
 
-def supports(algo: str, env_id: str) -> bool:
-    """Whether the lockstep trainer runs `algo` on `env_id` (discrete actions, batched env)."""
+def supports(algo: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> bool:
+    """Whether the lockstep trainer runs `algo` on `env_id`: a discrete-action deep algorithm
+    on an env `vector_box.box_lanes` can build (batched, or generic lanes)."""
     try:
         a = deep_variant(algo)
     except ValueError:
         return False
-    return not a.continuous and env_id in BATCHED_ENVS
+    return not a.continuous and supports_box_lanes(env_id, env_kwargs)
 
 
 def resolve_device(name: str) -> torch.device:
@@ -80,9 +84,10 @@ def greedy_eval(agent: DeepLockstep, episodes: int) -> dict[str, np.ndarray]:
     policy = agent.greedy_policy(episodes)
     while live.any():
         actions = policy(obs, u, c)
-        obs, masks, _, trunc = env.step(actions)
+        obs, masks, ground_term, trunc = env.step(actions)
         feats = env.features() if agent.features else None
         nu, nc, r, term = m.step_batch(u, c, agent.gen.label_of(masks), feats)
+        term = term | ground_term  # CRAEnv's terminated
         changed = (nu != u) | (nc != c).any(axis=1)
         ret += np.where(live, r, 0.0)
         prog += live & changed & ~m.rejecting[nu]
@@ -123,6 +128,7 @@ def run(agent: DeepLockstep, eval_every: int, episodes: int,
         labels = agent.gen.label_of(masks)
         agent.store(obs, actions, nxt, u, c, labels, feats, ground_term)
         u, c, r, term = m.step_batch(u, c, labels, feats)
+        term = term | ground_term  # CRAEnv's terminated: the machine's or the ground env's
         agent.advance(nxt, u, c, r, term, trunc)
         done = term | trunc
         if done.any():  # before the training of step t, as SB3's vec env resets inside step
@@ -187,5 +193,5 @@ def train_deep_lockstep(config: Any, algo: str, seeds: Sequence[int],
              "facts": facts} for i, seed in enumerate(seeds)]
 
 
-__all__ = ["BATCHED_ENVS", "DeepLockstep", "Plan", "SeedStreams", "build", "epsilon",
+__all__ = ["DeepLockstep", "Plan", "SeedStreams", "build", "epsilon",
            "greedy_eval", "plan", "resolve_device", "run", "supports", "train_deep_lockstep"]

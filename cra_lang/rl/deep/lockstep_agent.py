@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from cra_lang.envs.vector_puck import VectorPuckWorld
+from cra_lang.envs.vector_box import box_lanes
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.replay import StackedReplay
 from cra_lang.rl.deep.rows import BatchedRows
@@ -23,7 +23,6 @@ from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.registry import DeepAlgo
 
-BATCHED_ENVS = {"PuckWorld-v0": VectorPuckWorld}
 BLOCK = 4096  # env steps of pre-drawn exploration uniforms per seed
 
 
@@ -102,13 +101,20 @@ class DeepLockstep:
     def _start(self, algo: DeepAlgo, machine: Machine, hyper: DeepHyper, seeds: Sequence[int],
                steps: int, env_id: str, env_kwargs: dict[str, Any],
                device: torch.device) -> int:
-        """What every lockstep agent holds first: the run's settings and K batched envs."""
+        """What every lockstep agent holds first: the run's settings and K envs (`box_lanes`)."""
         self.algo, self.machine, self.hyper, self.steps = algo, machine, hyper, steps
         self.seeds = [int(s) for s in seeds]
-        self.env = BATCHED_ENVS[env_id](len(self.seeds), **env_kwargs)
-        self.env_factory = lambda n: BATCHED_ENVS[env_id](n, **env_kwargs)
+        self.env_id, self.env_kwargs = env_id, dict(env_kwargs)
+        self.env = box_lanes(env_id, env_kwargs, len(self.seeds))
+        self._eval_envs: dict[int, Any] = {}
         self.device, self.eps, self.updates = device, 1.0, 0
         return len(self.seeds)
+
+    def env_factory(self, n: int) -> Any:
+        """`n` evaluation lanes, made once per size: every evaluation reseeds all of them."""
+        if n not in self._eval_envs:
+            self._eval_envs[n] = box_lanes(self.env_id, self.env_kwargs, n)
+        return self._eval_envs[n]
 
     def encode(self, ground: np.ndarray, u: np.ndarray, c: np.ndarray) -> torch.Tensor:
         """Product observations (K, n, D) of ground (K, n, G) and configurations (K, n)."""
@@ -131,8 +137,12 @@ class DeepLockstep:
     def store(self, obs: np.ndarray, actions: np.ndarray, nxt: np.ndarray, u: np.ndarray,
               c: np.ndarray, labels: np.ndarray, feats: dict[str, np.ndarray] | None,
               ground_term: np.ndarray) -> None:
-        """Add every seed's counterfactual rows of this env step to its buffer."""
-        self.replay.add(obs, actions, nxt, self.gen(u, c, labels, feats))
+        """Add every seed's counterfactual rows of this env step to its buffer; a ground
+        termination ends every row of its seed (CRAEnv.counterfactual_experience)."""
+        rows = self.gen(u, c, labels, feats)
+        if ground_term.any():
+            rows.terminal = rows.terminal | ground_term[:, None]
+        self.replay.add(obs, actions, nxt, rows)
 
     def advance(self, nxt: np.ndarray, nu: np.ndarray, nc: np.ndarray, reward: np.ndarray,
                 term: np.ndarray, trunc: np.ndarray) -> None:
@@ -169,4 +179,4 @@ class DeepLockstep:
             self.train()
 
 
-__all__ = ["BATCHED_ENVS", "DeepLockstep", "Plan", "SeedStreams", "epsilon", "plan"]
+__all__ = ["DeepLockstep", "Plan", "SeedStreams", "epsilon", "plan"]
