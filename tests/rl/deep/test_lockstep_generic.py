@@ -113,3 +113,23 @@ def test_supports_labelled_box_envs() -> None:
                                                                  CART)
     assert not supports("cdqn", "CartPole-v1")  # not labelled
     assert not supports("sac", "LabelledGym-v0", CART)
+
+
+def test_cra_train_on_door_cycles_flat_uses_the_lockstep_engine(tmp_path: Path) -> None:
+    pytest.importorskip("minigrid", reason="needs the minigrid extra")
+    import json
+
+    from cra_lang.cli.main import main
+
+    out = tmp_path / "o"
+    assert main(["train", str(DOOR_SPEC), "--env", "DoorCycles-Flat-v0", "--labels",
+                 "cra_lang.envs.minigrid_tasks:labels", "--algo", "dqn,cdqn", "--seeds", "2",
+                 "--steps", "300", "--eval-every", "150", "--eval-episodes", "1", "--preset",
+                 "smoke", "--quiet", "--workers", "1", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert {a: summary[a]["runs"] for a in ("dqn", "cdqn")} == {"dqn": 2, "cdqn": 2}
+    for algo in ("dqn", "cdqn"):
+        for seed in (0, 1):
+            run_ = json.loads((out / algo / f"seed_{seed}.json").read_text())
+            assert run_["agent"]["engine"] == "lockstep" and run_["agent"]["batch"] == 2
+            assert run_["steps"] == [0, 150, 300] and run_["agent"]["updates"] > 0
