@@ -67,19 +67,20 @@ def test_door_cycles_seed_alone_equals_seed_in_a_batch_of_three(algo: str) -> No
     pytest.importorskip("minigrid", reason="needs the minigrid extra")
     torch.set_num_threads(1)
     cfg = config(algo, DOOR_SPEC, DOOR_SPEC.read_text(), DOOR, 160)
-    three = build(cfg, algo, [0, 1, 2], torch.device("cpu"))
-    assert isinstance(three.env, GenericBoxVectorEnv)
-    evals_three, _, _ = run(three, cfg.eval_every, cfg.eval_episodes)
-    alone = build(cfg, algo, [1], torch.device("cpu"))
-    evals_one, _, _ = run(alone, cfg.eval_every, cfg.eval_episodes)
-    assert alone.updates > 0
-    assert torch.equal(three.q.params[1], alone.q.params[0])
-    assert torch.equal(three.q.target[1], alone.q.target[0])
-    for (t3, e3), (t1, e1) in zip(evals_three, evals_one, strict=True):
-        assert t3 == t1
-        for key in ("return", "success", "progress"):
-            assert e3[key][1] == e1[key][0]
-    assert not torch.equal(three.q.params[1], three.q.params[0])  # seeds really differ
+    runs = []
+    for seeds in ([0, 1, 2], [1]):  # seed 1 in a batch of three, then alone
+        agent = build(cfg, algo, seeds, torch.device("cpu"))
+        assert isinstance(agent.env, GenericBoxVectorEnv)
+        evals, _, _ = run(agent, cfg.eval_every, cfg.eval_episodes)
+        lane = seeds.index(1)
+        curve = [(t, [float(e[key][lane]) for key in ("return", "success", "progress")])
+                 for t, e in evals]
+        runs.append((agent, lane, curve))
+    (batch, i, curve_batch), (alone, j, curve_alone) = runs
+    assert alone.updates > 0 and curve_batch == curve_alone
+    for name in ("params", "target"):
+        assert torch.equal(getattr(batch.q, name)[i], getattr(alone.q, name)[j])
+    assert not torch.equal(batch.q.params[0], batch.q.params[1])  # seeds really differ
 
 
 def test_a_ground_termination_ends_every_row_and_the_episode(tmp_path: Path) -> None:
