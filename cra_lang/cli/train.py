@@ -75,7 +75,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--engine", choices=["auto", "lockstep", "process"], default="auto",
                    help="auto (default): tabular algorithms (constant-reward specs) and the "
                         "discrete deep algorithms (dqn, crm-dqn, cdqn, +rs, hcra-dqn, hrm-dqn; "
-                        "on PuckWorld-v0) run "
+                        "on PuckWorld-v0 or any labelled Box-observation env) run "
                         "many seeds in lockstep in one process, the rest one process per seed; "
                         "lockstep/process force one")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",

@@ -155,32 +155,41 @@ def box_lanes(env_id: str, env_kwargs: dict[str, Any] | None, num_envs: int) -> 
 
 
 def supports_box_lanes(env_id: str, env_kwargs: dict[str, Any] | None = None) -> bool:
-    """Whether `box_lanes` can build `env_id` (a batched id, or a probe env that fits).
+    """Whether `box_lanes` can build `env_id` (a batched id, or a probe env that fits)."""
+    return ground_dim(env_id, env_kwargs) is not None
+
+
+def ground_dim(env_id: str, env_kwargs: dict[str, Any] | None = None) -> int | None:
+    """The lanes' observation width G, or None when `box_lanes` cannot build `env_id`.
 
     Probes are remembered per (id, repr of the kwargs): the experiments ask once per algorithm.
     """
-    if env_id in BATCHED_BOX:
-        return True
+    batched = BATCHED_BOX.get(env_id)
+    if batched is not None:
+        return int(batched.obs_dim)  # type: ignore[attr-defined]
     key = (env_id, repr(sorted(dict(env_kwargs or {}).items())))
     if key not in _PROBED:
         _PROBED[key] = _probe(env_id, env_kwargs)
     return _PROBED[key]
 
 
-_PROBED: dict[tuple[str, str], bool] = {}
+_PROBED: dict[tuple[str, str], int | None] = {}
 
 
-def _probe(env_id: str, env_kwargs: dict[str, Any] | None) -> bool:
-    """Whether one env of `env_id` is a LabelledEnv with Box observations, Discrete actions."""
+def _probe(env_id: str, env_kwargs: dict[str, Any] | None) -> int | None:
+    """G of one env of `env_id` if it is a LabelledEnv with Box observations, Discrete
+    actions; else None."""
     try:
         env = _maker(env_id, env_kwargs)()
     except Exception:  # an env that cannot be made is validate's to report, not ours
-        return False
+        return None
     try:
-        return (isinstance(env.unwrapped, LabelledEnv) and _is_box(env.observation_space)
+        fits = (isinstance(env.unwrapped, LabelledEnv) and _is_box(env.observation_space)
                 and _is_discrete(env.action_space))
+        return int(np.prod(env.observation_space.shape)) if fits else None
     finally:
         env.close()
 
 
-__all__ = ["BATCHED_BOX", "BoxLanes", "GenericBoxVectorEnv", "box_lanes", "supports_box_lanes"]
+__all__ = ["BATCHED_BOX", "BoxLanes", "GenericBoxVectorEnv", "box_lanes", "ground_dim",
+           "supports_box_lanes"]

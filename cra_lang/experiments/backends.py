@@ -109,7 +109,8 @@ def _refuse_lockstep_only(config: ExperimentConfig, algo: str) -> None:
     if dtype != "float64":
         raise ExperimentError(f"{algo}: q_dtype={dtype} needs the lockstep engine, but {algo} "
                               f"runs one process per seed here (--engine {config.engine}; "
-                              f"feature rewards and deep algorithms off PuckWorld use that "
+                              f"feature rewards and deep algorithms the deep lockstep trainer "
+                              f"cannot step use that "
                               f"engine), whose Q tables are float64")
 
 

@@ -14,7 +14,12 @@ import pytest
 import cra_lang.envs  # noqa: F401  (registers the ids)
 from cra_lang.envs import Labelling
 from cra_lang.envs.vector import label_mask
-from cra_lang.envs.vector_box import GenericBoxVectorEnv, box_lanes, supports_box_lanes
+from cra_lang.envs.vector_box import (
+    GenericBoxVectorEnv,
+    box_lanes,
+    ground_dim,
+    supports_box_lanes,
+)
 from cra_lang.envs.vector_puck import VectorPuckWorld
 
 DOOR = {"env": "DoorCycles-Flat-v0", "labels": "cra_lang.envs.minigrid_tasks:labels",
@@ -114,3 +119,24 @@ def test_door_cycles_is_supported_only_when_labelled() -> None:
     pytest.importorskip("minigrid", reason="needs the minigrid extra")
     assert supports_box_lanes("LabelledGym-v0", DOOR)
     assert not supports_box_lanes("DoorCycles-Flat-v0")
+
+
+def test_ground_dim_is_the_lanes_observation_width() -> None:
+    assert ground_dim("PuckWorld-v0") == VectorPuckWorld.obs_dim == 12
+    assert ground_dim("LabelledGym-v0", CART) == 4
+    assert ground_dim("OfficeWorld-v0") is None
+
+
+def test_door_cycles_replay_memory_counts_its_154_wide_observations() -> None:
+    pytest.importorskip("minigrid", reason="needs the minigrid extra")
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from cra_lang.rl.deep.memory import buffer_bytes_per_seed, step_bytes
+
+    assert ground_dim("LabelledGym-v0", DOOR) == 154
+    spec = Path(__file__).resolve().parents[2] / "specs" / "minigrid" / "door_cycles.cra"
+    config = SimpleNamespace(spec_text=spec.read_text(), spec_path=str(spec),
+                             env_id="LabelledGym-v0", env_kwargs=DOOR, steps=1000,
+                             hypers={"dqn": {"name": "x"}})
+    assert buffer_bytes_per_seed(config, "dqn") == 1000 * step_bytes(1, 154, 1)

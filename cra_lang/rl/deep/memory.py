@@ -11,8 +11,6 @@ from typing import Any
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.registry import deep_variant
 
-GROUND_DIM = {"PuckWorld-v0": 12}
-
 
 def rows_per_step(algo: str, machine: Any, env_id: str, env_kwargs: dict[str, Any]) -> int:
     """Counterfactual rows one env step adds for `algo` (the SB3 path's `rows_per_step`)."""
@@ -56,6 +54,7 @@ def buffer_bytes_per_seed(config: Any, algo: str) -> int:
     """Upper bound on one seed's replay buffer under an `ExperimentConfig`."""
     from cra_lang.api import compile as compile_spec
     from cra_lang.api import load
+    from cra_lang.envs.vector_box import ground_dim
 
     machine = compile_spec(load(config.spec_text, file=config.spec_path))
     a = deep_variant(algo)
@@ -63,7 +62,7 @@ def buffer_bytes_per_seed(config: Any, algo: str) -> int:
     rows = rows_per_step(algo, machine, config.env_id, config.env_kwargs)
     u = max(1, int((~machine.terminal).sum())) if a.scale else 1
     steps = min(config.steps, hyper.buffer_size * u // rows + 1)
-    g = GROUND_DIM.get(config.env_id, 12)
+    g = ground_dim(config.env_id, config.env_kwargs) or 1
     total = steps * step_bytes(rows, g, machine.num_counters)
     if a.hierarchical:  # the policy over options' SMDP ring (`lockstep_options.SMDPReplay`)
         smdp = min(config.steps, hyper.buffer_size * u) + 1
