@@ -110,14 +110,16 @@ class DeepLockstep:
         self._eval_envs: dict[int, Any] = {}
         self.device, self.eps, self.updates = device, 1.0, 0
         # ground-observation scaling (obs_normalize; "off" leaves both as they are)
-        self.env, self.env_factory = scaled_batches(self.env, self.env_factory,
-                                                    hyper.obs_normalize, env_id, env_kwargs)
+        self.env, self._make_lanes = scaled_batches(
+            self.env, lambda n: box_lanes(env_id, env_kwargs, n), hyper.obs_normalize, env_id,
+            env_kwargs)
         return len(self.seeds)
 
     def env_factory(self, n: int) -> Any:
-        """`n` evaluation lanes, made once per size: every evaluation reseeds all of them."""
+        """`n` evaluation lanes (scaled as the training lanes are), made once per size: every
+        evaluation reseeds all of them."""
         if n not in self._eval_envs:
-            self._eval_envs[n] = box_lanes(self.env_id, self.env_kwargs, n)
+            self._eval_envs[n] = self._make_lanes(n)
         return self._eval_envs[n]
 
     def encode(self, ground: np.ndarray, u: np.ndarray, c: np.ndarray) -> torch.Tensor:
