@@ -195,13 +195,17 @@ class TabularHyper:
         check_hyper(self, TABULAR_SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
-        """The fields, leaving out later additions at their defaults: a directory written
-        before they existed keeps its identity, so `--resume` still extends it."""
-        d = asdict(self)
-        for name, default in _LATER_FIELDS.items():
-            if d[name] == default:
-                del d[name]
-        return d
+        return _identity_dict(self, _LATER_FIELDS)
+
+
+def _identity_dict(hyper: Any, later: dict[str, Any]) -> dict[str, Any]:
+    """The fields, leaving out later additions at their defaults: an experiment written
+    before they existed keeps its identity, so `--resume` still extends it."""
+    d = asdict(hyper)
+    for name, default in later.items():
+        if d[name] == default:
+            del d[name]
+    return d
 
 
 _LATER_FIELDS: dict[str, Any] = {"high_lr": None, "reject_options": 1, "eager_options": 0,
@@ -240,13 +244,7 @@ class DeepHyper:
         check_hyper(self, DEEP_SCHEMA)
 
     def to_dict(self) -> dict[str, Any]:
-        """The fields, leaving out later additions at their defaults: an experiment written
-        before they existed keeps its identity, so `--resume` still extends it."""
-        d = asdict(self)
-        for name, default in _LATER_DEEP_FIELDS.items():
-            if d[name] == default:
-                del d[name]
-        return d
+        return _identity_dict(self, _LATER_DEEP_FIELDS)
 
     def continuous_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for SB3's SAC and TD3: the off-policy core, no ε, no hard target.

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
@@ -19,17 +16,7 @@ from cra_lang.rl.deep.lockstep import build, epsilon, run, supports
 from cra_lang.rl.deep.rows import BatchedRows
 from cra_lang.rl.presets import deep_hyper
 from cra_lang.rl.registry import deep_variant
-
-SPARSE, DENSE = "specs/puckworld/t1t2t3_sparse.cra", "specs/puckworld/t1t2t3_dense.cra"
-
-
-def config(algo: str, spec: str, steps: int, **hyper) -> SimpleNamespace:
-    h = deep_hyper("smoke", **hyper).to_dict()
-    h["net_arch"] = list(h["net_arch"])
-    return SimpleNamespace(spec_text=Path(spec).read_text(), spec_path=spec,
-                           env_id="PuckWorld-v0", env_kwargs={"max_steps": 120},
-                           hypers={algo: h}, steps=steps, eval_every=steps // 2,
-                           eval_episodes=2, device="cpu")
+from tests.rl.deep.puck_config import DENSE, SPARSE, config
 
 
 @pytest.mark.parametrize("algo,spec", [("cdqn", SPARSE), ("crm-dqn+rs", DENSE), ("dqn", DENSE)])

@@ -10,7 +10,6 @@ each piece is checked against the SB3 path on the same inputs instead.
 from __future__ import annotations
 
 from dataclasses import replace
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -34,18 +33,9 @@ from cra_lang.rl.deep.lockstep import build, run
 from cra_lang.rl.deep.lockstep_options import OptionInputs, OptionRows
 from cra_lang.rl.presets import deep_hyper
 from cra_lang.rl.registry import deep_variant
+from tests.rl.deep.puck_config import DENSE, SPARSE, config
 
-SPARSE, DENSE = "specs/puckworld/t1t2t3_sparse.cra", "specs/puckworld/t1t2t3_dense.cra"
 PROPS = ("T1", "T2", "T3", "E")
-
-
-def config(algo: str, spec: str, steps: int, max_steps: int = 120, **hyper) -> SimpleNamespace:
-    h = deep_hyper("smoke", **hyper).to_dict()
-    h["net_arch"] = list(h["net_arch"])
-    return SimpleNamespace(spec_text=Path(spec).read_text(), spec_path=spec,
-                           env_id="PuckWorld-v0", env_kwargs={"max_steps": max_steps},
-                           hypers={algo: h}, steps=steps, eval_every=steps // 2,
-                           eval_episodes=2, device="cpu")
 
 
 def flat(net: torch.nn.Module) -> torch.Tensor:

@@ -8,8 +8,6 @@ the option (same parameters, no wrapper built).
 from __future__ import annotations
 
 import json
-from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -36,20 +34,9 @@ from cra_lang.rl.deep.normalize import (
 from cra_lang.rl.presets import deep_hyper
 from cra_lang.rl.registry import deep_variant
 from tests.rl.deep import toy
+from tests.rl.deep.puck_config import DENSE, SPARSE, config
 
-SPARSE, DENSE = "specs/puckworld/t1t2t3_sparse.cra", "specs/puckworld/t1t2t3_dense.cra"
 PROPS = ("T1", "T2", "T3", "E")
-
-
-def config(algo: str, spec: str, steps: int, **hyper) -> SimpleNamespace:
-    """An ExperimentConfig-shaped lockstep config; `hyper` without obs_normalize is exactly
-    the dict main's code wrote (the field is left out at its default)."""
-    h = deep_hyper("smoke", **hyper).to_dict()
-    h["net_arch"] = list(h["net_arch"])
-    return SimpleNamespace(spec_text=Path(spec).read_text(), spec_path=spec,
-                           env_id="PuckWorld-v0", env_kwargs={"max_steps": 120},
-                           hypers={algo: h}, steps=steps, eval_every=steps // 2,
-                           eval_episodes=2, device="cpu")
 
 
 # ------------------------------------------------------------------------ the mapping
