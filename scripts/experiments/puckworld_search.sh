@@ -7,7 +7,7 @@
 # Usage: scripts/experiments/puckworld_search.sh [POINT...]   (default: every point, in order)
 #   POINT: <spec>_tui<N>_lr<X>[_norm][,<key>=<value>...], e.g. dense_tui250_lr1e-3_norm
 #   (_norm: obs_normalize=box, the ground observation's Box bounds mapped to [-1, 1])
-#   env: STEPS (30000), SEEDS (3), PY (.venv/bin/python; the interpreter with cra_lang installed)
+#   env: STEPS (30000), SEEDS (3), OUT (docs/results/puckworld/search), PY (.venv/bin/python; the interpreter with cra_lang installed)
 # Points run one after another; to use both cores, start two invocations with disjoint points.
 # Results: docs/results/puckworld/search/<point>/ (summary.json: final greedy success with CIs)
 set -euo pipefail
@@ -15,7 +15,7 @@ cd "$(dirname "$0")/../.."
 SEEDS=${SEEDS:-3}
 STEPS=${STEPS:-30000}
 PY=${PY:-.venv/bin/python}
-OUT=docs/results/puckworld/search
+OUT=${OUT:-docs/results/puckworld/search}
 mkdir -p "$OUT"
 run() {  # NAME SPEC SET...   (SPEC: a file name under specs/puckworld/ without .cra)
   local name=$1 spec=specs/puckworld/$2.cra preset=a4-dense
