@@ -27,7 +27,10 @@
 #     (stopped after hcra+rs-longest: the deadline)
 #   ALGOS=hcra CHUNK=100 scripts/experiments/officeworld_mail.sh 100, then ALGOS=hcra+rs (same);
 #     hcra+rs-longest seeds 20-99 as one `cra train ... --seed 20 --seeds 80` beside it, copied in
-#   OUT=docs/results/officeworld_mail_thesis_lockstep_20 ALGOS=ql CHUNK=20 ... 20, then ALGOS=ql+rs
+#   OUT=docs/results/officeworld_mail_thesis_lockstep_20 ALGOS=ql CHUNK=20 ... 20, then ALGOS=ql+rs,
+#     hrm, hrm+rs, crm and crm+rs the same way (crm+rs in a scratch folder beside crm, copied in)
+#   PRESET=reward-machines ALGOS=ql,cql,hcra,cql+rs,hcra+rs CHUNK=100 ... 100 (100 seeds), then
+#   PRESET=reward-machines ALGOS=hrm,hrm+rs,crm,crm+rs CHUNK=20 ... 100 (stopped after 40 seeds)
 # The brief's full study (flat algorithms at 100 seeds, the rest at 20):
 #   ALGOS=cql,cql+rs,cql+rs-longest CHUNK=20 scripts/experiments/officeworld_mail.sh 100
 #   ALGOS=hcra,hcra+rs,hcra+rs-longest,ql,ql+rs,hrm,hrm+rs scripts/experiments/officeworld_mail.sh 20
