@@ -688,17 +688,7 @@ def _rule_callback(rule: list, transformer: _ToIR, failed: list, tok_cls: type =
     def filtered_of(children: list) -> list:
         if not inlined:
             return [c.value if c.__class__ is val else c for c in [children[i] for i in kept]]
-        filtered: list = []
-        for i, expand in include:
-            c = children[i]
-            if expand:
-                if filtered:
-                    filtered += c.value
-                else:  # left recursion (`a*`): extend the child's list in place, as Lark does
-                    filtered = c.value
-            else:
-                filtered.append(c.value if c.__class__ is val else c)
-        return filtered
+        return _inlined_children(children, include)
 
     def callback(children: list):
         filtered = filtered_of(children)
@@ -871,7 +861,7 @@ def _inlined_children(children: list, include: list) -> list:
         if expand:
             if filtered:
                 filtered += c.value
-            else:
+            else:  # left recursion (`a*`): extend the child's list in place, as Lark does
                 filtered = c.value
         else:
             filtered.append(c.value if c.__class__ is _Val else c)
