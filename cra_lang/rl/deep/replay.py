@@ -51,12 +51,14 @@ class StackedReplay:
     writes; on a GPU each step's arrays are copied to the device.  Sampling reads rows through
     flat `index_select`s (one per column).  `encoder` replaces the product encoding of
     (ground, src_u / dst_u, src_c / dst_c), e.g. with the option network's inputs, where the
-    "state" columns hold option ids.
+    "state" columns hold option ids.  `action_dim` > 0 stores float actions (K, cap, A) (SAC's
+    actions, scaled to [-1, 1]) instead of one discrete action per step.
     """
 
     def __init__(self, k: int, capacity: int, n: int, ground_dim: int, n_states: int,
                  n_counters: int, scale: float, device: torch.device | str = "cpu",
-                 host_arrays: bool | None = None, encoder: Encoder | None = None):
+                 host_arrays: bool | None = None, encoder: Encoder | None = None,
+                 action_dim: int = 0):
         self.k, self.cap, self.n = k, max(1, int(capacity)), n
         self.n_states, self.n_counters, self.scale = n_states, n_counters, float(scale)
         self.device = torch.device(device)
@@ -68,6 +70,7 @@ class StackedReplay:
         self.host: dict[str, np.ndarray] = {}
         for name, shape, dt in (
                 ("grounds", (*step, 2, ground_dim), np.float32),  # ground, next ground
+                ("action", (*step, action_dim), np.float32) if action_dim else
                 ("action", step, np.int64),
                 ("ids", (*row, 2), np.int64),  # source, successor state (or option) ids
                 ("counters", (*row, 2, n_counters), np.int16),  # source, successor counters
