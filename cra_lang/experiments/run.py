@@ -107,12 +107,14 @@ def uses_lockstep(config: ExperimentConfig, algo: str, constant_rewards: bool) -
 def deep_lockstep(algo: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> bool:
     """Whether the deep lockstep trainer runs `algo` on `env_id` (imports no torch): the
     discrete-action deep algorithms on what `cra_lang.envs.vector_box` can step (PuckWorld-v0
-    batched, any other labelled env with a Box observation and Discrete actions generic)."""
+    batched, any other labelled env with a Box observation and Discrete actions generic), and
+    SAC, c-SAC and CRM-SAC on labelled envs with a Box observation and Box actions (TD3 runs
+    on the SB3 path only)."""
     from cra_lang.envs.vector_box import supports_box_lanes
     from cra_lang.rl.registry import deep_variant
 
-    a = deep_variant(algo)
-    return not a.continuous and supports_box_lanes(env_id, env_kwargs)
+    kind = deep_variant(algo).lockstep_actions
+    return kind is not None and supports_box_lanes(env_id, env_kwargs, kind)
 
 
 def _check_engine(config: ExperimentConfig, task: Any) -> None:
@@ -127,7 +129,8 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
                else "they are not tabular algorithms")
         if all(get_algorithm(a).family == DEEP for a in refused):
             why = ("the deep lockstep trainer runs the discrete-action deep algorithms on "
-                   "labelled envs with a Box observation and Discrete actions")
+                   "labelled envs with a Box observation and Discrete actions, and SAC, "
+                   "c-sac and crm-sac on ones with Box actions")
         raise ExperimentError(f"--engine lockstep cannot run {', '.join(refused)} ({why}); "
                               f"use --engine process or auto")
 

@@ -77,6 +77,12 @@ class DeepAlgo:
         """Whether the learner acts in a Box action space (SAC, TD3)."""
         return self.learner != "dqn"
 
+    @property
+    def lockstep_actions(self) -> str | None:
+        """The action kind the deep lockstep trainer runs this on: "discrete" (the DQN family),
+        "box" (SAC and its counterfactual variants), None (TD3: the SB3 path only)."""
+        return {"dqn": "discrete", "sac": "box"}.get(self.learner)
+
 
 @dataclass(frozen=True)
 class AlgorithmSpec:

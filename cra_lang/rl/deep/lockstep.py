@@ -1,5 +1,8 @@
 """The deep lockstep trainer: K seeds of DQN, CRM-DQN, CDQN(β) or their +RS variants at once.
 
+(SAC, c-SAC and CRM-SAC run through the same loop with `lockstep_sac.SACLockstep` as the agent;
+HCRA-DQN and HRM-DQN with `lockstep_options.OptionLockstep`.)
+
 One process trains K seeds of one algorithm as SB3's DQN would train each (Algorithms 3, 4):
 K environments stepped together (`cra_lang.envs.vector_box.box_lanes`: PuckWorld batched in
 numpy, any other Box-observation labelled env as one instance per seed; an episode ends when
@@ -48,12 +51,14 @@ EVAL_SEED_BASE = 10_000  # the SB3 path's greedy_evaluator seeds: 10,000 + 100·
 
 def supports(algo: str, env_id: str, env_kwargs: dict[str, Any] | None = None) -> bool:
     """Whether the lockstep trainer runs `algo` on `env_id`: a discrete-action deep algorithm
-    on an env `vector_box.box_lanes` can build (batched, or generic lanes)."""
+    on an env `vector_box.box_lanes` can build (batched, or generic lanes), or a SAC-learner
+    one on generic lanes with Box actions."""
     try:
         a = deep_variant(algo)
     except ValueError:
         return False
-    return not a.continuous and supports_box_lanes(env_id, env_kwargs)
+    kind = a.lockstep_actions
+    return kind is not None and supports_box_lanes(env_id, env_kwargs, kind)
 
 
 def resolve_device(name: str) -> torch.device:
@@ -155,6 +160,11 @@ def build(config: Any, algo: str, seeds: Sequence[int], device: torch.device) ->
     hyper = replace(DeepHyper(**config.hypers[algo]), eval_every=config.eval_every,
                     eval_episodes=config.eval_episodes)
     a = deep_variant(algo)
+    if a.learner == "sac":
+        from cra_lang.rl.deep.lockstep_sac import SACLockstep
+
+        return SACLockstep(a, task, products.make().configs, products.scale, config.env_id,
+                           dict(config.env_kwargs), hyper, seeds, config.steps, device)
     if a.hierarchical:
         from cra_lang.rl.deep.lockstep_options import OptionLockstep
 
@@ -193,5 +203,6 @@ def train_deep_lockstep(config: Any, algo: str, seeds: Sequence[int],
              "facts": facts} for i, seed in enumerate(seeds)]
 
 
-__all__ = ["DeepLockstep", "Plan", "SeedStreams", "build", "epsilon",
-           "greedy_eval", "plan", "resolve_device", "run", "supports", "train_deep_lockstep"]
+__all__ = ["DeepLockstep", "Plan", "SeedStreams", "build", "epsilon", "greedy_eval",
+           "plan", "resolve_device", "run", "supports",
+           "train_deep_lockstep"]
