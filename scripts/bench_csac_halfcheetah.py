@@ -15,8 +15,12 @@ finite difference); the work per step is the same, which `verify_equal_work` che
 
 What differs is the library around SB3: labelling, machine stepping, counterfactual generation
 and buffer insertion (pycrm: one `replay_buffer.add` per row; ours: one batched add).
-`--no-learning` sets learning_starts beyond the run, so only that overhead is timed.  Runs are
-interleaved (ours, pycrm, ours, ...) and the medians reported; quote the load average with them.
+`--no-learning` sets learning_starts beyond the run, so only that overhead is timed.
+`--lockstep-seeds 1 3` (the default) also times our deep lockstep trainer's c-sac
+(`rl/deep/lockstep_sac.py`: the same SAC update in stacked tensors, no SB3) with 1 and 3 seeds
+in one process, reported as aggregate env steps/s (every seed's steps) and as ratios to pycrm.
+Runs are interleaved (ours, pycrm, ours, ...) and the medians reported; quote the load average
+with them.
 Needs the deep, mujoco and bench extras.
 """
 
@@ -154,6 +158,50 @@ def build_ours(steps: int, s: dict[str, Any]) -> tuple[Any, int]:
     return model, len(gen_env.configs.live_ids())
 
 
+def build_lockstep(steps: int, s: dict[str, Any], k: int) -> Any:
+    """Our deep lockstep trainer's c-sac (`rl/deep/lockstep_sac.py`) on k seeds."""
+    from types import SimpleNamespace
+
+    import torch
+
+    from cra_lang.rl.deep.lockstep import build
+    from cra_lang.rl.presets import deep_hyper
+
+    spec = ROOT / "specs" / "halfcheetah" / "laps.cra"
+    hyper = deep_hyper("sb3-continuous", **{k_: s[k_] for k_ in (
+        "learning_rate", "batch_size", "learning_starts", "train_freq", "gradient_steps", "tau",
+        "gamma")}, net_arch=tuple(s["net_arch"]), buffer_size=steps * COUNTERFACTUALS + 1)
+    kwargs = {"env": ENV_ID, "labels": "cra_lang.envs.halfcheetah_tasks:laps",
+              "propositions": ["east", "west"], "exclusive": True}
+    config = SimpleNamespace(spec_text=spec.read_text(), spec_path=str(spec),
+                             env_id="LabelledGym-v0", env_kwargs=kwargs,
+                             hypers={"c-sac": hyper.to_dict()}, steps=steps, eval_every=steps,
+                             eval_episodes=1, device="cpu")
+    return build(config, "c-sac", list(range(k)), torch.device("cpu"))
+
+
+def lockstep_work(agent: Any) -> dict[str, Any]:
+    h = agent.hyper
+    return {"batch_size": agent.plan.batch, "gradient_steps": agent.plan.gradient_steps,
+            "train_freq": h.train_freq, "learning_starts": h.learning_starts, "tau": h.tau,
+            "gamma": h.gamma, "net_arch": list(h.net_arch), "device": str(agent.device),
+            "counterfactuals_per_step": agent.gen.n}
+
+
+def lockstep_run(steps: int, s: dict[str, Any], k: int, cpu: list[float]):
+    """Aggregate seconds per env step (all k seeds) of one lockstep run without evaluations;
+    its CPU seconds per env step go to `cpu`."""
+    from cra_lang.rl.deep.lockstep import run as run_lockstep
+
+    def run(_round: int) -> float:
+        agent = build_lockstep(steps, s, k)
+        t0, c0 = time.perf_counter(), time.process_time()
+        run_lockstep(agent, steps, 1, evaluate_runs=False)
+        cpu.append((time.process_time() - c0) / (k * steps))
+        return (time.perf_counter() - t0) / (k * steps)
+    return run
+
+
 def work(model: Any, counterfactuals: int) -> dict[str, Any]:
     return {"batch_size": model.batch_size, "gradient_steps": model.gradient_steps,
             "train_freq": model.train_freq.frequency, "learning_starts": model.learning_starts,
@@ -163,9 +211,11 @@ def work(model: Any, counterfactuals: int) -> dict[str, Any]:
 
 def verify_equal_work(steps: int, s: dict[str, Any]) -> dict[str, Any]:
     a, b = work(*build_ours(steps, s)), work(*build_pycrm(steps, s))
-    differ = {k: (a[k], b[k]) for k in a if a[k] != b[k]}
-    if differ:
-        raise SystemExit(f"error: the two models do not do the same work (ours, pycrm): {differ}")
+    for name, other in (("pycrm", b), ("lockstep", lockstep_work(build_lockstep(steps, s, 1)))):
+        differ = {k: (a[k], other[k]) for k in a if a[k] != other[k]}
+        if differ:
+            raise SystemExit(f"error: the models do not do the same work (ours, {name}): "
+                             f"{differ}")
     if a["counterfactuals_per_step"] != COUNTERFACTUALS:
         raise SystemExit(f"error: {a['counterfactuals_per_step']} counterfactuals per step")
     return a
@@ -189,6 +239,9 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--no-learning", action="store_true")
     parser.add_argument("--out", type=Path)
+    parser.add_argument("--lockstep-seeds", type=int, nargs="*", default=[1, 3],
+                        help="also time the deep lockstep trainer's c-sac with these numbers "
+                             "of seeds (aggregate env steps/s); none to skip")
     args = parser.parse_args()
     import torch
 
@@ -197,9 +250,12 @@ def main() -> int:
     verified = verify_equal_work(args.steps, s)
     cpu0 = time.process_time()
     cpu: dict[str, list[float]] = {"ours": [], "pycrm": []}
-    t = interleaved_runs({"ours": learn_run(build_ours, args.steps, s, cpu["ours"]),
-                          "pycrm": learn_run(build_pycrm, args.steps, s, cpu["pycrm"])},
-                         args.repeats, None)
+    runs = {"ours": learn_run(build_ours, args.steps, s, cpu["ours"]),
+            "pycrm": learn_run(build_pycrm, args.steps, s, cpu["pycrm"])}
+    for k in args.lockstep_seeds:
+        cpu[f"lockstep_{k}"] = []
+        runs[f"lockstep_{k}"] = lockstep_run(args.steps, s, k, cpu[f"lockstep_{k}"])
+    t = interleaved_runs(runs, args.repeats, None)
     o, p = t["ours"], t["pycrm"]
     result = {"benchmark": "c-sac halfcheetah laps", "steps": args.steps,
               "repeats": args.repeats, "no_learning": args.no_learning, "verified": verified,
@@ -209,6 +265,13 @@ def main() -> int:
               "ours_cpu_steps_per_s": [1 / x for x in cpu["ours"]],
               "pycrm_cpu_steps_per_s": [1 / x for x in cpu["pycrm"]],
               "cpu_ratio": float(np.median(cpu["pycrm"]) / np.median(cpu["ours"])),
+              "lockstep": {name: {
+                  "seeds": int(name.split("_")[1]),
+                  "aggregate_steps_per_s": [1 / x for x in t[name].samples],
+                  "median": t[name].rate, "ratio_to_pycrm": p.median / t[name].median,
+                  "cpu_steps_per_s": [1 / x for x in cpu[name]],
+                  "cpu_ratio_to_pycrm": float(np.median(cpu["pycrm"]) / np.median(cpu[name]))}
+                  for name in runs if name.startswith("lockstep_")},
               "cpu_s": time.process_time() - cpu0, "load_after": os.getloadavg(),
               "environment": environment()}
     text = json.dumps(result, indent=1)

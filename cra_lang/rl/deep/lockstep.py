@@ -104,15 +104,20 @@ def greedy_eval(agent: DeepLockstep, episodes: int) -> dict[str, np.ndarray]:
 
 
 def run(agent: DeepLockstep, eval_every: int, episodes: int,
-        progress: Callable[[int], None] | None = None) -> tuple[list[tuple[int, dict]], float,
-                                                                float]:
-    """Train for the budget; (evaluations, wall seconds, evaluation seconds)."""
+        progress: Callable[[int], None] | None = None, evaluate_runs: bool = True
+        ) -> tuple[list[tuple[int, dict]], float, float]:
+    """Train for the budget; (evaluations, wall seconds, evaluation seconds).
+
+    `evaluate_runs` False trains without greedy evaluations (the benchmarks time training).
+    """
     m, env, k = agent.machine, agent.env, len(agent.seeds)
     evals: list[tuple[int, dict]] = []
     eval_s = 0.0
 
     def evaluate(t: int) -> None:
         nonlocal eval_s
+        if not evaluate_runs:
+            return
         t0 = time.perf_counter()
         evals.append((t, greedy_eval(agent, episodes)))
         eval_s += time.perf_counter() - t0
