@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Issue 13, part 3: the thesis's function-approximation studies on PuckWorld (Figures 4.13/4.14,
-# 6.7/6.8) with the deep lockstep trainer: DQN, CRM-DQN, CDQN(beta=4), CDQN+RS on one spec under
+# 5.3/5.4, 6.7/6.8) with the deep lockstep trainer: DQN, CRM-DQN, CDQN(beta=4), CDQN+RS, HCRA-DQN,
+# HRM-DQN on one spec under
 # one preset, SEEDS seeds (one lockstep chunk per algorithm with WORKERS=1), greedy evaluation
 # every EVAL steps over 10 episodes, bootstrap CIs in summary.json, one plot per study.  The
 # algorithms run one after another in one process; to use both cores, start one invocation per
@@ -8,13 +9,13 @@
 # Usage: scripts/experiments/puckworld_studies.sh SPEC PRESET
 #   SPEC: t1t2t3_dense | t1t2t3_sparse | t1t2t3_dense_fail100 (specs/puckworld/SPEC.cra)
 #   env: SEEDS (3), STEPS (100000), EVAL (10000), WORKERS (1), DEVICE (auto),
-#        ALGOS (dqn,crm-dqn,cdqn,cdqn+rs), ENGINE (lockstep), PY (.venv/bin/python),
+#        ALGOS (dqn,crm-dqn,cdqn,cdqn+rs,hcra-dqn,hrm-dqn), ENGINE (lockstep), PY (.venv/bin/python),
 #        SETS ("key=value ..." preset overrides, each passed as --set, e.g.
 #        "target_update_interval=250 learning_rate=1e-3 obs_normalize=box"),
 #        NAME (the folder; default PRESET_SPEC: give one whenever SETS is set, since a folder's
 #        experiment identity includes the overrides and --resume refuses a different one)
-# HCRA-DQN and HRM-DQN run on the SB3 path (one process per seed) and are not in the default
-# list: pass ALGOS=hcra-dqn to add them to a study folder.
+# HCRA-DQN and HRM-DQN run in the lockstep trainer too (rl/deep/lockstep_options.py) and are in
+# the default list.
 # Results: docs/results/puckworld/studies/<NAME>/ (+ success.png, return.png).  A study whose
 # preset and overrides equal a search point's may start from a copy of that point's folder
 # (same experiment identity): --resume then adds the other algorithms next to its CDQN runs.
@@ -28,7 +29,7 @@ EVAL=${EVAL:-10000}
 WORKERS=${WORKERS:-1}
 DEVICE=${DEVICE:-auto}
 ENGINE=${ENGINE:-lockstep}
-ALGOS=${ALGOS:-dqn,crm-dqn,cdqn,cdqn+rs}
+ALGOS=${ALGOS:-dqn,crm-dqn,cdqn,cdqn+rs,hcra-dqn,hrm-dqn}
 PY=${PY:-.venv/bin/python}
 SETS=${SETS:-}
 DIR=docs/results/puckworld/studies/${NAME:-${PRESET}_${SPEC}}
