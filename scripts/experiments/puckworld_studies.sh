@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Issue 13, part 3: the thesis's function-approximation studies on PuckWorld (Figures 4.13/4.14,
 # 5.3/5.4, 6.7/6.8) with the deep lockstep trainer: DQN, CRM-DQN, CDQN(beta=4), CDQN+RS,
-# HCRA-DQN, HRM-DQN on one spec under one preset, SEEDS seeds (one lockstep chunk per algorithm with WORKERS=1), greedy evaluation
-# every EVAL steps over 10 episodes, bootstrap CIs in summary.json, one plot per study.  The
+# HCRA-DQN, HRM-DQN on one spec under one preset, SEEDS seeds (one lockstep chunk per
+# algorithm with WORKERS=1), greedy evaluation every EVAL steps over 10 episodes, bootstrap CIs
+# in summary.json, one plot per study.  The
 # algorithms run one after another in one process; to use both cores, start one invocation per
 # spec.  Always --resume: a finished algorithm is kept, an interrupted one runs again.
 # Usage: scripts/experiments/puckworld_studies.sh SPEC PRESET
