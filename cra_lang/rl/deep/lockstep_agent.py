@@ -163,10 +163,13 @@ class DeepLockstep:
         k = len(self.seeds)
 
         def act(obs: np.ndarray, u: np.ndarray, c: np.ndarray) -> np.ndarray:
-            x = self.encode(obs.reshape(k, episodes, -1), u.reshape(k, episodes),
-                            c.reshape(k, episodes, -1))
-            return self.q.greedy(x).reshape(-1).cpu().numpy()
+            return self.greedy_actions(self.encode(
+                obs.reshape(k, episodes, -1), u.reshape(k, episodes), c.reshape(k, episodes, -1)))
         return act
+
+    def greedy_actions(self, x: torch.Tensor) -> np.ndarray:
+        """The env actions (K·E, ...) of network inputs x (K, E, D): argmax Q here."""
+        return self.q.greedy(x).reshape(-1).cpu().numpy()
 
     def train(self) -> None:
         """`gradient_steps` SB3 gradient steps for every seed on its own sampled batches."""

@@ -18,7 +18,7 @@ noise, batch sampling, update noise), so its curve is the same alone or in any b
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -112,17 +112,9 @@ class SACLockstep(DeepLockstep):
         """The step's rows with the scaled actions `act` chose (see `DeepLockstep.store`)."""
         super().store(obs, self._scaled, nxt, u, c, labels, feats, ground_term)
 
-    def greedy_policy(self, episodes: int) -> Callable[[np.ndarray, np.ndarray, np.ndarray],
-                                                       np.ndarray]:
-        """Deterministic actions (K·E, A) of K × `episodes` evaluation lanes."""
-        k = len(self.seeds)
-
-        def act(obs: np.ndarray, u: np.ndarray, c: np.ndarray) -> np.ndarray:
-            x = self.encode(obs.reshape(k, episodes, -1), u.reshape(k, episodes),
-                            c.reshape(k, episodes, -1))
-            scaled = self.sac.deterministic(x).reshape(k * episodes, -1).cpu().numpy()
-            return self.to_env(scaled)
-        return act
+    def greedy_actions(self, x: torch.Tensor) -> np.ndarray:
+        """Deterministic actions (K·E, A) in the env's bounds: tanh(mean), unscaled."""
+        return self.to_env(self.sac.deterministic(x).reshape(-1, self.sac.a_dim).cpu().numpy())
 
     def train(self) -> None:
         """`gradient_steps` SAC gradient steps for every seed on its own batches and noise."""
