@@ -75,8 +75,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--engine", choices=["auto", "lockstep", "process"], default="auto",
                    help="auto (default): tabular algorithms (constant-reward specs) and the "
                         "discrete deep algorithms (dqn, crm-dqn, cdqn, +rs, hcra-dqn, hrm-dqn; "
-                        "on PuckWorld-v0 or any labelled Box-observation env) run "
-                        "many seeds in lockstep in one process, the rest one process per seed; "
+                        "on PuckWorld-v0 or any labelled Box-observation env) and sac, c-sac, "
+                        "crm-sac (labelled envs with Box actions) run many seeds in lockstep "
+                        "in one process, the rest one process per seed; "
                         "lockstep/process force one")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
                    help="where the deep lockstep trainer runs its networks (auto: a CUDA GPU "
