@@ -141,20 +141,33 @@ def build_pycrm(steps: int, s: dict[str, Any]) -> tuple[Any, int]:
 
 
 # ---------------------------------------------------------------- our side
+SPEC = ROOT / "specs" / "halfcheetah" / "laps.cra"
+
+
+def our_preset(steps: int, s: dict[str, Any]) -> Any:
+    """The sb3-continuous preset with the benchmark's settings (both of our sides use it)."""
+    from cra_lang.rl.presets import deep_hyper
+
+    return deep_hyper("sb3-continuous", **{k: s[k] for k in (
+        "learning_rate", "batch_size", "learning_starts", "train_freq", "gradient_steps", "tau",
+        "gamma")}, net_arch=tuple(s["net_arch"]), buffer_size=steps * COUNTERFACTUALS + 1)
+
+
+def labelled_kwargs(machine: Any) -> dict[str, Any]:
+    """LabelledGym-v0's arguments, as `cra train --labels` builds them for the laps task."""
+    return {"env": ENV_ID, "labels": "cra_lang.envs.halfcheetah_tasks:laps",
+            "propositions": list(machine.propositions), "exclusive": True}
+
+
 def build_ours(steps: int, s: dict[str, Any]) -> tuple[Any, int]:
     from cra_lang import load_machine
     from cra_lang.rl.deep.continuous import build_continuous
-    from cra_lang.rl.presets import deep_hyper
     from cra_lang.rl.registry import deep_variant
 
-    machine = load_machine(ROOT / "specs" / "halfcheetah" / "laps.cra")
-    preset = deep_hyper("sb3-continuous", **{k: s[k] for k in (
-        "learning_rate", "batch_size", "learning_starts", "train_freq", "gradient_steps", "tau",
-        "gamma")}, net_arch=tuple(s["net_arch"]), buffer_size=steps * COUNTERFACTUALS + 1)
-    kwargs = {"env": ENV_ID, "labels": "cra_lang.envs.halfcheetah_tasks:laps",
-              "propositions": list(machine.propositions), "exclusive": True}
-    model, gen_env = build_continuous(deep_variant("c-sac"), machine, "LabelledGym-v0", preset,
-                                      0, steps, env_kwargs=kwargs)
+    machine = load_machine(SPEC)
+    model, gen_env = build_continuous(deep_variant("c-sac"), machine, "LabelledGym-v0",
+                                      our_preset(steps, s), 0, steps,
+                                      env_kwargs=labelled_kwargs(machine))
     return model, len(gen_env.configs.live_ids())
 
 
@@ -164,19 +177,14 @@ def build_lockstep(steps: int, s: dict[str, Any], k: int) -> Any:
 
     import torch
 
+    from cra_lang import load_machine
     from cra_lang.rl.deep.lockstep import build
-    from cra_lang.rl.presets import deep_hyper
 
-    spec = ROOT / "specs" / "halfcheetah" / "laps.cra"
-    hyper = deep_hyper("sb3-continuous", **{k_: s[k_] for k_ in (
-        "learning_rate", "batch_size", "learning_starts", "train_freq", "gradient_steps", "tau",
-        "gamma")}, net_arch=tuple(s["net_arch"]), buffer_size=steps * COUNTERFACTUALS + 1)
-    kwargs = {"env": ENV_ID, "labels": "cra_lang.envs.halfcheetah_tasks:laps",
-              "propositions": ["east", "west"], "exclusive": True}
-    config = SimpleNamespace(spec_text=spec.read_text(), spec_path=str(spec),
-                             env_id="LabelledGym-v0", env_kwargs=kwargs,
-                             hypers={"c-sac": hyper.to_dict()}, steps=steps, eval_every=steps,
-                             eval_episodes=1, device="cpu")
+    config = SimpleNamespace(spec_text=SPEC.read_text(), spec_path=str(SPEC),
+                             env_id="LabelledGym-v0",
+                             env_kwargs=labelled_kwargs(load_machine(SPEC)),
+                             hypers={"c-sac": our_preset(steps, s).to_dict()}, steps=steps,
+                             eval_every=steps, eval_episodes=1, device="cpu")
     return build(config, "c-sac", list(range(k)), torch.device("cpu"))
 
 

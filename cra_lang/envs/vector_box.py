@@ -76,7 +76,8 @@ class GenericBoxVectorEnv:
         if not isinstance(ground, LabelledEnv):
             raise ValueError(f"{type(ground).__name__} is not a LabelledEnv (it reports no "
                              f"labels)")
-        if _action_kind(first) is None:
+        kind = _action_kind(first)
+        if kind is None:
             raise ValueError("the deep lockstep trainer needs a Box observation and Discrete "
                              f"or Box actions (got {first.observation_space}, "
                              f"{first.action_space})")
@@ -87,7 +88,7 @@ class GenericBoxVectorEnv:
         self.feature_names = tuple(ground.features or ())
         self.obs_dim = int(np.prod(first.observation_space.shape))
         space = first.action_space
-        self.continuous = _is_box(space)
+        self.continuous = kind == "box"
         self.n_actions = 0 if self.continuous else int(space.n)
         self.action_dim = int(np.prod(space.shape)) if self.continuous else 0
         if self.continuous:

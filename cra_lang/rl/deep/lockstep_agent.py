@@ -86,13 +86,9 @@ class DeepLockstep:
                  env_id: str, env_kwargs: dict[str, Any], hyper: DeepHyper,
                  seeds: Sequence[int], steps: int, device: torch.device):
         k = self._start(algo, machine, hyper, seeds, steps, env_id, env_kwargs, device)
-        self.gen = BatchedRows(algo, machine, configs, self.env.propositions, hyper.gamma,
-                               hyper.omega)
-        self.plan = plan(algo, machine, hyper, steps, self.gen.n)
-        self.features = not machine.is_constant
+        self._buffers(BatchedRows(algo, machine, configs, self.env.propositions, hyper.gamma,
+                                  hyper.omega), k, scale)
         g = self.env.obs_dim
-        self.replay = StackedReplay(k, self.plan.buffer_rows // self.gen.n, self.gen.n, g,
-                                    machine.num_states, machine.num_counters, scale, device)
         sizes = (g + machine.num_states + machine.num_counters, *hyper.net_arch,
                  self.env.n_actions)
         cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau)
@@ -114,6 +110,16 @@ class DeepLockstep:
             self.env, lambda n: box_lanes(env_id, env_kwargs, n), hyper.obs_normalize, env_id,
             env_kwargs)
         return len(self.seeds)
+
+    def _buffers(self, gen: Any, k: int, scale: float, **replay: Any) -> None:
+        """The row generator, the run's plan and the K stacked buffers it sizes (`replay`:
+        StackedReplay's optional arguments, e.g. an encoder or float actions)."""
+        m = self.machine
+        self.gen = gen
+        self.plan = plan(self.algo, m, self.hyper, self.steps, gen.n)
+        self.features = not m.is_constant
+        self.replay = StackedReplay(k, self.plan.buffer_rows // gen.n, gen.n, self.env.obs_dim,
+                                    m.num_states, m.num_counters, scale, self.device, **replay)
 
     def env_factory(self, n: int) -> Any:
         """`n` evaluation lanes (scaled as the training lanes are), made once per size: every

@@ -37,7 +37,7 @@ import torch
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.hierarchical import OptionSpace
 from cra_lang.rl.deep.lockstep_agent import DeepLockstep, SeedStreams, epsilon, plan
-from cra_lang.rl.deep.replay import StackedReplay, encode_product
+from cra_lang.rl.deep.replay import encode_product
 from cra_lang.rl.deep.rows import BatchedRows, Rows
 from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
 from cra_lang.rl.options import option_reward
@@ -174,13 +174,10 @@ class OptionLockstep(DeepLockstep):
         k = self._start(algo, machine, hyper, seeds, steps, env_id, env_kwargs, device)
         self.options = OptionSpace(gen_env, "configs" if algo.counterfactuals == "configs"
                                    else "states")
-        self.gen = OptionRows(algo, machine, gen_env, self.options, self.env.propositions, hyper)
-        self.plan = plan(algo, machine, hyper, steps, self.gen.n)
-        self.features = not machine.is_constant
         g, ns, nk = self.env.obs_dim, machine.num_states, machine.num_counters
         self.inputs = OptionInputs(self.options, ns, nk, scale, device)
-        self.replay = StackedReplay(k, self.plan.buffer_rows // self.gen.n, self.gen.n, g, ns,
-                                    nk, scale, device, encoder=self.inputs)
+        self._buffers(OptionRows(algo, machine, gen_env, self.options, self.env.propositions,
+                                 hyper), k, scale, encoder=self.inputs)
         cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau)
         low = Layout((g + self.inputs.dim, *hyper.net_arch, self.env.n_actions))
         self.q = StackedQ(low, init_params(low, self.seeds), cfg, device)

@@ -25,8 +25,7 @@ import numpy as np
 import torch
 
 from cra_lang.machine.machine import Machine
-from cra_lang.rl.deep.lockstep_agent import DeepLockstep, plan
-from cra_lang.rl.deep.replay import StackedReplay
+from cra_lang.rl.deep.lockstep_agent import DeepLockstep, SeedStreams
 from cra_lang.rl.deep.rows import BatchedRows
 from cra_lang.rl.deep.stacked_sac import SACConfig, StackedSAC
 from cra_lang.rl.presets import DeepHyper
@@ -35,28 +34,25 @@ from cra_lang.rl.registry import DeepAlgo
 STREAM_KEYS = (11, 12, 13, 14)  # per seed: random actions, action noise, sampling, update noise
 
 
-class SACStreams:
-    """Per-seed generators of everything random in a SAC run but the network init."""
+class SACStreams(SeedStreams):
+    """Per-seed generators of everything random in a SAC run but the network init: SeedStreams'
+    two (random actions in place of ε draws, and batch sampling) and two for Gaussian noise."""
 
     def __init__(self, seeds: Sequence[int], batch: int, action_dim: int):
-        def gens(key: int) -> list[np.random.Generator]:
-            return [np.random.default_rng([int(s), key]) for s in seeds]
-        self.random, self.act, self.sample, self.update = (gens(k) for k in STREAM_KEYS)
-        self.batch, self.a_dim = batch, action_dim
+        super().__init__(seeds, batch, keys=(STREAM_KEYS[0], STREAM_KEYS[2]))
+        self.act, self.update = ([np.random.default_rng([int(s), key]) for s in seeds]
+                                 for key in (STREAM_KEYS[1], STREAM_KEYS[3]))
+        self.a_dim = action_dim
 
     def uniform_actions(self) -> np.ndarray:
         """(K, A) actions uniform in [-1, 1] (SB3's `action_space.sample()`, scaled)."""
-        return np.stack([g.uniform(-1.0, 1.0, self.a_dim) for g in self.random]).astype(
+        return np.stack([g.uniform(-1.0, 1.0, self.a_dim) for g in self.explore]).astype(
             np.float32)
 
     def action_noise(self) -> torch.Tensor:
         """(K, 1, A) standard normal draws for this step's exploration actions."""
         return torch.from_numpy(np.stack([g.standard_normal((1, self.a_dim), np.float32)
                                           for g in self.act]))
-
-    def indices(self, size: int) -> np.ndarray:
-        """(K, B) row indices uniform in [0, size), one draw per seed's own generator."""
-        return np.stack([g.integers(0, size, self.batch) for g in self.sample])
 
     def update_noise(self) -> tuple[torch.Tensor, torch.Tensor]:
         """(K, B, A) draws for the current and the next actions of one gradient step."""
@@ -75,14 +71,9 @@ class SACLockstep(DeepLockstep):
         k = self._start(algo, machine, hyper, seeds, steps, env_id, env_kwargs, device)
         if not getattr(self.env, "continuous", False):
             raise ValueError(f"{algo.name} needs a continuous (Box) action space")
-        self.gen = BatchedRows(algo, machine, configs, self.env.propositions, hyper.gamma,
-                               hyper.omega)
-        self.plan = plan(algo, machine, hyper, steps, self.gen.n)
-        self.features = not machine.is_constant
         g, a = self.env.obs_dim, self.env.action_dim
-        self.replay = StackedReplay(k, self.plan.buffer_rows // self.gen.n, self.gen.n, g,
-                                    machine.num_states, machine.num_counters, scale, device,
-                                    action_dim=a)
+        self._buffers(BatchedRows(algo, machine, configs, self.env.propositions, hyper.gamma,
+                                  hyper.omega), k, scale, action_dim=a)
         self.sac = StackedSAC(g + machine.num_states + machine.num_counters, a,
                               hyper.net_arch, self.seeds,
                               SACConfig(hyper.gamma, hyper.learning_rate, hyper.tau), device)

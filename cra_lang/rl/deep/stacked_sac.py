@@ -4,9 +4,10 @@ Each seed's actor (ReLU MLP to the mean and log-std of a tanh-squashed Gaussian,
 `Actor` with its two heads as one output layer) and twin critics (SB3's `ContinuousCritic`:
 two ReLU MLPs on [obs, action]) live in rows of flat parameter tensors, laid out as
 `stacked.Layout` lays out a Q-network: a forward pass is one `torch.baddbmm` per layer over
-every seed (and both critics).  Unlike `stacked.StackedQ` the backward is autograd's: SAC's
-losses (entropy-coefficient, soft Bellman, reparameterised actor loss) are three graphs per
-step, and at SB3's network sizes the arithmetic, not the bookkeeping, dominates.
+every seed (and both critics), `StackedQ.forward`'s.  Unlike `stacked.StackedQ` the backward
+is autograd's: SAC's losses (entropy coefficient, soft Bellman, reparameterised actor loss) are
+three graphs per step, and a hand-written backward for them was not attempted (the profile in
+docs/benchmarks.md, "Counterfactual SAC on HalfCheetah", has autograd's share).
 
 `StackedSAC.update` is one gradient step of SB3's `SAC.train` (automatic entropy coefficient,
 target entropy −|A|, one critic target updated by Polyak averaging every step), in SB3's
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 
 import torch
 
-from cra_lang.rl.deep.stacked import Layout, init_params
+from cra_lang.rl.deep.stacked import Layout, StackedQ, init_params
 
 Tensor = torch.Tensor
 
@@ -47,12 +48,7 @@ class SACConfig:
 
 def mlp(layout: Layout, flat: Tensor, x: Tensor) -> Tensor:
     """A ReLU MLP per row of `flat` (R, P) on x (R, B, in) -> (R, B, out)."""
-    views = layout.views(flat)
-    for i, (w, b) in enumerate(views):
-        x = torch.baddbmm(b, x, w)
-        if i < len(views) - 1:
-            x = torch.relu(x)
-    return x
+    return StackedQ.forward(layout.views(flat), x)
 
 
 class StackedSAC:
