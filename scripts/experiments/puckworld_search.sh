@@ -5,7 +5,8 @@
 # Table A.4; a3-sparse on the sparse spec) and changes only what its name says; docs/deep.md ("Searching for a PuckWorld setup that learns")
 # has the space, the budget and the outcome.
 # Usage: scripts/experiments/puckworld_search.sh [POINT...]   (default: every point, in order)
-#   POINT: <spec>_tui<N>_lr<X>[_norm][,<key>=<value>...], e.g. dense_tui250_lr1e-3_norm
+#   POINT: <spec>_tui<N>_lr<X>[_norm][,<key>=<value>...], e.g. dense_tui250_lr1e-3_norm or
+#   dense_tui250_lr1e-3_norm,net_arch=256,256 (a list value keeps its commas)
 #   (_norm: obs_normalize=box, the ground observation's Box bounds mapped to [-1, 1])
 #   env: STEPS (30000), SEEDS (3), OUT (docs/results/puckworld/search), PY (.venv/bin/python; the interpreter with cra_lang installed)
 # Points run one after another; to use both cores, start two invocations with disjoint points.
@@ -36,7 +37,9 @@ point() {  # NAME = <spec>_tui<N>_lr<X>[_norm][,<key>=<value>...]: spec t1t2t3_<
   local norm=${BASH_REMATCH[4]} more=${BASH_REMATCH[5]}
   local sets=("target_update_interval=$tui" "learning_rate=$lr")
   [ -n "$norm" ] && sets+=("obs_normalize=box")
-  [ -n "$more" ] && IFS=, read -ra extra <<< "${more#,}" && sets+=("${extra[@]}")
+  # extras split at the commas that start a new key=, so a list value (net_arch=256,256) stays
+  [ -n "$more" ] && while IFS= read -r kv; do sets+=("$kv"); done \
+    < <(printf '%s\n' "${more#,}" | sed -E 's/,([a-z_]+=)/\n\1/g')
   run "$1" "t1t2t3_$spec" "${sets[@]}"
 }
 # the grid on the dense spec, then the failure penalty and the sparse spec at the grid's best
