@@ -22,6 +22,7 @@ from cra_lang.rl.registry import (
     DEEP,
     TABULAR,
     AlgorithmSpec,
+    deep_variant,
     get_algorithm,
     names,
 )
@@ -111,8 +112,6 @@ def deep_lockstep(algo: str, env_id: str, env_kwargs: dict[str, Any] | None = No
     SAC, c-SAC and CRM-SAC on labelled envs with a Box observation and Box actions (TD3 runs
     on the SB3 path only)."""
     from cra_lang.envs.vector_box import supports_box_lanes
-    from cra_lang.rl.registry import deep_variant
-
     kind = deep_variant(algo).lockstep_actions
     return kind is not None and supports_box_lanes(env_id, env_kwargs, kind)
 
@@ -121,6 +120,7 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
     if config.engine not in ENGINES:
         raise ExperimentError(f"unknown engine {config.engine!r} ({', '.join(ENGINES)})")
     _check_device(config, task)
+    _check_actor_rows(config, task)
     if config.engine != "lockstep":
         return
     refused = [a for a in config.algos if not uses_lockstep(config, a, task.is_constant)]
@@ -133,6 +133,18 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
                    "c-sac and crm-sac on ones with Box actions")
         raise ExperimentError(f"--engine lockstep cannot run {', '.join(refused)} ({why}); "
                               f"use --engine process or auto")
+
+
+def _check_actor_rows(config: ExperimentConfig, task: Any) -> None:
+    """actor_rows=real exists for the SAC learners in the deep lockstep trainer only."""
+    for algo in config.algos:
+        if config.hypers.get(algo, {}).get("actor_rows", "all") == "all":
+            continue
+        spec = get_algorithm(algo)
+        if (spec.family != DEEP or deep_variant(algo).learner != "sac"
+                or not uses_lockstep(config, algo, task.is_constant)):
+            raise ExperimentError(f"{algo}: actor_rows=real is for sac, c-sac and crm-sac in "
+                                  f"the deep lockstep trainer (--engine auto or lockstep)")
 
 
 def _check_device(config: ExperimentConfig, task: Any) -> None:

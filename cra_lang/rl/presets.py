@@ -161,6 +161,10 @@ DEEP_SCHEMA: dict[str, Param] = _schema(
               "dimension with finite Box bounds [low, high] mapped affinely to [-1, 1] "
               "(infinite or empty bounds, and Discrete spaces, left as they are); both deep "
               "trainers (rl/deep/normalize.py)"),
+    Param("actor_rows", "choice", choices=("all", "real"),
+          doc="the SAC learners' rows for the actor and entropy losses: all = every sampled "
+              "row (SB3's); real = only rows of the configuration the agent was in, the "
+              "critic still learning from every row (deep lockstep trainer only)"),
 )
 
 
@@ -238,6 +242,9 @@ class DeepHyper:
     # "off" (raw ground observations) or "box" (finite Box bounds mapped to [-1, 1]):
     # `cra_lang.rl.deep.normalize`, applied where ground observations enter either trainer
     obs_normalize: str = "off"
+    # the SAC learners' actor/entropy rows: "all" (SB3's) or "real" (the agent's own
+    # configuration's rows only; docs/deep.md, "c-SAC's actor on real rows")
+    actor_rows: str = "all"
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -284,7 +291,7 @@ class DeepHyper:
         }
 
 
-_LATER_DEEP_FIELDS: dict[str, Any] = {"obs_normalize": "off"}
+_LATER_DEEP_FIELDS: dict[str, Any] = {"obs_normalize": "off", "actor_rows": "all"}
 
 Hyper = TabularHyper | DeepHyper
 

@@ -98,6 +98,17 @@ def test_later_fields_are_written_only_when_set():
         TabularHyper(reject_options=2)
 
 
+def test_actor_rows_is_a_choice_left_out_of_the_dict_at_all():
+    """actor_rows (all/real) at its default leaves a deep preset's dict as it was (the SAC
+    studies written before it existed still resume); real is part of the identity."""
+    h = DeepHyper("x")
+    assert h.actor_rows == "all" and "actor_rows" not in h.to_dict()
+    real = replace(h, actor_rows="real")
+    assert real.to_dict()["actor_rows"] == "real" and DeepHyper(**real.to_dict()) == real
+    with pytest.raises(ValueError, match="actor_rows='some': must be one of all, real"):
+        DEEP_SCHEMA["actor_rows"].parse("some")
+
+
 def test_obs_normalize_is_a_choice_left_out_of_the_dict_when_off():
     """obs_normalize (off/box) is typed like the other fields and, at its default, leaves a
     deep preset's dict as it was before it existed (experiments written then still resume)."""

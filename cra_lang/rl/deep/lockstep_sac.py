@@ -1,5 +1,10 @@
 """K seeds of SAC, counterfactual SAC or CRM-SAC in lockstep, as SB3's SAC trains each.
 
+With ``actor_rows=real`` the actor and entropy losses read only the sampled rows of the
+configuration each step's agent was in (the critics still learn from all): the counterfactual
+configurations' policies are then not pushed towards actions their critic has never seen
+taken there (docs/deep.md, "c-SAC's actor on real rows").
+
 The continuous-action twin of `lockstep_agent.DeepLockstep`, driven by the same
 `lockstep.run`: K generic Box-action lanes (`vector_box.GenericBoxVectorEnv`), one batched
 machine step for every seed's rows (`rows.BatchedRows`: "none", "configs" or "states", with no
@@ -110,10 +115,11 @@ class SACLockstep(DeepLockstep):
     def train(self) -> None:
         """`gradient_steps` SAC gradient steps for every seed on its own batches and noise."""
         size = self.replay.size()
+        real = self.hyper.actor_rows == "real"
         for _ in range(self.plan.gradient_steps):
-            batch = self.replay.sample(self.streams.indices(size))
+            batch = self.replay.sample(self.streams.indices(size), with_real=real)
             n_pi, n_next = (n.to(self.device) for n in self.streams.update_noise())
-            self.sac.update(*batch, n_pi, n_next)
+            self.sac.update(*batch[:5], n_pi, n_next, batch[5] if real else None)
             self.updates += 1
 
     def after_step(self, t: int) -> None:

@@ -41,7 +41,8 @@ def encode_product(ground: torch.Tensor, u: torch.Tensor, c: torch.Tensor, eye: 
 # together share one tensor, so a sampled batch costs one `index_select` per stored column
 FIELDS = {"ground": ("grounds", 0), "next_ground": ("grounds", 1), "action": ("action", None),
           "src_u": ("ids", 0), "dst_u": ("ids", 1), "src_c": ("counters", 0),
-          "dst_c": ("counters", 1), "reward": ("rd", 0), "done": ("rd", 1)}
+          "dst_c": ("counters", 1), "reward": ("rd", 0), "done": ("rd", 1),
+          "real": ("rd", 2)}
 
 
 class StackedReplay:
@@ -74,7 +75,7 @@ class StackedReplay:
                 ("action", step, np.int64),
                 ("ids", (*row, 2), np.int64),  # source, successor state (or option) ids
                 ("counters", (*row, 2, n_counters), np.int16),  # source, successor counters
-                ("rd", (*row, 2), np.float32)):  # reward, done
+                ("rd", (*row, 3), np.float32)):  # reward, done, real (rows.Rows.real)
             if self.cpu:
                 self.host[name] = np.zeros(shape, dtype=dt)
                 self.cols[name] = torch.from_numpy(self.host[name])
@@ -99,7 +100,8 @@ class StackedReplay:
         p = self.pos
         values = {"ground": ground, "next_ground": next_ground, "action": action,
                   "src_u": rows.src_u, "dst_u": rows.dst_u, "src_c": rows.src_c,
-                  "dst_c": rows.dst_c, "reward": rows.reward, "done": rows.terminal}
+                  "dst_c": rows.dst_c, "reward": rows.reward, "done": rows.terminal,
+                  "real": 1.0 if rows.real is None else rows.real}
         for name, v in values.items():
             col, j = FIELDS[name]
             at = (slice(None), p) if j is None else (
@@ -108,7 +110,8 @@ class StackedReplay:
                 self.host[col][at] = v
             else:
                 dst = self.cols[col]
-                host = np.ascontiguousarray(v)  # broadcast views are read-only
+                # a scalar or a (read-only) broadcast view, as one writable contiguous array
+                host = np.array(np.broadcast_to(v, dst[at].shape))
                 dst[at] = torch.from_numpy(host).to(self.device, dst.dtype)
         self.pos = (p + 1) % self.cap
         self.steps += 1
@@ -121,8 +124,11 @@ class StackedReplay:
             return self.encoder(ground, u, c)
         return encode_product(ground, u, c, self.eye, self.scale)
 
-    def sample(self, index: torch.Tensor | np.ndarray) -> tuple[torch.Tensor, ...]:
-        """(obs, action, reward, next_obs, done) of rows `index` (K, B) in [0, size()).
+    def sample(self, index: torch.Tensor | np.ndarray, with_real: bool = False
+               ) -> tuple[torch.Tensor, ...]:
+        """(obs, action, reward, next_obs, done) of rows `index` (K, B) in [0, size()), and
+        with `with_real` the rows' real flags (1.0 where the source was the env's own
+        configuration) after them.
 
         A numpy `index` has its flat row and step positions computed in numpy (cheaper than
         torch's per-op cost on these small arrays).
@@ -150,6 +156,8 @@ class StackedReplay:
         g, ids, cnt, rd = per_step("grounds"), per_row("ids"), per_row("counters"), per_row("rd")
         both = self.encode(g, ids, cnt)  # (K, B, 2, D): observation and next observation
         obs, nxt = both[:, :, 0].contiguous(), both[:, :, 1].contiguous()
+        if with_real:
+            return obs, per_step("action"), rd[..., 0], nxt, rd[..., 1], rd[..., 2]
         return obs, per_step("action"), rd[..., 0], nxt, rd[..., 1]
 
 

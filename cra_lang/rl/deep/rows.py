@@ -29,7 +29,10 @@ from cra_lang.rl.tabular.lockstep_tables import label_table
 
 @dataclass
 class Rows:
-    """One env step's rows of every env: sources, successors, rewards, terminal (K, N, ...)."""
+    """One env step's rows of every env: sources, successors, rewards, terminal (K, N, ...).
+
+    `real` (K, N) marks the rows whose source is the env's own configuration (None: not
+    tracked, read as every row real)."""
 
     src_u: np.ndarray
     src_c: np.ndarray
@@ -37,6 +40,7 @@ class Rows:
     dst_c: np.ndarray
     reward: np.ndarray
     terminal: np.ndarray
+    real: np.ndarray | None = None
 
 
 class BatchedRows:
@@ -102,7 +106,15 @@ class BatchedRows:
         if self.phi is not None:
             r = r + self.phi.shaping(flat_u, flat_c, nu, nc, self.gamma)
         return Rows(su, sc, nu.reshape(kk, n), nc.reshape(kk, n, self.k),
-                    r.reshape(kk, n), term.reshape(kk, n))
+                    r.reshape(kk, n), term.reshape(kk, n), self.real(su, sc, u, c))
+
+    def real(self, su: np.ndarray, sc: np.ndarray, u: np.ndarray, c: np.ndarray
+             ) -> np.ndarray:
+        """(K, N) whether each row's source is its env's real configuration (u, c)."""
+        same = su == u[:, None]
+        if self.algo.counterfactuals == "configs":
+            same = same & (sc == c[:, None, :]).all(axis=-1)
+        return same
 
 
 __all__ = ["BatchedRows", "Rows"]

@@ -122,14 +122,19 @@ class StackedSAC:
 
     # -- one gradient step --------------------------------------------------------------------
     def update(self, obs: Tensor, actions: Tensor, reward: Tensor, nxt: Tensor, done: Tensor,
-               noise_pi: Tensor, noise_next: Tensor) -> None:
+               noise_pi: Tensor, noise_next: Tensor, actor_rows: Tensor | None = None) -> None:
         """SB3 `SAC.train`'s gradient step for every seed: obs (K, B, D), actions (K, B, A),
-        reward / done (K, B), and the N(0, 1) noise of the current and next actions."""
+        reward / done (K, B), and the N(0, 1) noise of the current and next actions.
+
+        `actor_rows` (K, B) of 0/1 restricts the entropy-coefficient and actor losses to the
+        marked rows (their mean; a seed with none marked gets a zero loss); None is SB3's
+        mean over the whole batch.  The critics always learn from every row."""
         cfg = self.cfg
+        mean = _masked_mean(actor_rows)
         a_pi, logp = self.sample(obs, noise_pi)
         alpha = self.log_alpha.detach().exp()[:, None]
         alpha_loss = -(self.log_alpha[:, None] * (logp + self.target_entropy).detach())
-        self._step(self.opt_alpha, alpha_loss.mean(1).sum())
+        self._step(self.opt_alpha, mean(alpha_loss).sum())
         with torch.no_grad():
             a_next, logp_next = self.sample(nxt, noise_next)
             q_next = self.q(self.critic_target, nxt, a_next).min(dim=1).values
@@ -138,7 +143,7 @@ class StackedSAC:
         critic_loss = 0.5 * ((q - target[:, None]) ** 2).mean(2).sum(1)
         self._step(self.opt_critic, critic_loss.sum())
         q_pi = self.q(self.critic, obs, a_pi).min(dim=1).values
-        self._step(self.opt_actor, (alpha * logp - q_pi).mean(1).sum())
+        self._step(self.opt_actor, mean(alpha * logp - q_pi).sum())
         with torch.no_grad():
             self.critic_target.mul_(1 - cfg.tau).add_(self.critic, alpha=cfg.tau)
         self.updates += 1
@@ -148,6 +153,14 @@ class StackedSAC:
         opt.zero_grad()
         loss.backward()
         opt.step()
+
+
+def _masked_mean(rows: Tensor | None):
+    """Per-seed mean over the batch (K, B) -> (K,): over every row, or over the marked ones."""
+    if rows is None:
+        return lambda x: x.mean(1)
+    count = rows.sum(1).clamp(min=1.0)
+    return lambda x: (x * rows).sum(1) / count
 
 
 __all__ = ["LOG_STD_MAX", "LOG_STD_MIN", "SACConfig", "StackedSAC", "mlp"]

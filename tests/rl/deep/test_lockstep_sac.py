@@ -94,3 +94,38 @@ def test_cra_train_refuses_td3_in_lockstep(tmp_path, capsys) -> None:
     assert rc == 1
     err = capsys.readouterr().err
     assert "--engine lockstep cannot run td3" in err and "Traceback" not in err
+
+
+def test_actor_on_real_rows_is_its_own_run_and_keeps_k_independence() -> None:
+    """actor_rows=real changes c-SAC's training (the policy losses skip 3 of 4 rows here) and
+    keeps seed k's curve the same alone or in a batch; it learns the counting toy too."""
+    torch.set_num_threads(1)
+    cfg = config("c-sac", 1000, actor_rows="real")
+    alone = train_deep_lockstep(cfg, "c-sac", [1])[0]
+    batch = train_deep_lockstep(cfg, "c-sac", [0, 1])
+    for key in ("steps", "returns", "success", "progress"):
+        assert alone[key] == batch[1][key], key
+    for c in batch:
+        assert c["success"][-1] == 1.0, c["success"]
+    params = []
+    for rows in ("all", "real"):
+        agent = build(config("c-sac", 120, learning_starts=20, actor_rows=rows), "c-sac", [0],
+                      torch.device("cpu"))
+        run(agent, 120, 1)
+        params.append(agent.sac.actor.detach().clone())
+    assert not torch.equal(params[0], params[1])
+
+
+@pytest.mark.parametrize(("algo", "engine"), [("c-sac", "process"), ("cdqn", "auto")])
+def test_actor_rows_real_is_refused_where_it_does_not_exist(tmp_path, capsys, algo: str,
+                                                            engine: str) -> None:
+    spec = tmp_path / "press3.cra"
+    spec.write_text(toy.SPEC)
+    env = toy.CONTINUOUS_ENV_ID if algo == "c-sac" else toy.ENV_ID
+    rc = main(["train", str(spec), "--env", env, "--algo", algo, "--steps", "50",
+               "--engine", engine, "--set", "actor_rows=real", "--quiet", "--out",
+               str(tmp_path / "o")])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert f"{algo}: actor_rows=real is for sac, c-sac and crm-sac" in err
+    assert "Traceback" not in err and not (tmp_path / "o").exists()

@@ -43,3 +43,18 @@ def test_rows_come_back_encoded_and_the_ring_wraps(host: bool) -> None:
             assert act[lane, b] == a[lane]
             assert rew[lane, b] == pytest.approx(rows.reward[lane, j], rel=1e-6)
             assert done[lane, b] == float(rows.terminal[lane, j])
+
+
+def test_real_flags_are_stored_and_sampled() -> None:
+    """`Rows.real` comes back with `with_real`; rows without it (the option layer's) read as
+    real, and the default sample is the five columns it always was."""
+    rng = np.random.default_rng(2)
+    buf = StackedReplay(1, 4, 3, 12, 5, 3, 10.0, "cpu")
+    g, a, g2, rows = _step(rng, 1, 3)
+    rows.real = np.array([[False, True, False]])
+    buf.add(g, a, g2, rows)
+    buf.add(*_step(rng, 1, 3))  # real None: every row real
+    index = np.array([[0, 1, 2, 3, 4, 5]])
+    assert len(buf.sample(index)) == 5
+    real = buf.sample(index, with_real=True)[5]
+    assert real.tolist() == [[0.0, 1.0, 0.0, 1.0, 1.0, 1.0]]

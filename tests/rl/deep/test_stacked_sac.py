@@ -123,3 +123,38 @@ def test_a_seed_is_the_same_alone_or_in_a_batch() -> None:
     assert torch.equal(batch.critic.detach()[2:4], alone.critic.detach())
     assert torch.equal(batch.log_alpha.detach()[1:2], alone.log_alpha.detach())
     assert not torch.equal(batch.actor.detach()[0], batch.actor.detach()[1])
+
+
+def test_actor_rows_leave_unmarked_rows_out_of_the_policy_losses() -> None:
+    """With `actor_rows`, the actor and entropy losses read only the marked rows: the policy
+    noise of unmarked rows changes nothing; without it, the same change moves the actor.  The
+    critics learn from every row either way (their step does not read the policy noise)."""
+    torch.set_num_threads(1)
+    dim, a_dim, b = 6, 2, 16
+    rng = np.random.default_rng(1)
+    obs, nxt = (torch.tensor(rng.standard_normal((2, b, dim)), dtype=torch.float32)
+                for _ in range(2))
+    act = torch.tensor(rng.uniform(-1, 1, (2, b, a_dim)), dtype=torch.float32)
+    rew = torch.tensor(rng.standard_normal((2, b)), dtype=torch.float32)
+    done = torch.zeros(2, b)
+    n_pi, n_next = (torch.tensor(rng.standard_normal((2, b, a_dim)), dtype=torch.float32)
+                    for _ in range(2))
+    marked = torch.zeros(2, b)
+    marked[:, ::4] = 1.0
+    other = n_pi.clone()
+    other[marked == 0] += 3.0  # a different policy draw on every unmarked row
+
+    def one_update(noise: torch.Tensor, rows: torch.Tensor | None) -> StackedSAC:
+        sac = StackedSAC(dim, a_dim, (8, 8), [3, 5], SACConfig())
+        for _ in range(3):
+            sac.update(obs, act, rew, nxt, done, noise, n_next, rows)
+        return sac
+
+    a, b_ = one_update(n_pi, marked), one_update(other, marked)
+    for name in ("actor", "critic", "log_alpha"):
+        assert torch.equal(getattr(a, name).detach(), getattr(b_, name).detach()), name
+    assert not torch.equal(one_update(n_pi, None).actor.detach(),
+                           one_update(other, None).actor.detach())
+    every = one_update(n_pi, torch.ones(2, b))  # all rows marked = SB3's mean (to rounding)
+    assert torch.allclose(every.actor.detach(), one_update(n_pi, None).actor.detach(),
+                          atol=1e-6)
