@@ -44,10 +44,11 @@ SPEC = ROOT / "specs" / "halfcheetah" / "laps.cra"
 FROZEN = 300  # steps of the frozen-configuration rollout (gait direction)
 
 
-def config(algo: str, steps: int, eval_every: int, batch: int) -> Any:
+def config(algo: str, steps: int, eval_every: int, batch: int, actor_rows: str) -> Any:
     """The laps_100k study's settings as the CLI builds them (sb3-continuous, 64x64)."""
     machine = load_machine(SPEC)
-    hyper = deep_hyper("sb3-continuous", net_arch=(64, 64), batch_size=batch)
+    hyper = deep_hyper("sb3-continuous", net_arch=(64, 64), batch_size=batch,
+                       actor_rows=actor_rows)
     kwargs = {"env": "HalfCheetahPos-v5", "labels": "cra_lang.envs.halfcheetah_tasks:laps",
               "propositions": list(machine.propositions), "exclusive": True}
     return SimpleNamespace(spec_text=SPEC.read_text(), spec_path=str(SPEC),
@@ -118,11 +119,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--steps", type=int, default=40_000)
     p.add_argument("--eval-every", type=int, default=5_000)
     p.add_argument("--batch", type=int, default=64)
+    p.add_argument("--actor-rows", choices=("all", "real"), default="all")
     p.add_argument("--out", type=Path, required=True)
     a = p.parse_args(argv)
     torch.set_num_threads(1)
-    agent = build(config(a.algo, a.steps, a.eval_every, a.batch), a.algo, a.seeds,
-                  torch.device("cpu"))
+    agent = build(config(a.algo, a.steps, a.eval_every, a.batch, a.actor_rows), a.algo,
+                  a.seeds, torch.device("cpu"))
     probes: list[dict[str, Any]] = []
 
     def on_eval(t: int) -> None:
@@ -133,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.process_time()
     evals, wall, _ = run(agent, a.eval_every, 5, on_eval)
     out = {"algo": a.algo, "seeds": a.seeds, "steps": a.steps, "batch": a.batch,
+           "actor_rows": a.actor_rows,
            "cpu_s": round(time.process_time() - t0, 1), "wall_s": round(wall, 1),
            "success": [[t, e["success"].tolist()] for t, e in evals],
            "return": [[t, e["return"].round(1).tolist()] for t, e in evals],
