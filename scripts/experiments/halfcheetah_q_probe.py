@@ -37,6 +37,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from cra_lang import load_machine  # noqa: E402
+from cra_lang.machine.counterfactual import ReachableConfigurations  # noqa: E402
 from cra_lang.rl.deep.lockstep import EVAL_SEED_BASE, build, run  # noqa: E402
 from cra_lang.rl.presets import deep_hyper  # noqa: E402
 
@@ -58,15 +59,15 @@ def config(algo: str, steps: int, eval_every: int, batch: int, actor_rows: str) 
 
 
 def configurations(agent: Any) -> list[tuple[int, tuple[int, ...]]]:
-    """The live configurations of the laps machine, the real start first."""
+    """The machine's live reachable configurations, the real start first, then by (u, c)."""
     m = agent.machine
+    reach = ReachableConfigurations(m)
+    ids = reach.live_ids()
+    live = sorted((int(u), tuple(int(x) for x in c))
+                  for u, c in zip(reach.states[ids], reach.counters[ids], strict=True))
     u0, c0 = m.initial()
-    out = [(u0, tuple(c0))]
-    for u in np.flatnonzero(~m.terminal).tolist():
-        for more in range(2):
-            if (u, (more,)) not in out:
-                out.append((int(u), (more,)))
-    return out
+    start = (int(u0), tuple(c0))
+    return [start, *(cf for cf in live if cf != start)]
 
 
 def probe(agent: Any, episode_seed: int = 0) -> dict[str, Any]:
@@ -78,7 +79,7 @@ def probe(agent: Any, episode_seed: int = 0) -> dict[str, Any]:
     seeds = [EVAL_SEED_BASE + 100 * s + episode_seed for s in agent.seeds
              for _ in range(2 * n)]
     obs = lanes.reset(seeds=seeds)
-    u = np.tile(np.repeat([cf[0] for cf in confs], 1), 2 * k).astype(np.int64)
+    u = np.tile([cf[0] for cf in confs], 2 * k).astype(np.int64)
     c = np.tile(np.array([cf[1] for cf in confs], dtype=np.int64), (2 * k, 1))
     frozen = np.tile(np.repeat([False, True], n), k)
     x0 = agent.encode(obs.reshape(k, 2 * n, -1)[:, :n], u.reshape(k, 2 * n)[:, :n],
@@ -105,7 +106,7 @@ def probe(agent: Any, episode_seed: int = 0) -> dict[str, Any]:
         live &= ~((term | ground_term) & ~frozen) & ~trunc
         if not (live & ~frozen).any() and t >= FROZEN:
             break
-    names = [f"{m.states[cu] if hasattr(m, 'states') else cu}/{cc[0]}" for cu, cc in confs]
+    names = [f"{m.states[cu]}/{cc[0]}" for cu, cc in confs]
     g, vx = g.reshape(k, 2 * n), vx.reshape(k, 2 * n)
     return {"configs": names,
             "q": q0.astype(float).round(2).tolist(), "g": g[:, :n].round(2).tolist(),

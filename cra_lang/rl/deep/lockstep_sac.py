@@ -78,7 +78,8 @@ class SACLockstep(DeepLockstep):
             raise ValueError(f"{algo.name} needs a continuous (Box) action space")
         g, a = self.env.obs_dim, self.env.action_dim
         self._buffers(BatchedRows(algo, machine, configs, self.env.propositions, hyper.gamma,
-                                  hyper.omega), k, scale, action_dim=a)
+                                  hyper.omega, mark_real=hyper.actor_rows == "real"), k,
+                      scale, action_dim=a)
         self.sac = StackedSAC(g + machine.num_states + machine.num_counters, a,
                               hyper.net_arch, self.seeds,
                               SACConfig(hyper.gamma, hyper.learning_rate, hyper.tau), device)

@@ -47,8 +47,10 @@ class BatchedRows:
     """The row generator of one deep algorithm over K environments (see the module doc)."""
 
     def __init__(self, algo: DeepAlgo, machine: Machine, configs: object,
-                 propositions: tuple[str, ...], gamma: float, omega: float):
+                 propositions: tuple[str, ...], gamma: float, omega: float,
+                 mark_real: bool = False):
         self.algo, self.machine = algo, machine
+        self.mark_real = mark_real  # fill Rows.real (SAC's actor_rows=real reads it)
         self.labels = label_table(machine, propositions)
         live = np.flatnonzero(~machine.terminal)
         self.k = machine.num_counters
@@ -106,7 +108,8 @@ class BatchedRows:
         if self.phi is not None:
             r = r + self.phi.shaping(flat_u, flat_c, nu, nc, self.gamma)
         return Rows(su, sc, nu.reshape(kk, n), nc.reshape(kk, n, self.k),
-                    r.reshape(kk, n), term.reshape(kk, n), self.real(su, sc, u, c))
+                    r.reshape(kk, n), term.reshape(kk, n),
+                    self.real(su, sc, u, c) if self.mark_real else None)
 
     def real(self, su: np.ndarray, sc: np.ndarray, u: np.ndarray, c: np.ndarray
              ) -> np.ndarray:

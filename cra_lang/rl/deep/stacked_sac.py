@@ -130,11 +130,10 @@ class StackedSAC:
         marked rows (their mean; a seed with none marked gets a zero loss); None is SB3's
         mean over the whole batch.  The critics always learn from every row."""
         cfg = self.cfg
-        mean = _masked_mean(actor_rows)
         a_pi, logp = self.sample(obs, noise_pi)
         alpha = self.log_alpha.detach().exp()[:, None]
         alpha_loss = -(self.log_alpha[:, None] * (logp + self.target_entropy).detach())
-        self._step(self.opt_alpha, mean(alpha_loss).sum())
+        self._step(self.opt_alpha, _batch_mean(alpha_loss, actor_rows).sum())
         with torch.no_grad():
             a_next, logp_next = self.sample(nxt, noise_next)
             q_next = self.q(self.critic_target, nxt, a_next).min(dim=1).values
@@ -143,7 +142,7 @@ class StackedSAC:
         critic_loss = 0.5 * ((q - target[:, None]) ** 2).mean(2).sum(1)
         self._step(self.opt_critic, critic_loss.sum())
         q_pi = self.q(self.critic, obs, a_pi).min(dim=1).values
-        self._step(self.opt_actor, mean(alpha * logp - q_pi).sum())
+        self._step(self.opt_actor, _batch_mean(alpha * logp - q_pi, actor_rows).sum())
         with torch.no_grad():
             self.critic_target.mul_(1 - cfg.tau).add_(self.critic, alpha=cfg.tau)
         self.updates += 1
@@ -155,12 +154,11 @@ class StackedSAC:
         opt.step()
 
 
-def _masked_mean(rows: Tensor | None):
-    """Per-seed mean over the batch (K, B) -> (K,): over every row, or over the marked ones."""
+def _batch_mean(x: Tensor, rows: Tensor | None) -> Tensor:
+    """Per-seed mean of x (K, B) over the batch -> (K,): every row, or the marked ones."""
     if rows is None:
-        return lambda x: x.mean(1)
-    count = rows.sum(1).clamp(min=1.0)
-    return lambda x: (x * rows).sum(1) / count
+        return x.mean(1)
+    return (x * rows).sum(1) / rows.sum(1).clamp(min=1.0)
 
 
 __all__ = ["LOG_STD_MAX", "LOG_STD_MIN", "SACConfig", "StackedSAC", "mlp"]

@@ -31,7 +31,8 @@ q -> q otherwise
 @pytest.mark.parametrize("algo", ["cdqn", "crm-dqn", "dqn"])
 def test_exactly_the_real_configuration_is_marked(algo: str) -> None:
     m = load_machine(SPEC)
-    gen = BatchedRows(deep_variant(algo), m, ReachableConfigurations(m), ("a",), 0.99, 1.0)
+    gen = BatchedRows(deep_variant(algo), m, ReachableConfigurations(m), ("a",), 0.99, 1.0,
+                      mark_real=True)
     u = np.array([m.state_index("p"), m.state_index("q"), m.state_index("q")])
     c = np.array([[2], [2], [1]])
     rows = gen(u, c, gen.label_of(np.array([0, 1, 0])), None)
