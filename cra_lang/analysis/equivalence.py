@@ -11,6 +11,7 @@ name; exclusivity may differ, and then only the labels both alphabets contain ar
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,17 @@ from cra_lang.machine.machine import Machine
 
 class AlphabetMismatch(ValueError):
     """The two machines do not read the same propositions."""
+
+
+class SearchLimit(ValueError):
+    """The BFS met more configuration pairs than allowed before the horizon, with no difference.
+
+    Unbounded counters make the pair space grow with every layer, so without a bound a long
+    horizon runs until memory is gone; stopping says how far the comparison got instead.
+    """
+
+
+DEFAULT_MAX_PAIRS = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -90,10 +102,17 @@ def _reward_codes(a: Machine, b: Machine) -> tuple[np.ndarray, np.ndarray, list[
     return code(a), code(b), texts
 
 
-def compare(a: Machine, b: Machine, horizon: int) -> Comparison:
-    """Shortest differing trace of length ≤ horizon, or none."""
+def compare(a: Machine, b: Machine, horizon: int, max_pairs: int = DEFAULT_MAX_PAIRS,
+            progress: Callable[[int, int], None] | None = None) -> Comparison:
+    """Shortest differing trace of length ≤ horizon, or none; SearchLimit past max_pairs.
+
+    `progress(step, pairs)` is called after each layer: a long horizon over an unbounded
+    counter is many cheap layers, and a user should see it advance.
+    """
     if horizon <= 0:
         raise ValueError("the horizon must be a positive number of steps")
+    if not 0 < max_pairs < 1 << 31:  # pair keys pack two ids below 2^31
+        raise ValueError(f"the pair limit must be in [1, {(1 << 31) - 1:,}]")
     la, lb, notes = _label_map(a, b)
     code_a, code_b, texts = _reward_codes(a, b)
     ia, ib = ConfigurationIndex(a), ConfigurationIndex(b)
@@ -101,16 +120,15 @@ def compare(a: Machine, b: Machine, horizon: int) -> Comparison:
     ub, cb = b.initial()
     ida = ia.add(np.array([ua]), np.array([ca], dtype=np.int64).reshape(1, -1))
     idb = ib.add(np.array([ub]), np.array([cb], dtype=np.int64).reshape(1, -1))
-    # per explored pair: ids on both sides, parent pair and label (for the trace)
-    pa, pb, parent, plabel = [ida], [idb], [np.array([-1])], [np.array([-1])]
-    seen = np.array([0], dtype=np.int64)  # sorted pair keys
-    frontier = np.array([0], dtype=np.int64)
+    # per explored pair, in id order: parent pair and label (for the trace)
+    parent, plabel = [np.array([-1])], [np.array([-1])]
+    seen = _KeySet(np.array([0], dtype=np.int64))
+    frontier = np.array([0], dtype=np.int64)  # pair ids of the last layer
+    fa, fb = ida, idb  # their configuration ids on each side
     n_pairs = 1
     shift = np.int64(1 << 31)
     n_lab = la.shape[0]
-    all_a, all_b = ida, idb
     for step in range(1, horizon + 1):
-        fa, fb = all_a[frontier], all_b[frontier]
         live = ~(a.terminal[ia.states[fa]] & b.terminal[ib.states[fb]])
         frontier, fa, fb = frontier[live], fa[live], fb[live]
         if frontier.size == 0:
@@ -135,21 +153,50 @@ def compare(a: Machine, b: Machine, horizon: int) -> Comparison:
         na, nb = ia.add(nsa, nca), ib.add(nsb, ncb)
         key = na * shift + nb
         uniq, first = np.unique(key, return_index=True)
-        pos = np.searchsorted(seen, uniq)
-        known = (pos < seen.size) & (seen[np.minimum(pos, seen.size - 1)] == uniq)
-        new_rows = np.sort(first[~known])
+        new_rows = np.sort(first[~seen.contains(uniq)])
         if new_rows.size == 0:
             break
-        ids = np.arange(n_pairs, n_pairs + new_rows.size, dtype=np.int64)
+        if n_pairs + new_rows.size > max_pairs:
+            raise SearchLimit(f"no difference on traces of length < {step}, but step {step} "
+                              f"would take the comparison past {max_pairs:,} configuration "
+                              f"pairs (of a horizon of {horizon:,})")
+        frontier = np.arange(n_pairs, n_pairs + new_rows.size, dtype=np.int64)
         n_pairs += new_rows.size
-        pa.append(na[new_rows])
-        pb.append(nb[new_rows])
+        fa, fb = na[new_rows], nb[new_rows]
         parent.append(par[new_rows])
         plabel.append(lab_a[new_rows])
-        all_a, all_b = np.concatenate(pa), np.concatenate(pb)
-        seen = np.sort(np.concatenate([seen, key[new_rows]]))
-        frontier = ids
+        seen.add(np.sort(key[new_rows]))
+        if progress is not None:
+            progress(step, n_pairs)
     return Comparison(None, n_lab, tuple(notes), n_pairs)
+
+
+class _KeySet:
+    """Sorted int64 keys kept as runs of halving size, merged like a binary counter.
+
+    A layer's membership test and insert then cost O(new · log n) rather than the O(n) of one
+    sorted array re-sorted per layer, which made long horizons over an unbounded counter (a
+    few new pairs per layer, many layers) quadratic.
+    """
+
+    def __init__(self, keys: np.ndarray) -> None:
+        self.runs = [keys]
+
+    def contains(self, keys: np.ndarray) -> np.ndarray:
+        found = np.zeros(keys.shape, dtype=bool)
+        for run in self.runs:
+            pos = np.minimum(np.searchsorted(run, keys), run.size - 1)
+            found |= run[pos] == keys
+        return found
+
+    def add(self, keys: np.ndarray) -> None:
+        """Add sorted keys none of which is present."""
+        if keys.size == 0:
+            return
+        run = keys
+        while self.runs and self.runs[-1].size <= run.size:
+            run = np.sort(np.concatenate([self.runs.pop(), run]), kind="mergesort")
+        self.runs.append(run)
 
 
 def _trace(a: Machine, parent: list, plabel: list, pair: int) -> list[str]:

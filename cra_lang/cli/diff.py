@@ -1,7 +1,8 @@
 """`cra diff A.cra B.cra --horizon H`: are two specs the same reward function up to H steps?
 
 Exit 0 when every label trace of length ≤ H gives the same rewards and terminations, 1 when not
-(a shortest differing trace is printed, in `cra simulate --trace` tokens), 2 on bad input.
+(a shortest differing trace is printed, in `cra simulate --trace` tokens), 2 on bad input or
+when the search passes `--max-pairs` before the horizon (inconclusive: it says how far it got).
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("b", metavar="B.cra")
     p.add_argument("--horizon", type=int, default=None,
                    help="trace length H (default: the smaller declared horizon)")
+    p.add_argument("--max-pairs", type=int, default=None,
+                   help="stop (exit 2) past this many configuration pairs (default 2,000,000)")
     p.add_argument("--json", action="store_true")
 
 
@@ -44,8 +47,14 @@ def _reimport_hints(path_a: str, a, path_b: str, b) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from cra_lang.analysis.equivalence import AlphabetMismatch, compare
+    from cra_lang.analysis.equivalence import (
+        DEFAULT_MAX_PAIRS,
+        AlphabetMismatch,
+        SearchLimit,
+        compare,
+    )
     from cra_lang.api import load_machine
+    from cra_lang.cli.progress import ProgressLine
 
     a, b = load_machine(Path(args.a)), load_machine(Path(args.b))
     horizon = args.horizon
@@ -58,8 +67,20 @@ def run(args: argparse.Namespace) -> int:
     if horizon <= 0:
         print("error: the horizon must be a positive number of steps", file=sys.stderr)
         return 2
+    max_pairs = DEFAULT_MAX_PAIRS if args.max_pairs is None else args.max_pairs
+    if not 0 < max_pairs < 1 << 31:
+        print(f"error: --max-pairs must be in [1, {(1 << 31) - 1}] (got {max_pairs})",
+              file=sys.stderr)
+        return 2
     try:
-        result = compare(a, b, horizon)
+        with ProgressLine("cra diff") as line:
+            def progress(step: int, pairs: int) -> None:
+                if step % 256 == 0:
+                    line.say(f"step {step:,} of {horizon:,}, {pairs:,} configuration pairs")
+            result = compare(a, b, horizon, max_pairs, progress)
+    except SearchLimit as err:
+        print(f"error: {err}; raise --max-pairs or lower --horizon", file=sys.stderr)
+        return 2
     except AlphabetMismatch as err:
         print(f"error: {err}", file=sys.stderr)
         for hint in _reimport_hints(args.a, a, args.b, b):

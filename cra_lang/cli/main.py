@@ -48,6 +48,20 @@ def _command(argv: list[str]) -> str | None:
     return name if name in COMMANDS else None
 
 
+def _out_of_memory(err: BaseException) -> bool:
+    """A failed allocation: MemoryError, or torch's allocators (RuntimeErrors; torch is not
+    imported here, so they are recognised by class name and the CPU allocator's message)."""
+    if isinstance(err, MemoryError):
+        return True
+    return isinstance(err, RuntimeError) and (type(err).__name__ == "OutOfMemoryError"
+                                              or "can't allocate memory" in str(err))
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return text[0] if text else type(err).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_command(argv))
@@ -68,6 +82,11 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as err:  # never a traceback for users unless asked for
         if os.environ.get("CRA_DEBUG"):
             raise
+        if _out_of_memory(err):
+            print(f"error: out of memory ({_first_line(err)}): the flags or the spec ask for "
+                  f"more than this machine has (cra train: fewer --seeds, a smaller net_arch, "
+                  f"batch_size or buffer_size)", file=sys.stderr)
+            return 1
         print(f"internal error: {type(err).__name__}: {err}\n"
               f"(set CRA_DEBUG=1 for a traceback and please report it)", file=sys.stderr)
         return 3

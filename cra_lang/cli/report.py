@@ -41,8 +41,15 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():  # refused before the sweep, not after it
+        print(f"error: --out {out} exists and is not a directory", file=sys.stderr)
+        return EXIT_USAGE
+    if args.max_states is not None and args.max_states <= 0:
+        print("error: --max-states must be positive", file=sys.stderr)
+        return EXIT_USAGE
     m = load_machine(Path(args.file))
-    max_states = args.max_states or DEFAULT_MAX_STATES
+    max_states = DEFAULT_MAX_STATES if args.max_states is None else args.max_states
     try:
         with ProgressLine("cra report") as line:
             rows = sweep(m, horizons, max_states, code=not args.no_code,

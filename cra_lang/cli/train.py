@@ -101,6 +101,13 @@ def _value(text: str) -> Any:
     return text
 
 
+# Bounds on flags that would otherwise allocate without limit or overflow a seed.  Seeds derive
+# others as up to 10,000 + 100·seed + episode (rl/deep/evaluation.py), which must fit in 32 bits.
+MAX_SEEDS = 100_000
+SEED_LIMIT = 10_000_000
+MAX_EVAL_EPISODES = 100_000
+
+
 def _error(msg: str, code: int = 2) -> int:
     print(f"error: {msg}", file=sys.stderr)
     return code
@@ -115,6 +122,16 @@ def _check_flags(args: argparse.Namespace) -> None:
             raise TrainError(f"{flag} must be a positive integer (got {value})")
     if args.seed < 0:
         raise TrainError(f"--seed must be a non-negative integer (got {args.seed})")
+    if args.seeds > MAX_SEEDS:
+        raise TrainError(f"--seeds {args.seeds:,} is more than the {MAX_SEEDS:,} one experiment "
+                         f"runs; split it with --seed")
+    if args.seed + args.seeds > SEED_LIMIT:
+        raise TrainError(f"--seed + --seeds must be at most {SEED_LIMIT:,} (got "
+                         f"{args.seed + args.seeds:,}): each run derives its environment and "
+                         f"evaluation seeds from its own, and those must stay below 2^32")
+    if args.eval_episodes is not None and args.eval_episodes > MAX_EVAL_EPISODES:
+        raise TrainError(f"--eval-episodes {args.eval_episodes:,} is more than "
+                         f"{MAX_EVAL_EPISODES:,}")
     if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
         raise TrainError(f"--out {args.out} exists and is not a directory")
     if args.ray_address is not None and args.backend != "ray":

@@ -155,7 +155,7 @@ DEEP_SCHEMA: dict[str, Param] = _schema(
     Param("omega", "float", 0.0, doc="RS-CRA reward modifier ω"),
     Param("net_arch", "ints", doc="hidden layer sizes of the Q network"),
     Param("eval_every", "int", 1, doc="env steps between greedy evaluations"),
-    Param("eval_episodes", "int", 1, doc="greedy episodes per evaluation"),
+    Param("eval_episodes", "int", 1, 100_000, doc="greedy episodes per evaluation"),
     Param("obs_normalize", "choice", choices=("off", "box"),
           doc="ground observation scaling before the product encoding: off = raw; box = each "
               "dimension with finite Box bounds [low, high] mapped affinely to [-1, 1] "

@@ -54,3 +54,16 @@ def test_analyze_names_the_analysis_extra_unless_no_code(monkeypatch, capsys):
     assert main(["analyze", spec, "--horizon", "5"]) == 2
     assert "pip install 'cra-lang[analysis]'" in capsys.readouterr().err
     assert main(["analyze", spec, "--horizon", "5", "--no-code"]) == 0
+
+
+def test_out_an_existing_file_is_refused_before_the_sweep(tmp_path, capsys):
+    target = tmp_path / "report.txt"
+    target.write_text("keep me")
+    assert main(["report", str(ANBCN), "--horizons", "5", "--no-code", "--out",
+                 str(target)]) == 2
+    assert capsys.readouterr().err.strip() == f"error: --out {target} exists and is not a " \
+                                              f"directory"
+    assert target.read_text() == "keep me"
+    assert main(["report", str(ANBCN), "--horizons", "5", "--no-code", "--max-states", "-3",
+                 "--out", str(tmp_path / "r")]) == 2
+    assert "--max-states must be positive" in capsys.readouterr().err

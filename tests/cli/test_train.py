@@ -52,6 +52,11 @@ def _one_line(err: str) -> str:
     (["--algo", "cqll"], "did you mean 'cql'"),
     (["--preset", "thesis-letterwrld"], "did you mean 'thesis-letterworld'"),
     (["--ray-address", "127.0.0.1:1"], "--ray-address needs --backend ray"),
+    # flags that used to hang building 10^11 seed runs, overflow a seed or exhaust memory
+    (["--seeds", "100000000000"], "--seeds 100,000,000,000 is more than the 100,000"),
+    (["--seed", "99999999999999999999999"], "--seed + --seeds must be at most 10,000,000"),
+    (["--seed", "9999999", "--seeds", "2"], "(got 10,000,001)"),
+    (["--eval-episodes", "1000000000000"], "--eval-episodes 1,000,000,000,000 is more than"),
 ])
 def test_bad_flags_are_one_line_and_exit_2(tmp_path, capsys, extra, message):
     assert _train(tmp_path, *extra) == 2
