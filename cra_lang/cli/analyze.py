@@ -123,7 +123,9 @@ def run(args: argparse.Namespace) -> int:
 
             write_graph(rm, args.graph)
             written.append(args.graph)
-    except (ValueError, OSError) as err:
+    except OSError as err:  # the file the flag names, in words (not "[Errno 2] ...")
+        return _err(f"cannot write {err.filename or 'the output'}: {err.strerror or err}")
+    except ValueError as err:
         return _err(str(err))
     if args.json:
         info["written"] = written

@@ -129,3 +129,12 @@ def test_report_writes_markdown_json_and_plots(tmp_path, capsys):
     assert rows[0]["emulating_rm"]["states"] < rows[-1]["emulating_rm"]["states"]
     assert main(["report", str(ANBCN), "--horizons", "0:5", "--out", str(out)]) == 2
     assert main(["report", str(ANBCN), "--horizons", "a:b", "--out", str(out)]) == 2
+
+
+@pytest.mark.parametrize("flag, name", [("--emulate-rm", "x.txt"), ("--trap-state", "x.cra"),
+                                        ("--graph", "x.dot")])
+def test_an_unwritable_output_is_named_in_one_line(tmp_path, capsys, flag, name):
+    target = tmp_path / "missing" / name
+    assert main(["analyze", str(ANBCN), "--horizon", "10", flag, str(target)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: cannot write {target}: No such file or directory"
