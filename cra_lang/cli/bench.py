@@ -141,6 +141,9 @@ def _kwargs(args: argparse.Namespace) -> dict[str, Any]:
     return kw
 
 
+MAX_BUDGET = 10_000_000  # per budget flag: ~1 GB of recorded steps, minutes of timing
+
+
 def _usage_error(args: argparse.Namespace) -> str | None:
     """A one-line message for a budget flag out of range, before anything is imported."""
     budget = {k: getattr(args, k.replace("-", "_")) for k in
@@ -154,6 +157,9 @@ def _usage_error(args: argparse.Namespace) -> str | None:
             bad.append("--min-time (> 0)")
     if bad:
         return f"error: {', '.join(bad)} must be positive"
+    huge = [f"--{k}" for k, v in budget.items() if v > MAX_BUDGET]
+    if huge:  # the benchmarks record their steps and traces in memory first
+        return f"error: {', '.join(huge)} must be at most {MAX_BUDGET:,}"
     return None
 
 

@@ -85,3 +85,15 @@ def test_every_missing_extra_is_named_at_once(monkeypatch, capsys):
 def test_bad_budgets_are_usage_errors(argv, capsys):
     assert main(["bench", *argv]) == 2
     assert "must be positive" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [
+    ["machine", "--steps", "99999999999999999999999"], ["cql", "--verify-steps", "10000001"],
+    ["env", "--repeats", "100000000"],
+])
+def test_huge_budgets_are_usage_errors(argv, capsys):
+    """A budget recorded in memory before timing (10^23 steps grew a list until memory ran
+    out) is refused in one line."""
+    assert main(["bench", *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "must be at most 10,000,000" in err
