@@ -33,6 +33,7 @@ class SearchLimit(ValueError):
 
 
 DEFAULT_MAX_PAIRS = 2_000_000
+PAIR_LIMIT = (1 << 31) - 1  # the largest max_pairs: pair keys pack two ids below 2^31
 
 
 @dataclass(frozen=True)
@@ -111,8 +112,8 @@ def compare(a: Machine, b: Machine, horizon: int, max_pairs: int = DEFAULT_MAX_P
     """
     if horizon <= 0:
         raise ValueError("the horizon must be a positive number of steps")
-    if not 0 < max_pairs < 1 << 31:  # pair keys pack two ids below 2^31
-        raise ValueError(f"the pair limit must be in [1, {(1 << 31) - 1:,}]")
+    if not 0 < max_pairs <= PAIR_LIMIT:
+        raise ValueError(f"the pair limit must be in [1, {PAIR_LIMIT:,}]")
     la, lb, notes = _label_map(a, b)
     code_a, code_b, texts = _reward_codes(a, b)
     ia, ib = ConfigurationIndex(a), ConfigurationIndex(b)
@@ -126,7 +127,7 @@ def compare(a: Machine, b: Machine, horizon: int, max_pairs: int = DEFAULT_MAX_P
     frontier = np.array([0], dtype=np.int64)  # pair ids of the last layer
     fa, fb = ida, idb  # their configuration ids on each side
     n_pairs = 1
-    shift = np.int64(1 << 31)
+    shift = np.int64(PAIR_LIMIT + 1)
     n_lab = la.shape[0]
     for step in range(1, horizon + 1):
         live = ~(a.terminal[ia.states[fa]] & b.terminal[ib.states[fb]])

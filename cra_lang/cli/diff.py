@@ -49,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
 
     from cra_lang.analysis.equivalence import (
         DEFAULT_MAX_PAIRS,
+        PAIR_LIMIT,
         AlphabetMismatch,
         SearchLimit,
         compare,
@@ -68,8 +69,8 @@ def run(args: argparse.Namespace) -> int:
         print("error: the horizon must be a positive number of steps", file=sys.stderr)
         return 2
     max_pairs = DEFAULT_MAX_PAIRS if args.max_pairs is None else args.max_pairs
-    if not 0 < max_pairs < 1 << 31:
-        print(f"error: --max-pairs must be in [1, {(1 << 31) - 1}] (got {max_pairs})",
+    if not 0 < max_pairs <= PAIR_LIMIT:
+        print(f"error: --max-pairs must be in [1, {PAIR_LIMIT}] (got {max_pairs})",
               file=sys.stderr)
         return 2
     try:

@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     command = (f"cra report {args.file} --horizons {args.horizons} --out {args.out}"
                + (f" --max-states {args.max_states}" if args.max_states else "")
                + (" --no-code" if args.no_code else ""))
-    files = write_report(m, rows, Path(args.out), command)
+    files = write_report(m, rows, out, command)
     for f in files:
         print(f"wrote {f}")
     return 0

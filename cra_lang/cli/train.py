@@ -105,7 +105,6 @@ def _value(text: str) -> Any:
 # others as up to 10,000 + 100·seed + episode (rl/deep/evaluation.py), which must fit in 32 bits.
 MAX_SEEDS = 100_000
 SEED_LIMIT = 10_000_000
-MAX_EVAL_EPISODES = 100_000
 
 
 def _error(msg: str, code: int = 2) -> int:
@@ -115,6 +114,8 @@ def _error(msg: str, code: int = 2) -> int:
 
 def _check_flags(args: argparse.Namespace) -> None:
     """Ranges argparse's `type=int` does not check: one line, exit 2."""
+    from cra_lang.rl.presets import MAX_EVAL_EPISODES
+
     positive = {"--steps": args.steps, "--seeds": args.seeds, "--eval-every": args.eval_every,
                 "--eval-episodes": args.eval_episodes, "--workers": args.workers}
     for flag, value in positive.items():

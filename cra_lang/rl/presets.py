@@ -136,6 +136,10 @@ TABULAR_SCHEMA: dict[str, Param] = _schema(
               "curves differ from float64's; the process engine always uses float64)"),
 )
 
+# The most greedy episodes one evaluation runs (`--eval-episodes` and `eval_episodes`): its
+# arrays are allocated up front, so an absurd count would exhaust memory.
+MAX_EVAL_EPISODES = 100_000
+
 DEEP_SCHEMA: dict[str, Param] = _schema(
     Param("learning_starts", "int", 0, doc="env steps before the first gradient step"),
     _unit("learning_rate", "Adam learning rate", low_open=True),
@@ -155,7 +159,7 @@ DEEP_SCHEMA: dict[str, Param] = _schema(
     Param("omega", "float", 0.0, doc="RS-CRA reward modifier ω"),
     Param("net_arch", "ints", doc="hidden layer sizes of the Q network"),
     Param("eval_every", "int", 1, doc="env steps between greedy evaluations"),
-    Param("eval_episodes", "int", 1, 100_000, doc="greedy episodes per evaluation"),
+    Param("eval_episodes", "int", 1, MAX_EVAL_EPISODES, doc="greedy episodes per evaluation"),
     Param("obs_normalize", "choice", choices=("off", "box"),
           doc="ground observation scaling before the product encoding: off = raw; box = each "
               "dimension with finite Box bounds [low, high] mapped affinely to [-1, 1] "
