@@ -59,6 +59,14 @@ class LabelledEnv(gym.Env):
         return info
 
 
+def step_limit(value: Any) -> int:
+    """`max_steps` as a positive int, so a bad env argument fails when the env is made (where
+    `cra train` reports it in one line), not at the first step of a run."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ValueError(f"max_steps must be a positive integer, got {value!r}")
+    return int(value)
+
+
 def feature_array(value: Any, dim: int | None) -> np.ndarray:
     """Convert a feature value to the contract's float64 array of shape (dim,) or ()."""
     arr = np.asarray(value, dtype=np.float64)

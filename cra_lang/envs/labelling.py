@@ -116,7 +116,7 @@ def _make_ground(env: str | gym.Env, env_kwargs: Mapping[str, Any] | None) -> gy
         return gym.make(env, **dict(env_kwargs or {}))
     except gym.error.Error as err:
         raise LabellingError(f"cannot make environment {env!r}: {err}") from None
-    except TypeError as err:
+    except (TypeError, ValueError) as err:  # a constructor refusing an argument
         raise LabellingError(f"environment {env!r} rejected its arguments: {err}") from None
 
 

@@ -35,7 +35,7 @@ from typing import Any, ClassVar
 import numpy as np
 from gymnasium import spaces
 
-from cra_lang.envs.base import GRID_MOVES, LabelledEnv
+from cra_lang.envs.base import GRID_MOVES, LabelledEnv, step_limit
 
 Cell = tuple[int, int]
 
@@ -78,7 +78,7 @@ class LetterWorld(LabelledEnv):
         self.width, self.height = width, height
         self.start, self.a_cell, self.b_cell, self.c_cell = start, a_cell, b_cell, c_cell
         self.n_min, self.n_max, self.n_sampler = n_min, n_max, n_sampler
-        self.max_steps = max_steps
+        self.max_steps = step_limit(max_steps)
         self.render_mode = render_mode
         self.num_states = width * height * 4
         self.observation_space = spaces.Discrete(self.num_states)

@@ -38,7 +38,7 @@ from typing import Any, ClassVar
 
 from gymnasium import spaces
 
-from cra_lang.envs.base import DOWN, GRID_MOVES, LEFT, RIGHT, UP, LabelledEnv
+from cra_lang.envs.base import DOWN, GRID_MOVES, LEFT, RIGHT, UP, LabelledEnv, step_limit
 
 Cell = tuple[int, int]
 
@@ -101,7 +101,7 @@ class OfficeWorld(LabelledEnv):
     def __init__(self, max_steps: int = 1000, render_mode: str | None = None) -> None:
         if render_mode not in (None, "ansi"):
             raise ValueError(f"unsupported render_mode {render_mode!r}")
-        self.max_steps = max_steps
+        self.max_steps = step_limit(max_steps)
         self.render_mode = render_mode
         self.num_states = WIDTH * HEIGHT
         self.observation_space = spaces.Discrete(self.num_states)

@@ -19,7 +19,10 @@ units, all speeds per step) and documented in docs/environments.md:
 * reset: agent, targets and enemy uniform in the arena, resampled until no proposition holds and
   the enemy is at least ``ENEMY_START_DIST`` (0.5) from the agent; the agent starts at rest;
 * observation: ``Box(12,)`` float32 ``[ax, ay, avx, avy, ex, ey, t1x, t1y, t2x, t2y, t3x, t3y]``
-  (agent position and velocity, enemy position, the three target positions);
+  (agent position and velocity, enemy position, the three target positions); with
+  ``observation="relative"`` the enemy and targets are given relative to the agent
+  (``ex - ax`` …, in [-1, 1]), the egocentric frame of the original PuckWorld (REINFORCEjs):
+  the same information, an invertible linear map of the default ``"absolute"`` frame;
 * episode: truncated by the environment after ``max_steps`` (1000) steps; never terminated,
   because the enemy and the task order are the reward machine's business.
 
@@ -33,7 +36,7 @@ from typing import Any, ClassVar
 import numpy as np
 from gymnasium import spaces
 
-from cra_lang.envs.base import FeatureSpec, LabelledEnv, feature_array
+from cra_lang.envs.base import FeatureSpec, LabelledEnv, feature_array, step_limit
 
 ARENA = 1.0
 ACCEL = 0.005
@@ -46,10 +49,34 @@ TRACK_RADIUS = 0.1
 ENEMY_RADIUS = 0.15
 ENEMY_START_DIST = 0.5
 
+OBSERVATIONS: tuple[str, ...] = ("absolute", "relative")  # the observation frames
+
 NOOP = 4
 ACTION_DIRECTIONS = np.array(
     [[0.0, 1.0], [1.0, 0.0], [0.0, -1.0], [-1.0, 0.0], [0.0, 0.0]], dtype=np.float64
 )
+
+
+def observation_bounds(frame: str) -> tuple[np.ndarray, np.ndarray]:
+    """The (low, high) float32 bounds of the 12-dimensional observation in `frame`."""
+    if frame not in OBSERVATIONS:
+        raise ValueError(f"observation must be one of {', '.join(OBSERVATIONS)}, got {frame!r}")
+    lo = 0.0 if frame == "absolute" else -ARENA
+    low = np.array([0, 0, -MAX_SPEED, -MAX_SPEED] + [lo] * 8, dtype=np.float32)
+    high = np.array([ARENA, ARENA, MAX_SPEED, MAX_SPEED] + [ARENA] * 8, dtype=np.float32)
+    return low, high
+
+
+def observe(agent: np.ndarray, vel: np.ndarray, enemy: np.ndarray, targets: np.ndarray,
+            frame: str) -> np.ndarray:
+    """The float32 observation of bodies with any leading batch shape (targets (..., 3, 2)).
+
+    One function for the single and the batched env, so their observations agree bit for bit.
+    """
+    if frame == "relative":
+        enemy, targets = enemy - agent, targets - agent[..., None, :]
+    flat = targets.reshape(*targets.shape[:-2], 6)
+    return np.concatenate([agent, vel, enemy, flat], axis=-1).astype(np.float32)
 
 
 class PuckWorld(LabelledEnv):
@@ -66,13 +93,14 @@ class PuckWorld(LabelledEnv):
         "enemy": (2, 0.0, ARENA),
     }
 
-    def __init__(self, max_steps: int = 1000, render_mode: str | None = None) -> None:
+    def __init__(self, max_steps: int = 1000, render_mode: str | None = None,
+                 observation: str = "absolute") -> None:
         if render_mode not in (None, "ansi"):
             raise ValueError(f"unsupported render_mode {render_mode!r}")
-        self.max_steps = max_steps
+        self.max_steps = step_limit(max_steps)
         self.render_mode = render_mode
-        low = np.array([0, 0, -MAX_SPEED, -MAX_SPEED] + [0] * 8, dtype=np.float32)
-        high = np.array([ARENA, ARENA, MAX_SPEED, MAX_SPEED] + [ARENA] * 8, dtype=np.float32)
+        low, high = observation_bounds(observation)
+        self.frame = observation
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Discrete(5)
         self.agent = np.full(2, 0.5)
@@ -123,8 +151,7 @@ class PuckWorld(LabelledEnv):
         }
 
     def _obs(self) -> np.ndarray:
-        obs = np.concatenate([self.agent, self.agent_vel, self.enemy, self.targets.ravel()])
-        return obs.astype(np.float32)
+        return observe(self.agent, self.agent_vel, self.enemy, self.targets, self.frame)
 
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(

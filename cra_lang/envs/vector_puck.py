@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from gymnasium.utils import seeding
 
+from cra_lang.envs.base import step_limit
 from cra_lang.envs.puckworld import (
     ACCEL,
     ACTION_DIRECTIONS,
@@ -35,6 +36,8 @@ from cra_lang.envs.puckworld import (
     TARGET_SPEEDS,
     TRACK_RADIUS,
     PuckWorld,
+    observation_bounds,
+    observe,
 )
 
 
@@ -62,11 +65,14 @@ class VectorPuckWorld:
     obs_dim = 12
     n_actions = 5
 
-    def __init__(self, num_envs: int, max_steps: int = 1000) -> None:
+    def __init__(self, num_envs: int, max_steps: int = 1000,
+                 observation: str = "absolute") -> None:
         if num_envs < 1:
             raise ValueError("num_envs must be at least 1")
+        observation_bounds(observation)  # ValueError for an unknown frame
+        self.frame = observation
         k = self.num_envs = int(num_envs)
-        self.max_steps = int(max_steps)
+        self.max_steps = step_limit(max_steps)
         self.agent = np.full((k, 2), 0.5)
         self.agent_vel = np.zeros((k, 2))
         self.enemy = np.zeros((k, 2))
@@ -146,10 +152,9 @@ class VectorPuckWorld:
         return (near[:, 0] * 1 + near[:, 1] * 2 + near[:, 2] * 4 + caught * 8).astype(np.int64)
 
     def observation(self) -> np.ndarray:
-        """[ax, ay, avx, avy, ex, ey, t1x, t1y, t2x, t2y, t3x, t3y] per lane, float32."""
-        k = self.num_envs
-        return np.concatenate([self.agent, self.agent_vel, self.enemy,
-                               self.targets.reshape(k, 6)], axis=1).astype(np.float32)
+        """[ax, ay, avx, avy, ex, ey, t1x, t1y, t2x, t2y, t3x, t3y] per lane, float32 (enemy
+        and targets relative to the agent in the "relative" frame)."""
+        return observe(self.agent, self.agent_vel, self.enemy, self.targets, self.frame)
 
     def features(self) -> dict[str, np.ndarray]:
         """The reward features of the current state per lane (float64, (K, 2) each)."""

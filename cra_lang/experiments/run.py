@@ -47,7 +47,7 @@ def make_env(env_id: str, env_kwargs: dict[str, Any]):
     except gym.error.Error as err:
         known = ", ".join(sorted(cra_lang.envs.ENV_IDS))
         raise ExperimentError(f"unknown environment {env_id!r} ({err}); known: {known}") from None
-    except TypeError as err:
+    except (TypeError, ValueError) as err:  # a constructor refusing an argument
         raise ExperimentError(f"environment {env_id!r} rejected its arguments: {err}") from None
 
 

@@ -132,3 +132,21 @@ def _tracks_in_order(seed: int, n: int = 10) -> bool:
 
 def test_a_scripted_tracker_can_track_the_targets_in_order() -> None:
     assert sum(_tracks_in_order(seed) for seed in range(20)) >= 5
+
+
+def test_relative_frame_observations_lie_in_its_space() -> None:
+    env = PuckWorld(observation="relative")
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        assert env.observation_space.contains(obs)
+        np.testing.assert_allclose(obs[4:6], env.enemy - env.agent, atol=1e-6)
+        np.testing.assert_allclose(obs[6:].reshape(3, 2), env.targets - env.agent, atol=1e-6)
+        obs, *_ = env.step(int(rng.integers(0, 5)))
+
+
+@pytest.mark.parametrize("kwargs", [{"observation": "ego"}, {"max_steps": "abc"},
+                                    {"max_steps": -1}])
+def test_bad_arguments_fail_when_the_env_is_made(kwargs: dict) -> None:
+    with pytest.raises(ValueError):
+        PuckWorld(**kwargs)

@@ -12,10 +12,11 @@ from cra_lang.envs.vector_puck import VectorPuckWorld
 
 
 def _compare(seeds: list[int], steps: int, max_steps: int, rng: np.random.Generator,
-             biased: bool) -> int:
+             biased: bool, frame: str = "absolute") -> int:
     """Drive the batch and one PuckWorld per lane with the same actions; count label hits."""
-    singles = [gym.make("PuckWorld-v0", max_steps=max_steps).unwrapped for _ in seeds]
-    vec = VectorPuckWorld(len(seeds), max_steps=max_steps)
+    singles = [gym.make("PuckWorld-v0", max_steps=max_steps, observation=frame).unwrapped
+               for _ in seeds]
+    vec = VectorPuckWorld(len(seeds), max_steps=max_steps, observation=frame)
     obs = vec.reset(seeds=seeds)
     for i, env in enumerate(singles):
         o, _ = env.reset(seed=seeds[i])
@@ -47,6 +48,37 @@ def test_equal_to_single_env_step_by_step(biased: bool) -> None:
     rng = np.random.default_rng(7 + biased)
     hits = _compare([0, 1, 2, 3, 11, 1000], steps=600, max_steps=150, rng=rng, biased=biased)
     assert hits > 0  # labels were exercised, not only the empty set
+
+
+def test_relative_frame_equals_the_single_env_step_by_step() -> None:
+    hits = _compare([0, 4, 9], steps=400, max_steps=120, rng=np.random.default_rng(3),
+                    biased=True, frame="relative")
+    assert hits > 0
+
+
+def test_relative_frame_is_the_absolute_one_seen_from_the_agent() -> None:
+    """Same bodies, same dynamics: only the enemy and target columns move to the agent's frame."""
+    absolute, relative = VectorPuckWorld(4), VectorPuckWorld(4, observation="relative")
+    seeds = [1, 2, 3, 4]
+    a, r = absolute.reset(seeds=seeds), relative.reset(seeds=seeds)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        me = a[:, None, 0:2].astype(np.float64)
+        want = (a[:, 4:12].reshape(4, 4, 2) - me).reshape(4, 8)
+        np.testing.assert_array_equal(r[:, :4], a[:, :4])
+        np.testing.assert_allclose(r[:, 4:], want, atol=1e-6)
+        actions = rng.integers(0, 5, size=4)
+        a, la, _, _ = absolute.step(actions)
+        r, lr, _, _ = relative.step(actions)
+        np.testing.assert_array_equal(la, lr)  # labels and dynamics do not depend on the frame
+
+
+def test_unknown_frame_and_bad_step_limits_fail_when_made() -> None:
+    with pytest.raises(ValueError, match="observation must be one of absolute, relative"):
+        VectorPuckWorld(2, observation="ego")
+    for bad in (0, "100", 1.5, True):
+        with pytest.raises(ValueError, match="max_steps must be a positive integer"):
+            VectorPuckWorld(2, max_steps=bad)
 
 
 def test_walls_bounce_like_the_single_env() -> None:
