@@ -121,6 +121,7 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
         raise ExperimentError(f"unknown engine {config.engine!r} ({', '.join(ENGINES)})")
     _check_device(config, task)
     _check_actor_rows(config, task)
+    _check_double_q(config, task)
     if config.engine != "lockstep":
         return
     refused = [a for a in config.algos if not uses_lockstep(config, a, task.is_constant)]
@@ -145,6 +146,19 @@ def _check_actor_rows(config: ExperimentConfig, task: Any) -> None:
                 or not uses_lockstep(config, algo, task.is_constant)):
             raise ExperimentError(f"{algo}: actor_rows=real is for sac, c-sac and crm-sac in "
                                   f"the deep lockstep trainer (--engine auto or lockstep)")
+
+
+def _check_double_q(config: ExperimentConfig, task: Any) -> None:
+    """double_q=1 exists for the DQN family in the deep lockstep trainer only (SB3's DQN, the
+    process engine's learner, has no Double-DQN target)."""
+    for algo in config.algos:
+        if not config.hypers.get(algo, {}).get("double_q", 0):
+            continue
+        spec = get_algorithm(algo)
+        if (spec.family != DEEP or deep_variant(algo).learner == "sac"
+                or not uses_lockstep(config, algo, task.is_constant)):
+            raise ExperimentError(f"{algo}: double_q=1 is for the DQN-family algorithms in the "
+                                  f"deep lockstep trainer (--engine auto or lockstep)")
 
 
 def _check_device(config: ExperimentConfig, task: Any) -> None:

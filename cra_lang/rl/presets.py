@@ -169,6 +169,10 @@ DEEP_SCHEMA: dict[str, Param] = _schema(
           doc="the SAC learners' rows for the actor and entropy losses: all = every sampled "
               "row (SB3's); real = only rows of the configuration the agent was in, the "
               "critic still learning from every row (deep lockstep trainer only)"),
+    Param("double_q", "int", 0, 1,
+          doc="1 = Double DQN targets (the online network picks the next action, the target "
+              "network values it); 0 = SB3 DQN's max over the target network (the DQN-family "
+              "algorithms in the deep lockstep trainer only)"),
 )
 
 
@@ -249,6 +253,7 @@ class DeepHyper:
     # the SAC learners' actor/entropy rows: "all" (SB3's) or "real" (the agent's own
     # configuration's rows only; docs/deep.md, "c-SAC's actor on real rows")
     actor_rows: str = "all"
+    double_q: int = 0  # 1: Double DQN targets (deep lockstep trainer, DQN family)
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -295,7 +300,8 @@ class DeepHyper:
         }
 
 
-_LATER_DEEP_FIELDS: dict[str, Any] = {"obs_normalize": "off", "actor_rows": "all"}
+_LATER_DEEP_FIELDS: dict[str, Any] = {"obs_normalize": "off", "actor_rows": "all",
+                                      "double_q": 0}
 
 Hyper = TabularHyper | DeepHyper
 

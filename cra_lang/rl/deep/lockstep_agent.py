@@ -91,7 +91,8 @@ class DeepLockstep:
         g = self.env.obs_dim
         sizes = (g + machine.num_states + machine.num_counters, *hyper.net_arch,
                  self.env.n_actions)
-        cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau)
+        cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau,
+                           double_q=bool(hyper.double_q))
         self.q = StackedQ(Layout(sizes), init_params(Layout(sizes), self.seeds), cfg, device)
         self.streams = SeedStreams(self.seeds, self.plan.batch)
 

@@ -178,7 +178,8 @@ class OptionLockstep(DeepLockstep):
         self.inputs = OptionInputs(self.options, ns, nk, scale, device)
         self._buffers(OptionRows(algo, machine, gen_env, self.options, self.env.propositions,
                                  hyper), k, scale, encoder=self.inputs)
-        cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau)
+        cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau,
+                           double_q=bool(hyper.double_q))
         low = Layout((g + self.inputs.dim, *hyper.net_arch, self.env.n_actions))
         self.q = StackedQ(low, init_params(low, self.seeds), cfg, device)
         self.streams = SeedStreams(self.seeds, self.plan.batch)

@@ -62,6 +62,9 @@ class UpdateConfig:
     adam_betas: tuple[float, float] = (0.9, 0.999)
     adam_eps: float = 1e-8  # torch.optim.Adam's default; SB3's DQN passes no optimizer kwargs
     tau: float = 1.0
+    # Double DQN (van Hasselt et al. 2016): the online network picks a', the target network
+    # values it.  Not in SB3's DQN, so off by default (the SB3-equivalence tests pin that)
+    double_q: bool = False
 
 
 def init_params(layout: Layout, seeds: list[int], dtype: torch.dtype = torch.float32,
@@ -140,8 +143,14 @@ class StackedQ:
 
     # -- one gradient step --------------------------------------------------------------------
     def td_target(self, reward: Tensor, next_obs: Tensor, done: Tensor) -> Tensor:
-        """r + (1 - done) γ max_a' Q_target(s', a'), per seed and row (K, B)."""
-        next_q = self.forward(self.w_target, next_obs).amax(dim=2)
+        """r + (1 - done) γ max_a' Q_target(s', a'), per seed and row (K, B); with `double_q`
+        r + (1 - done) γ Q_target(s', argmax_a' Q(s', a'))."""
+        q_target = self.forward(self.w_target, next_obs)
+        if self.cfg.double_q:
+            best = self.forward(self.w, next_obs).argmax(dim=2, keepdim=True)
+            next_q = q_target.gather(2, best).squeeze(2)
+        else:
+            next_q = q_target.amax(dim=2)
         return reward + (1.0 - done) * self.cfg.gamma * next_q
 
     def backward(self, keep: list[Tensor], dq: Tensor) -> None:

@@ -37,6 +37,22 @@ def test_seed_alone_equals_seed_in_a_batch_of_ten(algo: str, spec: str) -> None:
     assert not torch.equal(ten.q.params[6], ten.q.params[5])  # seeds really differ
 
 
+@pytest.mark.parametrize("algo", ["cdqn", "hcra-dqn"])
+def test_double_q_keeps_seeds_apart_and_changes_the_curve(algo: str) -> None:
+    """double_q=1: seed k alone still equals seed k in a batch, and it trains other weights."""
+    torch.set_num_threads(1)
+    small = {"learning_starts": 40, "train_freq": 2, "target_update_interval": 30}
+    cfg = config(algo, DENSE, 200, double_q=1, **small)
+    three = build(cfg, algo, [0, 1, 2], torch.device("cpu"))
+    run(three, cfg.eval_every, cfg.eval_episodes)
+    alone = build(cfg, algo, [2], torch.device("cpu"))
+    run(alone, cfg.eval_every, cfg.eval_episodes)
+    assert alone.updates > 0 and torch.equal(three.q.params[2], alone.q.params[0])
+    plain = build(config(algo, DENSE, 200, **small), algo, [2], torch.device("cpu"))
+    run(plain, cfg.eval_every, cfg.eval_episodes)
+    assert not torch.equal(plain.q.params[0], alone.q.params[0])
+
+
 def test_schedule_is_sb3s(monkeypatch: pytest.MonkeyPatch) -> None:
     """Train calls (with β gradient steps, |U|-scaled batch), target updates and ε per step."""
     steps, hyper = 400, {"learning_starts": 50, "train_freq": 3, "target_update_interval": 70,

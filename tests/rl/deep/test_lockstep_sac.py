@@ -129,3 +129,19 @@ def test_actor_rows_real_is_refused_where_it_does_not_exist(tmp_path, capsys, al
     err = capsys.readouterr().err
     assert f"{algo}: actor_rows=real is for sac, c-sac and crm-sac" in err
     assert "Traceback" not in err and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(("algo", "engine"), [("c-sac", "auto"), ("cdqn", "process")])
+def test_double_q_is_refused_where_it_does_not_exist(tmp_path, capsys, algo: str,
+                                                     engine: str) -> None:
+    """Double-DQN targets exist for the DQN family in lockstep: not in SB3's DQN, not for SAC."""
+    spec = tmp_path / "press3.cra"
+    spec.write_text(toy.SPEC)
+    env = toy.CONTINUOUS_ENV_ID if algo == "c-sac" else toy.ENV_ID
+    rc = main(["train", str(spec), "--env", env, "--algo", algo, "--steps", "50",
+               "--engine", engine, "--set", "double_q=1", "--quiet", "--out",
+               str(tmp_path / "o")])
+    assert rc == 1
+    err = capsys.readouterr().err
+    assert f"{algo}: double_q=1 is for the DQN-family algorithms in the deep lockstep" in err
+    assert "Traceback" not in err and not (tmp_path / "o").exists()

@@ -104,3 +104,20 @@ def test_init_is_per_seed_and_like_nn_linear() -> None:
     bound = 1 / np.sqrt(20)
     assert float(both[:, w0:w1].abs().max()) <= bound
     assert float(both[:, w0:w1].std()) == pytest.approx(bound / np.sqrt(3), rel=0.1)
+
+
+def test_double_q_target_values_the_online_argmax_with_the_target_network() -> None:
+    layout = Layout((6, 16, 4))
+    q = StackedQ(layout, init_params(layout, [0, 1]), UpdateConfig(gamma=0.9, double_q=True))
+    q.params.add_(0.3 * torch.randn_like(q.params))  # online and target networks now differ
+    nxt, reward, done = torch.rand(2, 32, 6), torch.rand(2, 32), torch.zeros(2, 32)
+    done[:, :4] = 1.0
+    online, target = q.forward(q.w, nxt), q.forward(q.w_target, nxt)
+    pick = target.gather(2, online.argmax(dim=2, keepdim=True)).squeeze(2)
+    want = reward + (1.0 - done) * 0.9 * pick
+    assert torch.equal(q.td_target(reward, nxt, done), want)
+    plain = StackedQ(layout, q.params.clone(), UpdateConfig(gamma=0.9))
+    plain.target.copy_(q.target)
+    assert torch.equal(plain.td_target(reward, nxt, done),
+                       reward + (1.0 - done) * 0.9 * target.amax(dim=2))
+    assert not torch.equal(pick, target.amax(dim=2))  # the two targets really differ here
