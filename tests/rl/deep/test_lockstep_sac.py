@@ -116,32 +116,22 @@ def test_actor_on_real_rows_is_its_own_run_and_keeps_k_independence() -> None:
     assert not torch.equal(params[0], params[1])
 
 
-@pytest.mark.parametrize(("algo", "engine"), [("c-sac", "process"), ("cdqn", "auto")])
-def test_actor_rows_real_is_refused_where_it_does_not_exist(tmp_path, capsys, algo: str,
-                                                            engine: str) -> None:
+@pytest.mark.parametrize(("algo", "engine", "setting", "message"), [
+    ("c-sac", "process", "actor_rows=real", "actor_rows=real is for sac, c-sac and crm-sac"),
+    ("cdqn", "auto", "actor_rows=real", "actor_rows=real is for sac, c-sac and crm-sac"),
+    # Double-DQN targets exist for the DQN family in lockstep: not in SB3's DQN, not for SAC
+    ("c-sac", "auto", "double_q=1", "double_q=1 is for the DQN-family algorithms in the deep"),
+    ("cdqn", "process", "double_q=1", "double_q=1 is for the DQN-family algorithms in the deep"),
+])
+def test_lockstep_only_settings_are_refused_where_they_do_not_exist(
+        tmp_path, capsys, algo: str, engine: str, setting: str, message: str) -> None:
     spec = tmp_path / "press3.cra"
     spec.write_text(toy.SPEC)
     env = toy.CONTINUOUS_ENV_ID if algo == "c-sac" else toy.ENV_ID
     rc = main(["train", str(spec), "--env", env, "--algo", algo, "--steps", "50",
-               "--engine", engine, "--set", "actor_rows=real", "--quiet", "--out",
+               "--engine", engine, "--set", setting, "--quiet", "--out",
                str(tmp_path / "o")])
     assert rc == 1
     err = capsys.readouterr().err
-    assert f"{algo}: actor_rows=real is for sac, c-sac and crm-sac" in err
-    assert "Traceback" not in err and not (tmp_path / "o").exists()
-
-
-@pytest.mark.parametrize(("algo", "engine"), [("c-sac", "auto"), ("cdqn", "process")])
-def test_double_q_is_refused_where_it_does_not_exist(tmp_path, capsys, algo: str,
-                                                     engine: str) -> None:
-    """Double-DQN targets exist for the DQN family in lockstep: not in SB3's DQN, not for SAC."""
-    spec = tmp_path / "press3.cra"
-    spec.write_text(toy.SPEC)
-    env = toy.CONTINUOUS_ENV_ID if algo == "c-sac" else toy.ENV_ID
-    rc = main(["train", str(spec), "--env", env, "--algo", algo, "--steps", "50",
-               "--engine", engine, "--set", "double_q=1", "--quiet", "--out",
-               str(tmp_path / "o")])
-    assert rc == 1
-    err = capsys.readouterr().err
-    assert f"{algo}: double_q=1 is for the DQN-family algorithms in the deep lockstep" in err
+    assert f"{algo}: {message}" in err
     assert "Traceback" not in err and not (tmp_path / "o").exists()
