@@ -31,7 +31,7 @@ run() {  # NAME SPEC SET...   (SPEC: a file name under specs/puckworld/ without 
 point() {  # NAME = <spec>_tui<N>_lr<X>[_norm][,<key>=<value>...]: spec t1t2t3_<spec>.cra, its
   # thesis preset with target_update_interval N, learning_rate X, obs_normalize=box with _norm,
   # and any further field overrides
-  local re='^(dense|dense_fail100|sparse)_tui([0-9]+)_lr([0-9.e-]+)(_norm)?(,.*)?$'
+  local re='^(dense|dense_fail100|dense_avoid|sparse)_tui([0-9]+)_lr([0-9.e-]+)(_norm)?(,.*)?$'
   [[ $1 =~ $re ]] || { echo "unknown point $1" >&2; exit 2; }
   local spec=${BASH_REMATCH[1]} tui=${BASH_REMATCH[2]} lr=${BASH_REMATCH[3]}
   local norm=${BASH_REMATCH[4]} more=${BASH_REMATCH[5]}

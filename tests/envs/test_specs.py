@@ -123,6 +123,7 @@ SPECS = {
     "puckworld/t1t2t3_sparse.cra": PuckWorld,
     "puckworld/t1t2t3_dense.cra": PuckWorld,
     "puckworld/t1t2t3_dense_fail100.cra": PuckWorld,
+    "puckworld/t1t2t3_dense_avoid.cra": PuckWorld,
 }
 
 
@@ -195,3 +196,22 @@ def test_t1t2t3_is_achievable(spec: str, reward: float) -> None:
         assert ret == reward
     else:
         assert reward - 1000 * np.sqrt(2) < ret < reward
+
+
+def test_dense_avoid_charges_for_coming_close_to_what_fails() -> None:
+    """The avoidance spec: -dist to the due target, plus 5 x the depth into each warning zone
+    (0.2 around a target not yet due, 0.3 around the enemy); the dense spec's rewards else."""
+    from cra_lang import load_machine
+
+    m = load_machine(ROOT / "specs/puckworld/t1t2t3_dense_avoid.cra")
+    u0, c0 = m.initial()
+    far = np.array([0.95, 0.05])
+    feats = {"agent": np.array([0.5, 0.5]), "t1": np.array([0.9, 0.8]),
+             "t2": np.array([0.65, 0.5]), "t3": far, "enemy": np.array([0.5, 0.75])}
+    _, _, r = m.step(u0, c0, m.label_index(()), feats)
+    assert r == pytest.approx(-0.5 - 5 * (0.2 - 0.15) - 5 * (0.3 - 0.25))
+    clear = {**feats, "t2": far, "enemy": np.array([0.05, 0.95])}
+    _, _, r = m.step(u0, c0, m.label_index(()), clear)
+    assert r == pytest.approx(-0.5)  # outside every zone: the dense spec's -dist alone
+    _, _, r = m.step(u0, c0, m.label_index(("T2",)), feats)
+    assert r == -10.0
