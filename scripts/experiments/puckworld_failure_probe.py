@@ -48,10 +48,11 @@ PROPS = ("T1", "T2", "T3", "E")  # VectorPuckWorld's label bits, in order
 Policy = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
-def config(algo: str, steps: int, eval_every: int, overrides: dict[str, Any]) -> Any:
+def config(spec: Path, algo: str, steps: int, eval_every: int,
+           overrides: dict[str, Any]) -> Any:
     """The search point's settings as `cra train` builds them."""
     hyper = deep_hyper("a4-dense", **overrides)
-    return SimpleNamespace(spec_text=SPEC.read_text(), spec_path=str(SPEC), env_id="PuckWorld-v0",
+    return SimpleNamespace(spec_text=spec.read_text(), spec_path=str(spec), env_id="PuckWorld-v0",
                            env_kwargs={}, hypers={algo: hyper.to_dict()}, steps=steps,
                            eval_every=eval_every, eval_episodes=10, device="cpu")
 
@@ -100,6 +101,7 @@ def controller_profile(machine: Any, label_of: Callable, seeds: list[int]) -> di
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--algo", default="cdqn")
+    p.add_argument("--spec", type=Path, default=SPEC, help="a t1t2t3 spec (default: dense)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--steps", type=int, default=100_000)
     p.add_argument("--eval-every", type=int, default=5_000)
@@ -120,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
             except ValueError:
                 overrides[key] = value
     torch.set_num_threads(1)
-    agent = build(config(a.algo, a.steps, a.eval_every, overrides), a.algo, a.seeds,
+    agent = build(config(a.spec, a.algo, a.steps, a.eval_every, overrides), a.algo, a.seeds,
                   torch.device("cpu"))
     m, k, e = agent.machine, len(agent.seeds), a.episodes
     ep_seeds = [EVAL_SEED_BASE + 100 * s + j for s in agent.seeds for j in range(e)]
@@ -137,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.process_time()
     evals, wall, _ = run(agent, a.eval_every, 10, on_eval)
-    out = {"algo": a.algo, "seeds": a.seeds, "steps": a.steps, "overrides": overrides,
+    out = {"spec": str(a.spec.resolve().relative_to(ROOT)), "algo": a.algo, "seeds": a.seeds,
+           "steps": a.steps, "overrides": overrides,
            "episodes_per_seed": e, "episode_seeds": "10,000 + 100*seed + e, e < episodes",
            "cpu_s": round(time.process_time() - t0, 1), "wall_s": round(wall, 1),
            "success": [[t, ev["success"].tolist()] for t, ev in evals],
