@@ -5,8 +5,10 @@ Usage: python scripts/experiments/puckworld_search_table.py [--markdown] DIR... 
 summary.json and the mean success and return at every evaluation, so a reader sees whether it
 still rises.  --markdown: one table row per (folder, algorithm) with 95% percentile-bootstrap
 CIs over seeds (cra_lang.experiments.stats) of the final success, the best evaluation's success
-(the evaluation whose mean over seeds is highest), the final return and the final progress
-(greedy steps that advanced the configuration without failing; 33 = the whole task).
+(the evaluation whose mean over seeds is highest), each seed's mean success over the last 60% of
+the run (the evaluations from 40% of the budget on: a plateau's level, less noisy than one
+evaluation of 10 episodes), the final return and the final progress (greedy steps that advanced
+the configuration without failing; 33 = the whole task).
 """
 
 from __future__ import annotations
@@ -61,15 +63,17 @@ def markdown(folder: Path) -> list[str]:
         _, ret = matrix(curves, "eval_return")
         _, prog = matrix(curves, "progress")
         best = int(np.argmax(succ.mean(0)))
+        late = succ[:, np.asarray(steps) >= 0.4 * steps[-1]].mean(1)
         sps = np.mean([c["steps_per_second"] for c in curves])
         rows.append(f"| {folder.name} | {algo} | {len(curves)} | {steps[-1]:,} | "
                     f"{ci(succ[:, -1])} | {ci(succ[:, best])} at {steps[best] // 1000}k | "
-                    f"{ci(ret[:, -1], 1)} | {ci(prog[:, -1], 1)} | {sps:.0f} |")
+                    f"{ci(late)} | {ci(ret[:, -1], 1)} | {ci(prog[:, -1], 1)} | {sps:.0f} |")
     return rows
 
 
-HEADER = ("| point | algo | seeds | steps | final success | best evaluation | final return | "
-          "final progress | steps/s per seed |\n|---|---|---|---|---|---|---|---|---|")
+HEADER = ("| point | algo | seeds | steps | final success | best evaluation | late mean success | "
+          "final return | final progress | steps/s per seed |\n"
+          "|---|---|---|---|---|---|---|---|---|---|")
 
 if __name__ == "__main__":
     args = sys.argv[1:]
