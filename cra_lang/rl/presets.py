@@ -362,6 +362,11 @@ PUCK_TUNED = DeepHyper("puck-tuned", learning_rate=1e-3, target_update_interval=
 # faster target network than A.4's; greedy success 0.07 [0.00, 0.10] at 30k (peak 0.10), so a
 # setting that starts to complete the task, not one that solves it (docs/deep.md)
 PUCK_SEARCH = DeepHyper("puck-search", learning_rate=1e-3, target_update_interval=250)
+# the best point measured over the search's four rounds (docs/deep.md, "The fourth round"):
+# puck-search + observation scaling + gamma 0.95; CDQN greedy success 0.21 [0.14, 0.28] at 100k
+# steps over 10 seeds (0.11 with gamma 0.99) -- better, and still no solution
+PUCK_BEST = DeepHyper("puck-best", learning_rate=1e-3, target_update_interval=250, gamma=0.95,
+                      obs_normalize="box")
 SMOKE = DeepHyper("smoke", learning_starts=200, learning_rate=1e-3, exploration_fraction=0.3,
                   exploration_final_eps=0.05, buffer_size=50_000, target_update_interval=250,
                   train_freq=2, beta=2, eval_every=400, eval_episodes=10)
@@ -390,6 +395,9 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
           "(docs/deep.md: the PuckWorld search)"),
     _deep(PUCK_SEARCH, "A.4 with target_update_interval 250 and learning_rate 1e-3: the best "
           "point of the PuckWorld search (greedy success <= 0.1 within 30k steps, docs/deep.md)"),
+    _deep(PUCK_BEST, "puck-search with obs_normalize box and gamma 0.95: the best point of the "
+          "PuckWorld search's four rounds (greedy success 0.21 at 100k steps, 10 seeds; "
+          "docs/deep.md)"),
     _deep(SMOKE, "tests only: tiny budgets, faster learning"),
     _deep(SB3_CONTINUOUS, "SB3's SAC/TD3 defaults (lr 3e-4, batch 256, tau 0.005, 256x256) "
           "for continuous actions"),

@@ -133,3 +133,13 @@ def test_puck_search_is_the_search_point_it_names():
     shipped = {k: v for k, v in PRESETS["puck-search"].default.to_dict().items() if k != "name"}
     shipped["net_arch"] = list(shipped["net_arch"])  # JSON has no tuples
     assert trained == shipped
+
+
+def test_puck_best_is_the_search_point_it_names():
+    """`puck-best` holds exactly the values of the fourth round's best point (10 seeds)."""
+    point = Path(__file__).resolve().parents[2] / "docs/results/puckworld/search_100k"
+    config = json.loads((point / "dense_tui250_lr1e-3_norm,gamma=0.95/config.json").read_text())
+    trained = {k: v for k, v in config["hypers"]["cdqn"].items() if k != "name"}
+    shipped = {k: v for k, v in PRESETS["puck-best"].default.to_dict().items() if k != "name"}
+    shipped["net_arch"] = list(shipped["net_arch"])
+    assert trained == shipped
