@@ -57,11 +57,16 @@ ACTION_DIRECTIONS = np.array(
 )
 
 
-def observation_bounds(frame: str) -> tuple[np.ndarray, np.ndarray]:
-    """The (low, high) float32 bounds of the 12-dimensional observation in `frame`."""
+def check_frame(frame: str) -> str:
+    """`frame` if it names an observation frame (ValueError otherwise: a constructor argument)."""
     if frame not in OBSERVATIONS:
         raise ValueError(f"observation must be one of {', '.join(OBSERVATIONS)}, got {frame!r}")
-    lo = 0.0 if frame == "absolute" else -ARENA
+    return frame
+
+
+def observation_bounds(frame: str) -> tuple[np.ndarray, np.ndarray]:
+    """The (low, high) float32 bounds of the 12-dimensional observation in `frame`."""
+    lo = 0.0 if check_frame(frame) == "absolute" else -ARENA
     low = np.array([0, 0, -MAX_SPEED, -MAX_SPEED] + [lo] * 8, dtype=np.float32)
     high = np.array([ARENA, ARENA, MAX_SPEED, MAX_SPEED] + [ARENA] * 8, dtype=np.float32)
     return low, high

@@ -36,7 +36,7 @@ from cra_lang.envs.puckworld import (
     TARGET_SPEEDS,
     TRACK_RADIUS,
     PuckWorld,
-    observation_bounds,
+    check_frame,
     observe,
 )
 
@@ -69,8 +69,7 @@ class VectorPuckWorld:
                  observation: str = "absolute") -> None:
         if num_envs < 1:
             raise ValueError("num_envs must be at least 1")
-        observation_bounds(observation)  # ValueError for an unknown frame
-        self.frame = observation
+        self.frame = check_frame(observation)
         k = self.num_envs = int(num_envs)
         self.max_steps = step_limit(max_steps)
         self.agent = np.full((k, 2), 0.5)

@@ -120,8 +120,7 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
     if config.engine not in ENGINES:
         raise ExperimentError(f"unknown engine {config.engine!r} ({', '.join(ENGINES)})")
     _check_device(config, task)
-    _check_actor_rows(config, task)
-    _check_double_q(config, task)
+    _check_lockstep_settings(config, task)
     if config.engine != "lockstep":
         return
     refused = [a for a in config.algos if not uses_lockstep(config, a, task.is_constant)]
@@ -136,29 +135,26 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
                               f"use --engine process or auto")
 
 
-def _check_actor_rows(config: ExperimentConfig, task: Any) -> None:
-    """actor_rows=real exists for the SAC learners in the deep lockstep trainer only."""
-    for algo in config.algos:
-        if config.hypers.get(algo, {}).get("actor_rows", "all") == "all":
-            continue
-        spec = get_algorithm(algo)
-        if (spec.family != DEEP or deep_variant(algo).learner != "sac"
-                or not uses_lockstep(config, algo, task.is_constant)):
-            raise ExperimentError(f"{algo}: actor_rows=real is for sac, c-sac and crm-sac in "
-                                  f"the deep lockstep trainer (--engine auto or lockstep)")
+# Deep settings only the lockstep trainer implements: field -> (its default, whether a deep
+# learner ("dqn" or "sac") has it, the refusal).  SB3 (the process engine's learner) has neither.
+_LOCKSTEP_ONLY: dict[str, tuple[Any, Callable[[str], bool], str]] = {
+    "actor_rows": ("all", lambda learner: learner == "sac",
+                   "actor_rows=real is for sac, c-sac and crm-sac in the deep lockstep trainer"),
+    "double_q": (0, lambda learner: learner != "sac",
+                 "double_q=1 is for the DQN-family algorithms in the deep lockstep trainer"),
+}
 
 
-def _check_double_q(config: ExperimentConfig, task: Any) -> None:
-    """double_q=1 exists for the DQN family in the deep lockstep trainer only (SB3's DQN, the
-    process engine's learner, has no Double-DQN target)."""
+def _check_lockstep_settings(config: ExperimentConfig, task: Any) -> None:
+    """A lockstep-only setting away from its default needs a learner that has it, in lockstep."""
     for algo in config.algos:
-        if not config.hypers.get(algo, {}).get("double_q", 0):
-            continue
-        spec = get_algorithm(algo)
-        if (spec.family != DEEP or deep_variant(algo).learner == "sac"
-                or not uses_lockstep(config, algo, task.is_constant)):
-            raise ExperimentError(f"{algo}: double_q=1 is for the DQN-family algorithms in the "
-                                  f"deep lockstep trainer (--engine auto or lockstep)")
+        hyper = config.hypers.get(algo, {})
+        for name, (default, has, refusal) in _LOCKSTEP_ONLY.items():
+            if hyper.get(name, default) == default:
+                continue
+            if (get_algorithm(algo).family != DEEP or not has(deep_variant(algo).learner)
+                    or not uses_lockstep(config, algo, task.is_constant)):
+                raise ExperimentError(f"{algo}: {refusal} (--engine auto or lockstep)")
 
 
 def _check_device(config: ExperimentConfig, task: Any) -> None:

@@ -79,6 +79,12 @@ def epsilon(hyper: DeepHyper, t: int, steps: int) -> float:
     return 1.0 + done * (hyper.exploration_final_eps - 1.0) / frac
 
 
+def update_config(hyper: DeepHyper) -> UpdateConfig:
+    """The gradient step's settings a deep preset gives (SB3's DQN defaults for the rest)."""
+    return UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau,
+                        double_q=bool(hyper.double_q))
+
+
 class DeepLockstep:
     """K seeds of one deep algorithm, their envs, buffers and networks (see the module doc)."""
 
@@ -91,9 +97,8 @@ class DeepLockstep:
         g = self.env.obs_dim
         sizes = (g + machine.num_states + machine.num_counters, *hyper.net_arch,
                  self.env.n_actions)
-        cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau,
-                           double_q=bool(hyper.double_q))
-        self.q = StackedQ(Layout(sizes), init_params(Layout(sizes), self.seeds), cfg, device)
+        self.q = StackedQ(Layout(sizes), init_params(Layout(sizes), self.seeds),
+                          update_config(hyper), device)
         self.streams = SeedStreams(self.seeds, self.plan.batch)
 
     def _start(self, algo: DeepAlgo, machine: Machine, hyper: DeepHyper, seeds: Sequence[int],

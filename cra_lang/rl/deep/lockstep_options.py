@@ -36,7 +36,13 @@ import torch
 
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.hierarchical import OptionSpace
-from cra_lang.rl.deep.lockstep_agent import DeepLockstep, SeedStreams, epsilon, plan
+from cra_lang.rl.deep.lockstep_agent import (
+    DeepLockstep,
+    SeedStreams,
+    epsilon,
+    plan,
+    update_config,
+)
 from cra_lang.rl.deep.replay import encode_product
 from cra_lang.rl.deep.rows import BatchedRows, Rows
 from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
@@ -178,8 +184,7 @@ class OptionLockstep(DeepLockstep):
         self.inputs = OptionInputs(self.options, ns, nk, scale, device)
         self._buffers(OptionRows(algo, machine, gen_env, self.options, self.env.propositions,
                                  hyper), k, scale, encoder=self.inputs)
-        cfg = UpdateConfig(hyper.gamma, hyper.learning_rate, tau=hyper.tau,
-                           double_q=bool(hyper.double_q))
+        cfg = update_config(hyper)
         low = Layout((g + self.inputs.dim, *hyper.net_arch, self.env.n_actions))
         self.q = StackedQ(low, init_params(low, self.seeds), cfg, device)
         self.streams = SeedStreams(self.seeds, self.plan.batch)
