@@ -119,6 +119,81 @@ def run_benchmark(repeats: int = 3, steps: int = 3000, seeds: int = 10,
             "environment": environment()}
 
 
+NUMERICS_KEYS = ("MKL_CBWR", "ATEN_CPU_CAPABILITY", "CRA_NUMERICS", "CRA_NUMERICS_SET")
+
+
+def _numerics_child(mode: str, steps: int, seeds: int, device: str, round_: int) -> dict[str, Any]:
+    """Our trainer's seconds per env step, 1 seed and K seeds, in a fresh process under `mode`
+    (MKL and ATen read their settings once per process, so each mode needs its own)."""
+    import os
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k not in NUMERICS_KEYS}
+    env["CRA_NUMERICS"] = mode
+    code = ("import json, sys; from cra_lang.bench.deep import numerics_child_run; "
+            "print(json.dumps(numerics_child_run(*map(int, sys.argv[1:4]), sys.argv[4])))")
+    out = subprocess.run([sys.executable, "-c", code, str(steps), str(seeds), str(round_),
+                          device], env=env, capture_output=True, text=True, check=False)
+    if out.returncode != 0:
+        raise BenchError(f"the {mode} child failed: {out.stderr.strip().splitlines()[-1:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def numerics_child_run(steps: int, seeds: int, round_: int, device: str) -> dict[str, Any]:
+    import torch
+
+    from cra_lang.rl.deep.numerics import ensure
+
+    torch.set_num_threads(1)
+    got = ensure()
+    return {"numerics": got.describe(),
+            "ours_1": _ours_run(steps, 1, device)(round_),
+            "ours_k": _ours_run(steps, seeds, device)(round_)}
+
+
+def numerics_cost(repeats: int = 3, steps: int = 3000, seeds: int = 10,
+                  device: str = "cpu") -> dict[str, Any]:
+    """Each numerics mode's speed, one fresh process per mode and round, rounds interleaved;
+    ratios to `native` (torch's own kernel choices) taken within each round, then the median."""
+    import statistics
+
+    from cra_lang.rl.deep.numerics import MODES
+
+    if repeats < 1 or steps < 1 or seeds < 1:
+        raise BenchError("--repeats, --steps and --seeds must be >= 1")
+    rounds: dict[str, list[dict[str, Any]]] = {m: [] for m in MODES}
+    for r in range(repeats):
+        for mode in MODES:
+            rounds[mode].append(_numerics_child(mode, steps, seeds, device, r))
+    out: dict[str, Any] = {"benchmark": "deep-numerics", "steps": steps, "repeats": repeats,
+                           "seeds": seeds, "device": device, "modes": {}}
+    for mode, runs in rounds.items():
+        out["modes"][mode] = {
+            "numerics": runs[0]["numerics"],
+            "ours_1_steps_per_s": 1 / statistics.median(x["ours_1"] for x in runs),
+            "ours_k_aggregate_steps_per_s":
+                seeds / statistics.median(x["ours_k"] for x in runs),
+            "speed_vs_native_1": statistics.median(
+                n["ours_1"] / x["ours_1"] for n, x in zip(rounds["native"], runs, strict=True)),
+            "speed_vs_native_k": statistics.median(
+                n["ours_k"] / x["ours_k"] for n, x in zip(rounds["native"], runs, strict=True)),
+            "rounds_1": [1 / x["ours_1"] for x in runs],
+            "rounds_k": [seeds / x["ours_k"] for x in runs]}
+    out["environment"] = environment()
+    return out
+
+
+def format_numerics(r: dict[str, Any]) -> str:
+    lines = [f"deep numerics: our CDQN trainer on PuckWorld, {r['steps']} env steps per run, "
+             f"median of {r['repeats']} interleaved rounds (one process per mode and round)"]
+    for mode, m in r["modes"].items():
+        lines.append(f"{mode:9s} ({m['numerics']}): 1 seed {m['ours_1_steps_per_s']:.0f} "
+                     f"steps/s ({m['speed_vs_native_1']:.2f}x native), {r['seeds']} seeds "
+                     f"{m['ours_k_aggregate_steps_per_s']:.0f} aggregate "
+                     f"({m['speed_vs_native_k']:.2f}x native)")
+    return "\n".join(lines)
+
+
 def profile(steps: int, seeds: int, device: str, top: int = 25) -> str:
     """cProfile of one run of our trainer with the benchmark's settings (evaluations too)."""
     import cProfile
@@ -170,9 +245,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="instead, time one gradient step of K networks four ways")
     ap.add_argument("--profile", action="store_true",
                     help="instead, cProfile one run of our trainer (--seeds, --steps)")
+    ap.add_argument("--numerics", action="store_true",
+                    help="instead, time our trainer under each numerics mode (CRA_NUMERICS)")
     ap.add_argument("--json", action="store_true", help="print the full JSON result")
     args = ap.parse_args(argv)
     try:
+        if args.numerics:
+            res = numerics_cost(args.repeats, args.steps, args.seeds, args.device)
+            print(json.dumps(res, indent=2) if args.json else format_numerics(res))
+            return 0
         if args.profile:
             print(profile(args.steps, args.seeds, args.device))
             return 0

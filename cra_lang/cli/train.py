@@ -82,6 +82,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
                    help="where the deep lockstep trainer runs its networks (auto: a CUDA GPU "
                         "when present, else the CPU)")
+    p.add_argument("--numerics", choices=["invariant", "portable", "native"],
+                   default="invariant",
+                   help="how torch rounds on the CPU in deep runs: invariant (default: a "
+                        "seed's curve is the same bits in any batch on this machine), portable "
+                        "(also on any x86-64 CPU with AVX2, at a cost: docs/benchmarks.md), "
+                        "native (torch's own kernel choices)")
     p.add_argument("--backend", choices=["local", "ray"], default="local")
     p.add_argument("--workers", type=int, default=None, help="local processes (default: CPUs)")
     p.add_argument("--ray-address", default=None, help="join this Ray cluster (HOST:PORT)")
@@ -317,7 +323,7 @@ def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
         eval_episodes=(args.eval_episodes if args.eval_episodes is not None
                        else first.eval_episodes),
         env_kwargs=env_kwargs, versions=versions(), engine=args.engine, device=args.device,
-        created=datetime.now(timezone.utc).isoformat(timespec="seconds"))
+        numerics=args.numerics, created=datetime.now(timezone.utc).isoformat(timespec="seconds"))
 
 
 def _execute(config: Any, out: Path, args: argparse.Namespace) -> int:

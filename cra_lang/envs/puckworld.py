@@ -57,6 +57,20 @@ ACTION_DIRECTIONS = np.array(
 )
 
 
+def planar_norm(v: np.ndarray) -> np.ndarray:
+    """Euclidean length over the last axis (of size 2): the same bits on every CPU.
+
+    A BLAS norm (numpy's `linalg.norm` is sqrt of ddot) runs a kernel the CPU chooses:
+    OpenBLAS's Haswell kernel (AVX2 hosts, AMD's included) rounds x*x + y*y as two products
+    and a sum, its SkylakeX kernel (Intel AVX-512) fuses the second product into the sum, and
+    the two differ in the last bit for ~17% of random vectors, so trajectories drifted apart
+    between hosts.  Written out, this is the Haswell kernel's arithmetic on every CPU (numpy
+    never fuses a multiply into an add), so curves from AVX2 hosts are unchanged.
+    """
+    x, y = v[..., 0], v[..., 1]
+    return np.sqrt(x * x + y * y)
+
+
 def check_frame(frame: str) -> str:
     """`frame` if it names an observation frame (ValueError otherwise: a constructor argument)."""
     if frame not in OBSERVATIONS:
@@ -140,9 +154,9 @@ class PuckWorld(LabelledEnv):
         labels = {
             f"T{i + 1}"
             for i in range(3)
-            if np.linalg.norm(self.agent - self.targets[i]) <= TRACK_RADIUS
+            if planar_norm(self.agent - self.targets[i]) <= TRACK_RADIUS
         }
-        if np.linalg.norm(self.agent - self.enemy) <= ENEMY_RADIUS:
+        if planar_norm(self.agent - self.enemy) <= ENEMY_RADIUS:
             labels.add("E")
         return frozenset(labels)
 
@@ -168,7 +182,7 @@ class PuckWorld(LabelledEnv):
             self.agent = rng.uniform(0.0, ARENA, size=2)
             self.enemy = rng.uniform(0.0, ARENA, size=2)
             self.targets = rng.uniform(0.0, ARENA, size=(3, 2))
-            if (np.linalg.norm(self.agent - self.enemy) >= ENEMY_START_DIST
+            if (planar_norm(self.agent - self.enemy) >= ENEMY_START_DIST
                     and not self.current_labels()):
                 break
         headings = rng.uniform(0.0, 2 * np.pi, size=3)
@@ -203,7 +217,7 @@ class PuckWorld(LabelledEnv):
         self.targets = tpos
 
         chase = self.agent - self.enemy
-        dist = float(np.linalg.norm(chase))
+        dist = float(planar_norm(chase))
         if dist > 0.0:
             self.enemy = self.enemy + chase * min(1.0, ENEMY_SPEED / dist)
 

@@ -38,23 +38,14 @@ from cra_lang.envs.puckworld import (
     PuckWorld,
     check_frame,
     observe,
+    planar_norm,
 )
-
-
-def _norm(v: np.ndarray) -> np.ndarray:
-    """Euclidean norm over the last axis, bit for bit `np.linalg.norm` of each vector.
-
-    `np.linalg.norm` of one vector is sqrt(dot(v, v)); a batched `matmul` of the same vectors
-    rounds the same way (a sum of squares or `np.linalg.norm(axis=-1)` differs in about 8% of
-    random 2-vectors in the last bit, which would let lanes drift from the single env).
-    """
-    return np.sqrt((v[..., None, :] @ v[..., :, None])[..., 0, 0])
 
 
 def _any_label(agent: np.ndarray, enemy: np.ndarray, targets: np.ndarray) -> bool:
     """Whether a proposition holds in one lane's state (`PuckWorld.current_labels`' tests)."""
-    return (any(np.linalg.norm(agent - t) <= TRACK_RADIUS for t in targets)
-            or bool(np.linalg.norm(agent - enemy) <= ENEMY_RADIUS))
+    return (any(planar_norm(agent - t) <= TRACK_RADIUS for t in targets)
+            or bool(planar_norm(agent - enemy) <= ENEMY_RADIUS))
 
 
 class VectorPuckWorld:
@@ -89,7 +80,7 @@ class VectorPuckWorld:
             agent = rng.uniform(0.0, ARENA, size=2)
             enemy = rng.uniform(0.0, ARENA, size=2)
             targets = rng.uniform(0.0, ARENA, size=(3, 2))
-            if (np.linalg.norm(agent - enemy) >= ENEMY_START_DIST
+            if (planar_norm(agent - enemy) >= ENEMY_START_DIST
                     and not _any_label(agent, enemy, targets)):
                 break
         headings = rng.uniform(0.0, 2 * np.pi, size=3)
@@ -133,7 +124,7 @@ class VectorPuckWorld:
         self.targets = tpos
 
         chase = self.agent - self.enemy
-        dist = _norm(chase)
+        dist = planar_norm(chase)
         safe = np.where(dist > 0.0, dist, 1.0)
         move = np.where(dist > 0.0, np.minimum(1.0, ENEMY_SPEED / safe), 0.0)
         self.enemy = self.enemy + chase * move[:, None]
@@ -146,8 +137,8 @@ class VectorPuckWorld:
     @staticmethod
     def _labels_of(agent: np.ndarray, enemy: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Bitmask per lane: bit i for T(i+1) within TRACK_RADIUS, bit 3 for E."""
-        near = _norm(agent[:, None, :] - targets) <= TRACK_RADIUS  # (K, 3)
-        caught = _norm(agent - enemy) <= ENEMY_RADIUS
+        near = planar_norm(agent[:, None, :] - targets) <= TRACK_RADIUS  # (K, 3)
+        caught = planar_norm(agent - enemy) <= ENEMY_RADIUS
         return (near[:, 0] * 1 + near[:, 1] * 2 + near[:, 2] * 4 + caught * 8).astype(np.int64)
 
     def observation(self) -> np.ndarray:

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-IDENTITY_EXCLUDE = ("versions", "created", "device")  # where it ran is not what it is
+IDENTITY_EXCLUDE = ("versions", "created", "device", "numerics")  # where and how it ran
 EXTENDABLE = ("algos", "seeds", "hypers")  # what --resume may grow in an existing directory
 
 
@@ -52,6 +52,10 @@ class ExperimentConfig:
     # where the deep lockstep trainer puts its networks: "cpu", "cuda" or "auto" (cuda when
     # present).  Not part of the identity: a resumed experiment may run on another device.
     device: str = "auto"
+    # how torch rounds on the CPU (cra_lang.rl.deep.numerics): "invariant" (a seed's curve is
+    # the same in any batch), "portable" (also the same bits on any x86-64 CPU with AVX2) or
+    # "native".  Not part of the identity, as the device is not: each curve records what ran.
+    numerics: str = "invariant"
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

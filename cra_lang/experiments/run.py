@@ -395,6 +395,7 @@ def _deep_result(algo: str, seed: int, steps: list, success: list, returns: list
 
 def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str, Any]:
     """A deep run (SB3's own loop, `cra_lang.rl.deep`), in the same curve layout as tabular runs."""
+    from cra_lang.rl.deep.numerics import ensure
     from cra_lang.rl.presets import DeepHyper
     from cra_lang.rl.registry import deep_trainer
 
@@ -402,6 +403,7 @@ def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str,
                      eval_episodes=config.eval_episodes)
     task = load_task(config.spec_text, config.spec_path, config.params)
     c = deep_trainer()(algo, task, config.env_id, config.steps, seed, out_dir=None,
-                       preset=preset, env_kwargs=config.env_kwargs)
+                       preset=preset, env_kwargs=config.env_kwargs, numerics=config.numerics)
+    facts = {"numerics": ensure(config.numerics).describe()}
     return _deep_result(algo, seed, c.steps, c.success, c.returns, c.progress, c.wall_s,
-                        c.env_steps_per_s, {})
+                        c.env_steps_per_s, facts)

@@ -52,8 +52,12 @@ def _config(case: tuple) -> Any:
 
 
 def strip(curve: dict[str, Any]) -> dict[str, Any]:
-    """A curve without its timing fields (JSON round-tripped, as stored)."""
-    return json.loads(json.dumps({k: v for k, v in curve.items() if k not in TIMING}))
+    """A curve without its timing fields and the host's numerics report (JSON round-tripped,
+    as stored): what the CPU is called is not part of the curve."""
+    out = {k: v for k, v in curve.items() if k not in TIMING}
+    if isinstance(out.get("agent"), dict):
+        out["agent"] = {k: v for k, v in out["agent"].items() if k != "numerics"}
+    return json.loads(json.dumps(out))
 
 
 def generate() -> dict[str, Any]:

@@ -36,6 +36,7 @@ import numpy as np
 import torch
 
 from cra_lang.envs.vector_box import supports_box_lanes
+from cra_lang.rl.deep import numerics
 from cra_lang.rl.deep.lockstep_agent import (
     DeepLockstep,
     Plan,
@@ -159,7 +160,8 @@ def build(config: Any, algo: str, seeds: Sequence[int], device: torch.device) ->
     from cra_lang.api import compile as compile_spec
     from cra_lang.api import load
     from cra_lang.rl.deep.env import Products
-
+    # before the run's first torch operation: MKL and ATen read their settings lazily
+    numerics.ensure(getattr(config, "numerics", None))
     task = compile_spec(load(config.spec_text, file=config.spec_path))
     products = Products.of(config.env_id, task, config.env_kwargs)
     hyper = replace(DeepHyper(**config.hypers[algo]), eval_every=config.eval_every,
@@ -197,7 +199,8 @@ def train_deep_lockstep(config: Any, algo: str, seeds: Sequence[int],
     agent = build(config, algo, seeds, device)
     evals, wall, eval_s = run(agent, config.eval_every, config.eval_episodes, progress)
     facts = {"engine": "lockstep", "device": str(device), "batch": len(seeds),
-             "updates": agent.updates, "rows_per_step": agent.gen.n}
+             "updates": agent.updates, "rows_per_step": agent.gen.n,
+             "numerics": numerics.ensure(getattr(config, "numerics", None)).describe()}
     if hasattr(agent, "high"):  # HCRA-DQN / HRM-DQN: the policy over options' gradient steps
         facts["high_updates"] = agent.high.updates
     return [{"seed": seed, "steps": [t for t, _ in evals],

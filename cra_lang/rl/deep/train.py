@@ -105,13 +105,17 @@ def write_curve(out: Path, record: Record, curve: Curve, meta: dict[str, Any]) -
 def train_deep(algo: str, spec: str | Path | Machine, env_id: str, steps: int, seed: int,
                out_dir: str | Path | None = None, preset: str | DeepHyper = "a3-sparse",
                n_envs: int = 1, env_kwargs: dict[str, Any] | None = None,
-               threads: int = 1) -> Curve:
+               threads: int = 1, numerics: str | None = None) -> Curve:
     """Train one deep algorithm for `steps` env steps; greedy evaluation every `eval_every`.
 
     Writes (when `out_dir` is given) curve.csv, curve.json and SB3's progress.csv there.
+    `numerics` is a `cra_lang.rl.deep.numerics` mode (None: `CRA_NUMERICS` or the default).
     """
     import torch
 
+    from cra_lang.rl.deep.numerics import ensure
+
+    ensure(numerics)  # before SB3's first torch operation
     torch.set_num_threads(threads)
     a = deep_variant(algo)
     p = deep_hyper(preset) if isinstance(preset, str) else preset
