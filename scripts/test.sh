@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # Install everything the tests need into .venv (from this repo's own files) and run them.
 # torch is pinned first to the CPU build 2.13.0 so that nothing pulls a multi-GB CUDA build.
+# The suite runs on every core (pytest-xdist); `pytest -m "not slow"` is the quick loop.
+# Extra arguments go to pytest (e.g. `bash scripts/test.sh -m "not slow"`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
+bash scripts/system_packages.sh
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q "torch==2.13.0"
 .venv/bin/python -m pip install -q -e ".[all,test]"
 .venv/bin/ruff check .
 .venv/bin/cra fmt --check specs  # every shipped spec is in canonical form (a diff if not)
-.venv/bin/python -m pytest -q -p no:cacheprovider
+.venv/bin/python -m pytest -q -p no:cacheprovider -n auto --dist worksteal "$@"

@@ -12,6 +12,7 @@ import ast
 from pathlib import Path
 
 import networkx as nx
+import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "cra_lang"
 RANK = {"extras": 0, "lang": 0, "envs": 0, "grammars": 0, "machine": 1, "analysis": 2, "emit": 2,
@@ -31,11 +32,29 @@ def _modules() -> dict[str, Path]:
     return {_module_name(p): p for p in PKG.rglob("*.py")}
 
 
+def _literal_import_module(node: ast.AST) -> str | None:
+    """The module of `importlib.import_module("cra_lang...")` or `import_module("...")` with a
+    literal name: an import by another spelling (how the registry's cycle hid, issue 26)."""
+    if not isinstance(node, ast.Call) or not node.args:
+        return None
+    f = node.func
+    called = f.attr if isinstance(f, ast.Attribute) else f.id if isinstance(f, ast.Name) else ""
+    arg = node.args[0]
+    if called == "import_module" and isinstance(arg, ast.Constant) \
+            and isinstance(arg.value, str) and arg.value.startswith("cra_lang"):
+        return arg.value
+    return None
+
+
 def _imports(path: Path, modules: dict[str, Path]) -> list[tuple[str, list[str], int]]:
-    """(imported module, names taken from it, line) for every cra_lang import in the file."""
+    """(imported module, names taken from it, line) for every cra_lang import in the file,
+    `import_module` calls with a literal name included."""
     out = []
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.Import):
+        literal = _literal_import_module(node)
+        if literal is not None:
+            out.append((literal, [], node.lineno))
+        elif isinstance(node, ast.Import):
             out += [(a.name, [], node.lineno) for a in node.names if a.name.startswith("cra_lang")]
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0 \
                 and node.module.startswith("cra_lang"):
@@ -58,6 +77,7 @@ def test_every_module_is_in_a_layer():
     assert not stray, f"modules outside the pipeline folders: {stray}"
 
 
+@pytest.mark.slow
 def test_imports_flow_one_way():
     modules = _modules()
     bad = []
@@ -75,6 +95,7 @@ def test_imports_flow_one_way():
     assert not bad, "upward imports:\n" + "\n".join(bad)
 
 
+@pytest.mark.slow
 def test_no_import_cycles():
     modules = _modules()
     graph = nx.DiGraph()
@@ -86,6 +107,18 @@ def test_no_import_cycles():
     assert not cycles, f"import cycles: {cycles[:5]}"
 
 
+def test_literal_import_module_calls_are_followed(tmp_path):
+    """The walker sees `importlib.import_module("cra_lang.x")` as an import of cra_lang.x."""
+    src = tmp_path / "m.py"
+    src.write_text("import importlib\nfrom importlib import import_module\n"
+                   "def f():\n    return importlib.import_module('cra_lang.rl.deep.train')\n"
+                   "def g():\n    return import_module('cra_lang.lang.ir')\n"
+                   "def h(n):\n    return import_module(f'cra_lang.cli.{n}')\n")
+    found = sorted(t for t, _n, _l in _imports(src, _modules()))
+    assert found == ["cra_lang.lang.ir", "cra_lang.rl.deep.train"]
+
+
+@pytest.mark.slow
 def test_no_private_names_across_modules():
     modules = _modules()
     bad = [f"{path.relative_to(PKG.parent)}:{line}: {n} from {target}"

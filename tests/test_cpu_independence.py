@@ -65,7 +65,12 @@ def test_a_seed_is_the_same_alone_or_in_a_batch_as_on_another_cpu(persona: str) 
                                  f"{isa.describe()}:\n{out.stdout[-4000:]}{out.stderr[-2000:]}")
 
 
-@pytest.mark.parametrize("persona", FORCED)
+# the grid under the two personas farthest from this CPU's own paths (a run is ~50 s each):
+# an AVX2 Intel host's (the commonest CI host), and a CPU with neither AVX2 nor AVX-512
+REGRESSION_PERSONAS = [p for p in ("avx2", "baseline") if p in PERSONAS]
+
+
+@pytest.mark.parametrize("persona", REGRESSION_PERSONAS)
 def test_the_regression_curves_are_those_of_another_cpu(persona: str) -> None:
     out = _pytest(persona, "tests/regression/test_regression_curves.py")
     assert out.returncode == 0, (f"persona {persona} ({PERSONAS[persona]}) on "

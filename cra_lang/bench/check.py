@@ -12,6 +12,12 @@ The first figure is the median wall time of `python -m cra_lang.cli check FILE` 
 (start-up and parsing included), over `--repeat` runs, the second its CPU time (what load
 distorts least); the next two split it in-process into parsing and `check()` (the static checks
 alone).  The load average is printed before and after.  `main(argv)` prints a Markdown table.
+
+Start-up is measured as a user meets it: a `pip install` compiles every module to bytecode,
+while a checkout on a machine with PYTHONDONTWRITEBYTECODE=1 (these machines) recompiles
+the package in every process (the 7,800-line parse tables alone cost 0.13-0.17 s).  So the
+subprocesses run with PYTHONPYCACHEPREFIX pointing at a private folder that one untimed run
+fills (`--bytecode compiled`, the default); `--bytecode none` times the recompiling checkout.
 """
 
 from __future__ import annotations
@@ -81,9 +87,26 @@ def rm_text(disjuncts: int, seed: int = 0) -> str:
             f"(1,1,'!p',ConstantRewardFunction(0))\n")
 
 
-def _cli(*args: str) -> subprocess.CompletedProcess:
+def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "cra_lang.cli", *args], capture_output=True,
-                          text=True, check=False)
+                          text=True, check=False, env=env)
+
+
+def bytecode_env(mode: str, cache: Path) -> dict[str, str]:
+    """The environment of the timed runs: `compiled` reads bytecode from `cache` (filled now
+    by one untimed `cra check`), `none` forbids bytecode, so every module is compiled anew."""
+    env = dict(os.environ)
+    if mode == "none":
+        env["PYTHONDONTWRITEBYTECODE"] = "1"
+        env.pop("PYTHONPYCACHEPREFIX", None)
+        return env
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env["PYTHONPYCACHEPREFIX"] = str(cache)
+    base = Path(__file__).resolve().parents[2] / "specs" / "letterworld" / "anbcn.cra"
+    warm = [sys.executable, "-m", "cra_lang.cli", "check", str(base)] if base.is_file() \
+        else [sys.executable, "-m", "cra_lang.cli", "--version"]
+    subprocess.run(warm, capture_output=True, env=env, check=False)
+    return env
 
 
 def _children_cpu() -> float:
@@ -91,14 +114,15 @@ def _children_cpu() -> float:
     return use.ru_utime + use.ru_stime
 
 
-def time_check(path: Path, repeat: int) -> tuple[float, float, str]:
+def time_check(path: Path, repeat: int,
+               env: dict[str, str] | None = None) -> tuple[float, float, str]:
     """Median wall and CPU seconds of `cra check PATH` and the first line of its verdict.
 
     CPU (user + system of the child) is what a loaded shared machine distorts least."""
     times, cpu, verdict = [], [], ""
     for _ in range(repeat):
         t0, c0 = time.perf_counter(), _children_cpu()
-        res = _cli("check", str(path))
+        res = _cli("check", str(path), env=env)
         times.append(time.perf_counter() - t0)
         cpu.append(_children_cpu() - c0)
         text = (res.stdout + res.stderr).strip().splitlines()
@@ -123,7 +147,7 @@ def time_in_process(path: Path, repeat: int) -> tuple[float, float]:
     return statistics.median(parse_t), statistics.median(check_t)
 
 
-def _cases(tmp: Path, families: set[str]) -> list[tuple[str, Path]]:
+def _cases(tmp: Path, families: set[str], env: dict[str, str]) -> list[tuple[str, Path]]:
     base = Path(__file__).resolve().parents[2] / "specs" / "letterworld" / "anbcn.cra"
     # start-up and a small spec, for scale (present in a source checkout)
     out: list[tuple[str, Path]] = [("baseline: specs/letterworld/anbcn.cra", base)
@@ -142,7 +166,7 @@ def _cases(tmp: Path, families: set[str]) -> list[tuple[str, Path]]:
         for d in DISJUNCTS:
             rm, p = tmp / f"rm{d}.txt", tmp / f"rm{d}.cra"
             rm.write_text(rm_text(d), encoding="utf-8")
-            res = _cli("import-rm", str(rm), "-o", str(p))
+            res = _cli("import-rm", str(rm), "-o", str(p), env=env)
             if res.returncode != 0:
                 print(f"import-rm of {d} disjuncts failed: {res.stderr.strip()[:300]}",
                       file=sys.stderr)
@@ -156,6 +180,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=3, help="runs per case (median reported)")
     ap.add_argument("--only", default="chain,grid,disjuncts",
                     help="comma-separated families: chain, grid, disjuncts")
+    ap.add_argument("--bytecode", choices=["compiled", "none"], default="compiled",
+                    help="compiled (default): modules read from bytecode, as after a pip "
+                         "install; none: recompiled by every process")
     args = ap.parse_args(argv)
     if args.repeat < 1:
         print("error: --repeat must be at least 1", file=sys.stderr)
@@ -165,13 +192,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --only {args.only!r}: use chain, grid, disjuncts", file=sys.stderr)
         return 2
     with tempfile.TemporaryDirectory() as d:
-        cases = _cases(Path(d), families)
-        print(f"load average {os.getloadavg()[0]:.1f}")
+        env = bytecode_env(args.bytecode, Path(d) / "pycache")
+        cases = _cases(Path(d), families, env)
+        print(f"load average {os.getloadavg()[0]:.1f}; bytecode: {args.bytecode}")
         print(f"| spec | `cra check`, median of {args.repeat} (s) | its CPU (s) | parse (s) "
               f"| `check()` (s) | verdict |")
         print("|---|---:|---:|---:|---:|---|")
         for name, path in cases:
-            secs, cpu, verdict = time_check(path, args.repeat)
+            secs, cpu, verdict = time_check(path, args.repeat, env)
             try:
                 parse_s, check_s = (f"{x:.2f}" for x in time_in_process(path, args.repeat))
             except RecursionError:

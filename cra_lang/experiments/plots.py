@@ -14,7 +14,8 @@ class PlotError(ValueError):
 
 def load_curves(out: Path) -> tuple[dict, dict[str, list[dict]]]:
     """(config, {algo: [curve, ...]}) of a `cra train` directory."""
-    from cra_lang.experiments.run import ExperimentConfig, curve_path, read_curve
+    from cra_lang.experiments.config import ExperimentConfig
+    from cra_lang.experiments.results import load_curve
 
     cfg_path = out / "config.json"
     if not cfg_path.is_file():
@@ -26,7 +27,7 @@ def load_curves(out: Path) -> tuple[dict, dict[str, list[dict]]]:
     curves = {}
     for algo in config.algos:
         found = [c for s in config.run_seeds()
-                 if (c := read_curve(curve_path(out, algo, s))) is not None]
+                 if (c := load_curve(out, algo, s)) is not None]
         if found:
             curves[algo] = found
     if not curves:

@@ -4,17 +4,24 @@ Layout::
 
     config.json            everything needed to re-run (spec text, env, preset, versions)
     <algo>/seed_<k>.json   one learning curve per run, written atomically (tmp + os.replace)
+    curves.jsonl.xz        finished curves packed into one file (`cra pack`), if packed
     <algo>/summary.json    mean and bootstrap 95% CI over seeds of the headline metrics
     summary.json           the per-algorithm summaries together
 
-A run is finished when its curve file exists and is complete (`read_curve` checks the keys
-every reader needs); `pending_runs` lists the others, so a killed experiment loses only the
-runs in flight and a corrupt or truncated file is run again, with a warning.
+A run is finished when its curve is complete, loose or packed (`load_curve` reads the loose
+file, else the pack; `curve_problem` checks the keys every reader needs); `pending_runs` lists
+the others, so a killed experiment loses only the runs in flight and a corrupt or truncated
+file is run again, with a warning.  A pack is one xz-compressed JSON Lines file, one curve
+per line sorted by (algorithm, seed): a study of a thousand runs is one file of a tenth the
+size, which is how docs/results/ keeps its raw curves (readers and `--resume` read it as
+they read the loose files; new runs of a resumed study are written loose, `cra pack` folds
+them in).
 """
 
 from __future__ import annotations
 
 import json
+import lzma
 import os
 import sys
 import tempfile
@@ -130,6 +137,115 @@ def prepare_out(config: ExperimentConfig, out: Path, resume: bool) -> Experiment
 
 
 def pending_runs(config: ExperimentConfig, out: Path) -> list[tuple[str, int]]:
-    """This config's (algo, seed) runs without a complete curve file in `out`."""
+    """This config's (algo, seed) runs without a complete curve in `out` (loose or packed)."""
     return [(a, s) for a in config.algos for s in config.run_seeds()
-            if read_curve(curve_path(out, a, s), "running it again") is None]
+            if load_curve(out, a, s, "running it again") is None]
+
+
+# ------------------------------------------------------------------------ packed curves
+PACK = "curves.jsonl.xz"
+_PACKS: dict[Path, tuple[tuple[int, int], dict[tuple[str, int], dict[str, Any]]]] = {}
+
+
+def packed_curves(out: Path) -> dict[tuple[str, int], dict[str, Any]]:
+    """The curves packed in `out` by (algo, seed) ({} without a pack); read once per change.
+
+    A pack that cannot be read is an ExperimentError, never an empty study: `--resume` would
+    otherwise run everything again and `cra pack` overwrite the only copy.
+    """
+    path = Path(out) / PACK
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return {}
+    key = (st.st_mtime_ns, st.st_size)
+    cached = _PACKS.get(path)
+    if cached is not None and cached[0] == key:
+        return cached[1]
+    curves: dict[tuple[str, int], dict[str, Any]] = {}
+    try:
+        with lzma.open(path, "rt", encoding="utf-8") as f:
+            for n, line in enumerate(f, 1):
+                data = json.loads(line)
+                problem = curve_problem(data)
+                if problem is not None:
+                    raise ValueError(f"line {n}: {problem}")
+                curves[(str(data["algo"]), int(data["seed"]))] = data
+    except (OSError, EOFError, lzma.LZMAError, ValueError, RecursionError) as err:
+        raise ExperimentError(f"{path} cannot be read ({err}); move it away to run the study "
+                              f"again, or restore it") from None
+    _PACKS[path] = (key, curves)
+    return curves
+
+
+def load_curve(out: Path, algo: str, seed: int,
+               unusable: str = SKIPPED) -> dict[str, Any] | None:
+    """Run (algo, seed)'s complete curve: the loose file if complete, else the packed one."""
+    loose = read_curve(curve_path(out, algo, seed), unusable)
+    return loose if loose is not None else packed_curves(out).get((algo, seed))
+
+
+def study_curves(out: Path) -> dict[tuple[str, int], dict[str, Any]]:
+    """Every complete curve in `out`, packed and loose (a loose file replaces its packed one)."""
+    out = Path(out)
+    curves = dict(packed_curves(out))
+    for path in sorted(out.glob("*/seed_*.json")):
+        c = read_curve(path, "left out")
+        if c is not None and path == curve_path(out, str(c["algo"]), int(c["seed"])):
+            curves[(str(c["algo"]), int(c["seed"]))] = c
+    return curves
+
+
+def algo_curves(out: Path, algo: str) -> list[dict[str, Any]]:
+    """`algo`'s complete curves in `out`, loose or packed, in file-name order (seed_0, seed_1,
+    seed_10, ...: the order of `sorted(glob("seed_*.json"))`, which tables were made with)."""
+    found = [(f"seed_{seed}.json", c) for (a, seed), c in study_curves(out).items() if a == algo]
+    return [c for _, c in sorted(found, key=lambda x: x[0])]
+
+
+def pack_study(out: Path) -> tuple[int, int]:
+    """Fold the loose curve files of `out` into its pack: (curves packed, files removed).
+
+    The new pack is written beside the old, read back and compared before it replaces it;
+    only then are the loose files it holds removed, so a failure at any point loses nothing.
+    Incomplete or misplaced files are left where they are.
+    """
+    out = Path(out)
+    curves = study_curves(out)
+    loose = [p for p in sorted(out.glob("*/seed_*.json"))
+             if (c := read_curve(p, "left as it is")) is not None
+             and curves.get((str(c["algo"]), int(c["seed"]))) == c]
+    if not curves:
+        return 0, 0
+    order = sorted(curves, key=lambda k: (k[0], k[1]))
+    fd, tmp = tempfile.mkstemp(dir=out, prefix=f".{PACK}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        with lzma.open(tmp, "wt", encoding="utf-8", preset=9) as f:
+            for k in order:
+                f.write(json.dumps(curves[k], allow_nan=True) + "\n")
+        with lzma.open(tmp, "rt", encoding="utf-8") as f:
+            back = [json.loads(line) for line in f]
+        if back != [curves[k] for k in order]:
+            raise ExperimentError(f"{out}: the new pack did not read back equal; nothing changed")
+        os.replace(tmp, out / PACK)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    for p in loose:
+        p.unlink()
+    return len(curves), len(loose)
+
+
+def unpack_study(out: Path) -> int:
+    """Write every packed curve of `out` back as its loose file (an existing one is kept), then
+    remove the pack: the number of files written."""
+    out = Path(out)
+    written = 0
+    for (algo, seed), c in packed_curves(out).items():
+        path = curve_path(out, algo, seed)
+        if not path.exists() or read_curve(path, "replaced by its packed curve") is None:
+            atomic_write_json(path, c)
+            written += 1
+    (out / PACK).unlink(missing_ok=True)
+    return written

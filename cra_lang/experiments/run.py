@@ -364,12 +364,11 @@ def train_deep_lockstep_runs(config: ExperimentConfig, algo: str, seeds: tuple[i
                              progress: Callable[[int], None] | None = None
                              ) -> list[dict[str, Any]]:
     """The deep lockstep trainer's seeds (`cra_lang.rl.deep.lockstep`) as run curves."""
-    from importlib import import_module
+    from cra_lang.rl.deep.lockstep import train_deep_lockstep
 
-    train = import_module("cra_lang.rl.deep.lockstep").train_deep_lockstep
     return [_deep_result(algo, c["seed"], c["steps"], c["success"], c["returns"],
                          c["progress"], c["wall_s"], c["env_steps_per_s"], c["facts"])
-            for c in train(config, algo, seeds, progress)]
+            for c in train_deep_lockstep(config, algo, seeds, progress)]
 
 
 def _deep_result(algo: str, seed: int, steps: list, success: list, returns: list,
@@ -396,13 +395,13 @@ def _deep_result(algo: str, seed: int, steps: list, success: list, returns: list
 def _train_deep_run(config: ExperimentConfig, algo: str, seed: int) -> dict[str, Any]:
     """A deep run (SB3's own loop, `cra_lang.rl.deep`), in the same curve layout as tabular runs."""
     from cra_lang.rl.deep.numerics import ensure
+    from cra_lang.rl.deep.train import train_deep
     from cra_lang.rl.presets import DeepHyper
-    from cra_lang.rl.registry import deep_trainer
 
     preset = replace(DeepHyper(**config.hypers[algo]), eval_every=config.eval_every,
                      eval_episodes=config.eval_episodes)
     task = load_task(config.spec_text, config.spec_path, config.params)
-    c = deep_trainer()(algo, task, config.env_id, config.steps, seed, out_dir=None,
+    c = train_deep(algo, task, config.env_id, config.steps, seed, out_dir=None,
                        preset=preset, env_kwargs=config.env_kwargs, numerics=config.numerics)
     facts = {"numerics": ensure(config.numerics).describe()}
     return _deep_result(algo, seed, c.steps, c.success, c.returns, c.progress, c.wall_s,

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from cra_lang.experiments.config import ExperimentConfig
-from cra_lang.experiments.results import atomic_write_json, curve_path, read_curve
+from cra_lang.experiments.results import atomic_write_json, load_curve
 
 
 def _mean_or_none(values: list) -> float | None:
@@ -21,7 +21,7 @@ def summarize(config: ExperimentConfig, out: Path, n_resamples: int = 10_000) ->
     result: dict[str, Any] = {}
     for algo in config.algos:
         curves = [c for s in config.run_seeds()
-                  if (c := read_curve(curve_path(out, algo, s))) is not None]
+                  if (c := load_curve(out, algo, s)) is not None]
         if not curves:
             continue
         summary = summarize_algo(algo, curves, config.steps, n_resamples)

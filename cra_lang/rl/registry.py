@@ -6,9 +6,10 @@ learner, and how it is built:
 
 * tabular: variants of two learners (`QLearning`, `HierarchicalQ`) chosen by `TabularVariant`;
   `AlgorithmSpec.factory` builds the agent for a (machine, environment).
-* deep: Stable-Baselines3 runs its own training loop, so the family dispatches to
-  `deep_trainer()` (`train_deep`); `DeepAlgo` holds the per-algorithm flags, including the SB3
-  learner (DQN for discrete actions, SAC or TD3 for Box actions).
+* deep: `DeepAlgo` holds the per-algorithm flags, including the SB3 learner (DQN for discrete
+  actions, SAC or TD3 for Box actions); the trainers (`rl/deep/lockstep.py`, `rl/deep/train.py`)
+  read them from here, and the runner (`experiments/run.py`) calls the trainers, so this module
+  never imports the deep package (which imports it).
 
 A tabular agent offers `begin(obs)`, `act(obs) -> action`, `learn(obs, action, next_obs,
 labels, features, terminated, truncated) -> done`, `policy(rng)` (a greedy policy with
@@ -21,7 +22,6 @@ Importing this module is cheap (no gymnasium, torch or the learners): `cra train
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -152,11 +152,6 @@ def default_preset(family: str, env_id: str, constant_rewards: bool,
             return "sb3-continuous"
         return "a3-sparse" if constant_rewards else "a4-dense"
     raise ValueError(f"no preset for family {family!r}")
-
-
-def deep_trainer() -> Callable[..., Any]:
-    """`train_deep(algo, spec, env_id, steps, seed, ...) -> Curve` (imports torch and SB3)."""
-    return importlib.import_module("cra_lang.rl.deep.train").train_deep
 
 
 # ------------------------------------------------------------------------ optional extras

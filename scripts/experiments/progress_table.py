@@ -13,6 +13,7 @@ import argparse
 import json
 from pathlib import Path
 
+from cra_lang.experiments.results import algo_curves
 from cra_lang.experiments.stats import bootstrap_ci
 
 
@@ -24,7 +25,7 @@ def main() -> int:
     print("| algo | runs | final progress | peak progress (each seed's best evaluation) |")
     print("|---|---|---|---|")
     for algo in algos:
-        runs = [json.loads(p.read_text()) for p in sorted((args.dir / algo).glob("seed_*.json"))]
+        runs = algo_curves(args.dir, algo)
         if not runs:
             continue
         cols = ([r["progress"][-1] for r in runs], [max(r["progress"]) for r in runs])

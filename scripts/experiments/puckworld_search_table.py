@@ -19,14 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from cra_lang.experiments.results import algo_curves
 from cra_lang.experiments.stats import bootstrap_ci
 
 
 def load(folder: Path) -> dict[str, list[dict]]:
     """{algo: [curve per seed]} of the finished runs in a `cra train` folder (none: left out)."""
     algos = json.loads((folder / "config.json").read_text())["algos"]
-    runs = {a: [json.loads(p.read_text()) for p in sorted((folder / a).glob("seed_*.json"))]
-            for a in algos}
+    runs = {a: algo_curves(folder, a) for a in algos}
     return {a: done for a, c in runs.items() if (done := [r for r in c if r.get("complete")])}
 
 

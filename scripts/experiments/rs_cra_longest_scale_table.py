@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from cra_lang.experiments.config import ExperimentConfig
-from cra_lang.experiments.results import curve_path, read_curve
+from cra_lang.experiments.results import load_curve
 from cra_lang.experiments.stats import bootstrap_ci
 
 
@@ -22,7 +22,7 @@ def steps(folder: Path, algo: str) -> dict[int, float]:
     config = ExperimentConfig.from_dict(json.loads((folder / "config.json").read_text()))
     out = {}
     for s in config.run_seeds():
-        c = read_curve(curve_path(folder, algo, s))
+        c = load_curve(folder, algo, s)
         if c is not None:
             out[s] = config.steps if c["steps_to_solve"] is None else c["steps_to_solve"]
     return out

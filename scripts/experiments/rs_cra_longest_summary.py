@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from cra_lang.experiments.config import ExperimentConfig
-from cra_lang.experiments.results import atomic_write_json, curve_path, read_curve
+from cra_lang.experiments.results import atomic_write_json, load_curve, study_curves
 from cra_lang.experiments.stats import bootstrap_ci
 
 ENVS = ("letterworld", "letterworld_markov", "officeworld_mail")
@@ -43,7 +43,7 @@ def _fmt(iv: dict | None, digits: int = 0) -> str:
 def _curves(root: Path, config: ExperimentConfig, algo: str) -> dict[int, dict]:
     out = {}
     for s in config.run_seeds():
-        c = read_curve(curve_path(root, algo, s))
+        c = load_curve(root, algo, s)
         if c is not None:
             out[s] = c
     return out
@@ -52,7 +52,8 @@ def _curves(root: Path, config: ExperimentConfig, algo: str) -> dict[int, dict]:
 def env_rows(folder: Path) -> list[dict]:
     config = ExperimentConfig.from_dict(json.loads((folder / "config.json").read_text()))
     budget = config.steps
-    algos = [a for a in ALGOS if (folder / a).is_dir()]
+    packed = {a for a, _ in study_curves(folder)}
+    algos = [a for a in ALGOS if (folder / a).is_dir() or a in packed]
     runs = {a: _curves(folder, config, a) for a in algos}  # read once: runs may still land
     censored = {a: {s: (budget if c["steps_to_solve"] is None else c["steps_to_solve"])
                     for s, c in cs.items()} for a, cs in runs.items()}

@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 
 from cra_lang.experiments.config import ExperimentConfig
-from cra_lang.experiments.results import atomic_write_json, curve_path, read_curve
+from cra_lang.experiments.results import atomic_write_json, load_curve
 from cra_lang.experiments.stats import bootstrap_ci
 from cra_lang.rl.evaluation import steps_to_optimal
 
@@ -41,7 +41,7 @@ def main() -> int:
     extra: dict[str, dict] = {}
     for algo in config.algos:
         curves = [c for s in config.run_seeds()
-                  if (c := read_curve(curve_path(args.dir, algo, s))) is not None]
+                  if (c := load_curve(args.dir, algo, s)) is not None]
         if not curves:
             continue
         sts = [c["steps_to_solve"] for c in curves]

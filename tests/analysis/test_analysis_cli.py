@@ -117,6 +117,7 @@ def test_export_refused_when_the_goal_is_beyond_the_horizon(tmp_path, capsys):
     assert "raise --horizon" in capsys.readouterr().err and not out.exists()
 
 
+@pytest.mark.slow
 def test_report_writes_markdown_json_and_plots(tmp_path, capsys):
     out = tmp_path / "rep"
     assert main(["report", str(ANBCN), "--horizons", "5:15:5", "--out", str(out)]) == 0

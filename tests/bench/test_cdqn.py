@@ -11,6 +11,7 @@ from cra_lang.bench import cdqn
 from cra_lang.bench.common import BenchError
 
 
+@pytest.mark.slow
 def test_tiny_run_without_learning():
     res = cdqn.run_benchmark(repeats=1, steps=40, learning=False)
     assert res["verified"]["counterfactuals_per_step"] == cdqn.COUNTERFACTUALS
@@ -19,6 +20,7 @@ def test_tiny_run_without_learning():
     assert "ratio" in cdqn.format_report(res)
 
 
+@pytest.mark.slow
 def test_unequal_work_is_refused():
     settings = cdqn.work_settings(False)
     ours = cdqn.build_ours(40, settings)

@@ -32,6 +32,7 @@ def test_patrol_counts_laps(capsys):
     assert "return 2 (continuing task: success" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_patrol_trains(tmp_path, capsys):
     assert main(["train", PATROL, "--env", "OfficeWorld-v0", "--algo", "cql,hrm",
                  "--steps", "400", "--seeds", "1", "--eval-every", "200", "--eval-episodes",

@@ -138,6 +138,7 @@ def test_good_name_and_horizon_are_written(tmp_path: Path) -> None:
     assert main(["check", str(out)]) == 0
 
 
+@pytest.mark.slow
 def test_a_3000_disjunct_formula_is_written_checked_or_refused(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Issue 10: an imported RM with a 3,000-disjunct formula.  Never an internal error."""

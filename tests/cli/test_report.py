@@ -32,6 +32,7 @@ def test_sweep_reports_each_horizon_before_it():
     assert seen == [(1, 2, 5), (2, 2, 10)] and [r["horizon"] for r in rows] == [5, 10]
 
 
+@pytest.mark.slow
 def test_progress_line_only_on_a_terminal(monkeypatch, tmp_path, capsys):
     pytest.importorskip("matplotlib")
     argv = ["report", str(ANBCN), "--horizons", "5,10", "--no-code"]

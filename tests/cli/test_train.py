@@ -142,6 +142,7 @@ def test_help_lists_every_algorithm_and_preset(capsys):
         assert f"  {name} " in out and spec.description in out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("content", ['{"complete": true}', '{"complete": tr', "[]", "[" * 100_000,
                                      '{"complete": true, "steps": "x"}'])
 def test_an_incomplete_seed_file_is_rerun_on_resume(tmp_path, capsys, content):

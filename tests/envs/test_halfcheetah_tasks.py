@@ -81,6 +81,7 @@ def test_the_position_is_observed() -> None:
     assert obs[0] == pytest.approx(info["x_position"])
 
 
+@pytest.mark.slow
 def test_cra_train_sac_and_c_sac_on_a_tiny_budget(tmp_path: Path) -> None:
     pytest.importorskip("mujoco", reason="needs the mujoco extra: pip install 'cra-lang[mujoco]'")
     pytest.importorskip("stable_baselines3", reason="needs the deep extra")

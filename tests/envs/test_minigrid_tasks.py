@@ -130,6 +130,7 @@ def test_cra_train_tabular_on_a_tiny_budget(tmp_path: Path) -> None:
     assert {a: summary[a]["runs"] for a in ("ql", "cql", "crm")} == {"ql": 2, "cql": 2, "crm": 2}
 
 
+@pytest.mark.slow
 def test_cra_train_deep_on_the_flat_observation(tmp_path: Path) -> None:
     pytest.importorskip("stable_baselines3", reason="needs the deep extra")
     summary = _train(tmp_path / "o", "DoorCycles-Flat-v0", "dqn,cdqn", 300, 1, "smoke")

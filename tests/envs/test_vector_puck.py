@@ -43,6 +43,7 @@ def _compare(seeds: list[int], steps: int, max_steps: int, rng: np.random.Genera
     return hits
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("biased", [False, True])
 def test_equal_to_single_env_step_by_step(biased: bool) -> None:
     rng = np.random.default_rng(7 + biased)

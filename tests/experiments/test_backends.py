@@ -42,6 +42,7 @@ def test_tabular_seeds_are_chunked_per_worker_and_deep_ones_are_not():
     assert all(len(u.seeds) == 1 and not u.lockstep for u in process) and len(process) == 10
 
 
+@pytest.mark.slow
 def test_a_loose_memory_bound_keeps_the_chunk_and_the_engine_checks_growth():
     # OfficeWorldMail's counters make the reachable set within 1,000 steps huge (a loose
     # bound: runs meet a few hundred configurations); the 100 seeds stay one chunk per worker

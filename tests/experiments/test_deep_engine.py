@@ -54,6 +54,7 @@ def test_device_is_not_part_of_the_identity() -> None:
     assert puck(device="cpu").identity() == puck(device="cuda").identity()
 
 
+@pytest.mark.slow
 def test_chunking_does_not_change_curves() -> None:
     pytest.importorskip("stable_baselines3")
     from cra_lang.experiments.backends import Unit

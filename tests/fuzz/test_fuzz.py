@@ -22,6 +22,7 @@ CI_CASES = 300
 CASE_LIMIT_S = 30.0  # generous: the CI machine may be shared; a real hang takes minutes
 
 
+@pytest.mark.slow
 def test_fuzz_ci_budget(tmp_path):
     codes: collections.Counter = collections.Counter()
     problems = []
@@ -54,6 +55,7 @@ def test_issue_reproducers(name, data, expected, tmp_path):
     assert len(out) < 5000  # a diagnostic never echoes a 5 MB line or a 1 MB name whole
 
 
+@pytest.mark.slow
 def test_a_handful_through_a_real_process(tmp_path):
     """Tracebacks that `main` could not catch (at import, in argparse) show only here."""
     picked = [c for c in CASES if c[0] in ("not-500", "reward-2^100000", "bom", "latin-1")]
@@ -69,6 +71,7 @@ def test_a_handful_through_a_real_process(tmp_path):
             assert "Traceback" not in out.stderr and "internal error" not in out.stderr, name
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 2**32 - 1), trace_seed=st.integers(0, 2**16))
 def test_generated_specs_that_check_also_compile_and_simulate(seed, trace_seed, tmp_path_factory):

@@ -185,6 +185,7 @@ def _rendered(diags):
              tuple((n, loc.line if loc else None) for n, loc in d.notes)) for d in diags]
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(specs())
 def test_symbolic_decision_matches_brute_force(text: str):
@@ -270,6 +271,7 @@ def test_long_chain_checks_clean():
     assert diags == []
 
 
+@pytest.mark.slow
 def test_imported_many_disjunct_rm_checks(tmp_path):
     from cra_lang.cli.main import main
 
@@ -297,6 +299,7 @@ def _dense_tables(spec: ir.Spec):
     return m, ns
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(specs())
 def test_lowering_matches_dense_fill(text: str):

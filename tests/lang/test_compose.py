@@ -237,6 +237,7 @@ SLOW = settings(max_examples=40, deadline=None,
                                        HealthCheck.too_slow])
 
 
+@pytest.mark.slow
 @SLOW
 @given(tree=trees(list(EXCLUSIVE_PARTS)), seeds=st.lists(st.integers(0, 2**32 - 1),
                                                         min_size=8, max_size=8))
@@ -244,6 +245,7 @@ def test_product_reward_is_the_combination_of_the_parts_exclusive(parts_dir, tre
     _check_law(parts_dir, tree, seeds)
 
 
+@pytest.mark.slow
 @SLOW
 @given(tree=trees(list(FULL_PARTS)), seeds=st.lists(st.integers(0, 2**32 - 1),
                                                    min_size=8, max_size=8))

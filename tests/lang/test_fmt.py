@@ -196,6 +196,7 @@ def _comments(text: str) -> list[str]:
     return re.findall(r"# c\d+[atm]", text)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**9), st.sampled_from([0, 0, 1, 2]))
 def test_formatting_is_idempotent_and_keeps_the_spec_and_its_comments(seed: int,
@@ -211,6 +212,7 @@ def test_formatting_is_idempotent_and_keeps_the_spec_and_its_comments(seed: int,
     assert sorted(_comments(out)) == sorted(_comments(text))
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 10**9))
 def test_comments_stay_on_or_above_their_transition(seed: int) -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import gc
 import weakref
 
+import pytest
+
 from cra_lang.lang.gcpause import no_gc
 
 
@@ -26,6 +28,7 @@ def test_the_collector_is_paused_then_restored() -> None:
         gc.enable()
 
 
+@pytest.mark.slow
 def test_a_cycle_made_while_paused_is_still_collected() -> None:
     with no_gc():
         a, b = _Node(), _Node()

@@ -85,6 +85,7 @@ def test_line_shortcut_is_enabled_on_the_shipped_tables() -> None:
     assert tables.line_match("s0 -> s1 on A\n\n  s1 ->", 3).group(0) == "-> s1 on A\n\n  s1 "
 
 
+@pytest.mark.slow
 def test_drive_equals_lark_on_mutants() -> None:
     for text in _texts(400, seed=7):
         assert _outcome(text, True) == _outcome(text, False), text

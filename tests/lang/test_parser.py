@@ -125,6 +125,7 @@ def test_an_integer_with_absurdly_many_digits_is_a_located_error():
 
 
 # ---------------------------------------------------------------------------- parse tables
+@pytest.mark.slow
 def test_shipped_tables_are_in_sync_with_the_grammar():
     """Regenerate with `python -m cra_lang.lang.parser --write-tables` after a grammar edit."""
     from lark import Lark

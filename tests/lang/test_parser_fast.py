@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import random
+import sys
 
 import pytest
 
@@ -57,7 +58,14 @@ def _cases() -> list[tuple[str, str]]:
 
 @pytest.mark.parametrize("name,text", _cases(), ids=lambda x: x[:40])
 def test_fast_parse_equals_lark_tree_and_transformer(name: str, text: str) -> None:
-    assert _fast(text, name) == _reference(text, name)
+    # the IRs are compared by their dataclass reprs, which recurse once per nesting level: a
+    # deeply nested mutant needs more than the default limit under pytest-xdist's deeper stack
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(limit, 20_000))
+    try:
+        assert _fast(text, name) == _reference(text, name)
+    finally:
+        sys.setrecursionlimit(limit)
 
 
 def test_fast_loop_is_taken_and_the_fallback_gives_the_same() -> None:

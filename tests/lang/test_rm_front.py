@@ -360,6 +360,7 @@ def _traces(props: str, exclusive: bool) -> st.SearchStrategy[list[frozenset[str
     return st.lists(st.sampled_from(_labels(props, exclusive)), min_size=1, max_size=12)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(text=random_rm(), exclusive=st.booleans(), published=st.booleans(), data=st.data())
 def test_random_rm_agrees_with_reference(text: str, exclusive: bool, published: bool,
@@ -399,6 +400,7 @@ def test_compiled_machine_agrees_with_reference(spec: str) -> None:
             assert run(list(trace)) == ref.run(list(trace)), (spec, published, trace)
 
 
+@pytest.mark.slow
 @settings(max_examples=100, deadline=None)
 @given(text=random_rm(), exclusive=st.booleans())
 def test_verified_import_always_checks(text: str, exclusive: bool) -> None:

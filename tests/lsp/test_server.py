@@ -53,6 +53,7 @@ def _got(client: LanguageClient, uri: str) -> list[tuple[str, int, int, str]]:
             for d in client.diagnostics[uri]]
 
 
+@pytest.mark.slow
 @module
 async def test_diagnostics_are_those_of_cra_check(client: LanguageClient):
     text = ANBCN.read_text().replace("u1 -> done on n == 0", "u1 -> dnoe on n == 0")
@@ -87,6 +88,7 @@ def _pos(text: str, needle: str, offset: int = 0) -> types.Position:
     return types.Position(text.count("\n", 0, i), i - (text.rfind("\n", 0, i) + 1))
 
 
+@pytest.mark.slow
 @module
 async def test_hover(client: LanguageClient):
     text = ANBCN.read_text()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -13,6 +14,7 @@ ANBCN = "specs/letterworld/anbcn.cra"
 MAIL = "specs/officeworld/mail_coffee.cra"
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(batches=st.lists(st.lists(st.tuples(st.integers(0, 4), st.integers(-5, 5),
                                            st.integers(-5, 5)), max_size=30), max_size=8))

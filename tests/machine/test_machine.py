@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -73,6 +74,7 @@ def _rule(draw, src, targets, guard, counters):
     return ir.Transition(src, draw(st.sampled_from(targets)), guard, ups, reward, L, L, L)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(spec=specs(), trace=st.lists(st.integers(0, 10**6), max_size=25))
 def test_machine_agrees_with_interpreter(spec, trace):
@@ -111,6 +113,7 @@ def test_machine_agrees_with_interpreter(spec, trace):
             assert term[i] == m.terminal[s1]
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(spec=specs())
 def test_printed_spec_reparses_to_the_same_machine(spec):

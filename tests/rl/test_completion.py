@@ -72,6 +72,7 @@ def test_two_steps_right_is_the_only_way():
     assert exact_probability(machine, 2) == pytest.approx(1 / 16)
 
 
+@pytest.mark.slow
 def test_probability_falls_with_task_complexity():
     """Figure 4.9: the more A's (and C's) the task asks for, the less a random agent succeeds."""
     ests = [completion_probability(ANBCN, "LetterWorld-v0", episodes=3000, seed=0,

@@ -318,6 +318,7 @@ def test_a_seed_never_learns_from_configurations_it_has_not_seen():
 
 
 # ---------------------------------------------------------------- batching independence
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["cql", "ql", "crm", "hcra", "hrm+rs"])
 def test_results_do_not_depend_on_batching(algo):
     cfg = config(algo, 2500, eval_every=500, eval_episodes=3)
@@ -333,6 +334,7 @@ def test_results_do_not_depend_on_batching(algo):
 
 
 # ---------------------------------------------------------------- learns as well as today
+@pytest.mark.slow
 @pytest.mark.parametrize(("algo", "steps"), [("cql", 5000), ("crm", 5000), ("ql", 20000)])
 def test_learns_anbcn_within_todays_budget(algo, steps):
     curves = train_lockstep(config(algo, steps), algo, range(5))
@@ -406,6 +408,7 @@ def test_generic_env_fallback_gives_the_batched_envs_curves():
     assert fast[0]["agent"]["configurations"] > 1
 
 
+@pytest.mark.slow
 def test_crm_rs_solves_officeworld_coffee():
     """Task t1 (reward_machines preset): CRM+RS needs ~8,100 steps today."""
     cfg = office_config("rm_t1_coffee.cra", "OfficeWorld-v0", "crm+rs", 14_000, 1000, 2)
@@ -414,6 +417,7 @@ def test_crm_rs_solves_officeworld_coffee():
     assert sum(s is not None for s in solved) >= 2, solved
 
 
+@pytest.mark.slow
 def test_hrm_solves_officeworld_coffee():
     """Task t1 (reward_machines preset): HRM needs ~14,400 steps today."""
     cfg = office_config("rm_t1_coffee.cra", "OfficeWorld-v0", "hrm", 16_000, 1000, 2)

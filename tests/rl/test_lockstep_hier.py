@@ -133,6 +133,7 @@ CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_batched_steps_equal_the_formulas_bit_for_bit(case):
     spec, env_id, algo, preset, hyper = CASES[case]

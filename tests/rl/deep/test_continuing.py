@@ -27,6 +27,7 @@ u0 -> u0   otherwise
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["cdqn", "cdqn+rs"])
 def test_deep_learners_succeed_by_return(algo, tmp_path):
     machine = load_machine(SPEC)

@@ -28,6 +28,7 @@ def test_the_registry_names_six_continuous_algorithms() -> None:
     assert default_preset(DEEP, "X-v0", True, continuous=True) == "sb3-continuous"
 
 
+@pytest.mark.slow
 def test_counterfactual_sac_learns_the_counting_toy() -> None:
     """Press A three times, then B: c-SAC's greedy policy is optimal within 1,000 steps."""
     curve = train_deep("c-sac", toy.SPEC, toy.CONTINUOUS_ENV_ID, 1000, 0, preset=FAST)
@@ -63,6 +64,7 @@ def spec(tmp_path):
     return path
 
 
+@pytest.mark.slow
 def test_cra_train_runs_sac_and_counterfactual_sac(spec, tmp_path, capsys) -> None:
     out = tmp_path / "run"
     code = main(["train", str(spec), "--env", toy.CONTINUOUS_ENV_ID, "--algo", "sac,c-sac",

@@ -19,6 +19,7 @@ from cra_lang.rl.registry import deep_variant
 from tests.rl.deep.puck_config import DENSE, SPARSE, config
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo,spec", [("cdqn", SPARSE), ("crm-dqn+rs", DENSE), ("dqn", DENSE)])
 def test_seed_alone_equals_seed_in_a_batch_of_ten(algo: str, spec: str) -> None:
     torch.set_num_threads(1)
@@ -37,6 +38,7 @@ def test_seed_alone_equals_seed_in_a_batch_of_ten(algo: str, spec: str) -> None:
     assert not torch.equal(ten.q.params[6], ten.q.params[5])  # seeds really differ
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["cdqn", "hcra-dqn"])
 def test_double_q_keeps_seeds_apart_and_changes_the_curve(algo: str) -> None:
     """double_q=1: seed k alone still equals seed k in a batch, and it trains other weights."""

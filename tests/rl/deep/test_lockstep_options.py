@@ -230,6 +230,7 @@ def test_high_level_schedule_is_the_controllers() -> None:
     assert ours["target"] == sorted(set(target)) and ours["target"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo,spec", [("hcra-dqn", SPARSE), ("hrm-dqn", DENSE)])
 def test_seed_alone_equals_seed_in_a_batch_of_three(algo: str, spec: str) -> None:
     torch.set_num_threads(1)

@@ -35,6 +35,7 @@ def test_supports_sac_learners_on_box_actions_only() -> None:
     assert not supports("sac", toy.ENV_ID) and not supports("sac", "PuckWorld-v0")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["c-sac", "crm-sac", "sac"])
 def test_seed_alone_equals_seed_in_a_batch_of_three(algo: str) -> None:
     torch.set_num_threads(1)
@@ -46,6 +47,7 @@ def test_seed_alone_equals_seed_in_a_batch_of_three(algo: str) -> None:
         assert alone[key] == batch[key], key
 
 
+@pytest.mark.slow
 def test_counterfactual_sac_learns_the_counting_toy() -> None:
     """Press A three times, then B: c-SAC's greedy policy is optimal within 1,000 steps."""
     torch.set_num_threads(1)
@@ -70,6 +72,7 @@ def test_schedule_and_buffer_follow_sb3() -> None:
     assert not np.array_equal(actions[0], actions[1])  # each seed its own stream
 
 
+@pytest.mark.slow
 def test_cra_train_runs_sac_in_lockstep(tmp_path) -> None:
     spec = tmp_path / "press3.cra"
     spec.write_text(toy.SPEC)
@@ -96,6 +99,7 @@ def test_cra_train_refuses_td3_in_lockstep(tmp_path, capsys) -> None:
     assert "--engine lockstep cannot run td3" in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_actor_on_real_rows_is_its_own_run_and_keeps_k_independence() -> None:
     """actor_rows=real changes c-SAC's training (the policy losses skip 3 of 4 rows here) and
     keeps seed k's curve the same alone or in a batch; it learns the counting toy too."""

@@ -166,6 +166,7 @@ def test_the_lockstep_option_layer_stores_scaled_grounds():
 
 
 # ------------------------------------------------------------------------ off = unchanged
+@pytest.mark.slow
 def test_off_builds_no_wrapper_and_trains_as_without_the_option():
     """A config without the key (as main wrote it) and one with obs_normalize=off train the
     same parameters; box trains different ones."""

@@ -29,6 +29,7 @@ def _fresh(code: str, **env: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_the_settings_take_effect_after_import_torch_until_the_first_operation() -> None:
     """MKL and ATen read their settings at their first kernel call, not at `import torch`:
     what lets `cra train` and library users set them at the start of a run."""
@@ -42,6 +43,7 @@ def test_the_settings_take_effect_after_import_torch_until_the_first_operation()
     assert json.loads(out.stdout) == ["COMPATIBLE", "AVX2", True]
 
 
+@pytest.mark.slow
 def test_too_late_is_reported_and_warned() -> None:
     """After a torch operation MKL's mode is fixed: `ensure` says so instead of promising."""
     code = ("import torch, json, warnings\n"
@@ -58,6 +60,7 @@ def test_too_late_is_reported_and_warned() -> None:
     assert len(warned) == 1 and "may depend on its batch" in warned[0]
 
 
+@pytest.mark.slow
 def test_the_users_own_settings_win_and_the_mode_comes_from_the_environment() -> None:
     code = ("import json\nfrom cra_lang.rl.deep.numerics import ensure\n"
             "g = ensure(); print(json.dumps([g.mode, g.mkl, g.aten]))")
@@ -123,6 +126,7 @@ def test_seeds_never_mix_and_what_k_changes_on_each_device(device: str) -> None:
         torch.testing.assert_close(three.params[1], alone.params[0], rtol=1e-4, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_cra_train_records_the_numerics_in_the_config_and_every_curve(tmp_path) -> None:
     """`--numerics portable` in a fresh `cra train`: config.json says what was asked (not
     part of the identity: a resume may change it), each curve what took effect."""

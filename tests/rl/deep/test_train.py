@@ -21,6 +21,7 @@ def machine():
     return load_machine(toy.SPEC)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", sorted(n for n in names(DEEP) if not deep_variant(n).continuous))
 def test_learns_the_counting_task(algo, machine, tmp_path):
     curve = train_deep(algo, machine, toy.ENV_ID, STEPS, 0, tmp_path, deep_hyper("smoke"))

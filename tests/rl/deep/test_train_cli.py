@@ -17,6 +17,7 @@ def spec(tmp_path):
     return path
 
 
+@pytest.mark.slow
 def test_cra_train_runs_a_deep_algorithm_and_learns(spec, tmp_path, capsys):
     out = tmp_path / "run"
     code = main(["train", str(spec), "--env", toy.ENV_ID, "--algo", "cdqn", "--preset", "smoke",
