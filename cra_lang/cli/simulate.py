@@ -24,51 +24,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true")
 
 
-class TraceError(ValueError):
-    """A --trace token that is not a label of the machine."""
-
-
-def parse_trace(alphabet, trace: str) -> list[int]:
-    """Label indices of a trace; TraceError names the first bad token and why."""
-    labels = []
-    for pos, tok in enumerate(trace.split(), 1):
-        parts = tok.split("+")
-        seen: set[str] = set()
-        for part in parts if tok != "-" else ():
-            if part and part in seen:
-                raise TraceError(f"trace token {pos} {tok!r}: proposition {part!r} is named "
-                                 f"twice")
-            seen.add(part)
-        try:
-            labels.append(alphabet.parse_token(tok))
-        except ValueError as err:
-            raise TraceError(f"trace token {pos} {tok!r}: {err}") from None
-    return labels
-
-
-class FeatureRewardError(ValueError):
-    """A step fired a reward term over features, which a label trace cannot give."""
-
-
 def _steps(m, labels: list[int]) -> list[dict]:
     """Run the trace; stops at a terminal state (a note says how many tokens were left)."""
-    u, c = m.initial()
-    steps = []
-    for i, lab in enumerate(labels):
-        try:
-            nu, nc, r = m.step(u, c, lab)
-        except ValueError as err:  # Reward.__call__ without features
-            raise FeatureRewardError(f"step {i + 1}: {err}") from None
-        steps.append({"label": m.alphabet.format(lab), "state": m.states[nu],
-                      "counters": dict(zip(m.counters, nc, strict=True)), "reward": r,
-                      "terminal": bool(m.terminal[nu])})
-        u, c = nu, nc
-        if m.terminal[u]:
-            if i + 1 < len(labels):
-                print(f"note: a terminal state was reached at step {i + 1}; "
-                      f"{len(labels) - i - 1} remaining token(s) ignored", file=sys.stderr)
-            break
-    return steps
+    from cra_lang.machine.trace import run_trace
+
+    steps, left = run_trace(m, labels)
+    if left:
+        print(f"note: a terminal state was reached at step {len(steps)}; "
+              f"{left} remaining token(s) ignored", file=sys.stderr)
+    return [{"label": m.alphabet.format(s.label), "state": m.states[s.state],
+             "counters": dict(zip(m.counters, s.counters, strict=True)), "reward": s.reward,
+             "terminal": s.terminal} for s in steps]
 
 
 def _print_table(m, steps: list[dict]) -> None:
@@ -93,6 +59,7 @@ def _print_table(m, steps: list[dict]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from cra_lang.api import load_machine
+    from cra_lang.machine.trace import FeatureRewardError, TraceError, parse_trace
 
     m = load_machine(Path(args.file), params=overrides(args))
     try:
