@@ -4,6 +4,11 @@ experiments -> bench -> cli, with no cycles between modules and no private names
 Every import counts, including those inside functions (a function-level import is how a cycle
 hides).  `cra_lang/__init__.py` and `api.py` are the façade over lang and machine: they may
 import only those two layers and rank with machine for everyone else.
+
+One exception, named here: the rich display protocol.  Jupyter asks a Spec or a Machine for
+`_repr_html_` / `_repr_mimebundle_`, and they draw themselves with `cra_lang.view`.  Those
+methods, and only they, may import `cra_lang.view` (at call time, long after both modules are
+loaded, so it makes no import cycle at run time); the cycle check leaves those edges out.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import networkx as nx
 
 PKG = Path(__file__).resolve().parent.parent / "cra_lang"
 RANK = {"extras": 0, "lang": 0, "envs": 0, "grammars": 0, "machine": 1, "analysis": 2, "emit": 2,
-        "rl": 3, "experiments": 4, "bench": 5, "cli": 6, "lsp": 6}
+        "view": 2, "rl": 3, "experiments": 4, "bench": 5, "cli": 6, "lsp": 6}
 FACADE = {"cra_lang", "cra_lang.api"}
 FACADE_MAY_IMPORT = {"lang", "machine"}
 ONLY = {"lsp": {"lsp", "lang", "machine", "extras", "grammars"}}
@@ -31,10 +36,34 @@ def _modules() -> dict[str, Path]:
     return {_module_name(p): p for p in PKG.rglob("*.py")}
 
 
-def _imports(path: Path, modules: dict[str, Path]) -> list[tuple[str, list[str], int]]:
-    """(imported module, names taken from it, line) for every cra_lang import in the file."""
+DISPLAY_HOOKS = "_repr_"
+"""Methods named so (`_repr_html_`, `_repr_mimebundle_`) may import DISPLAY_LAYER from any layer."""
+DISPLAY_LAYER = "cra_lang.view"
+
+
+def _display_imports(tree: ast.AST) -> set[int]:
+    """ids of the import nodes inside a `_repr_*` method that import `cra_lang.view`."""
+    out: set[int] = set()
+    for fn in ast.walk(tree):
+        if isinstance(fn, ast.FunctionDef) and fn.name.startswith(DISPLAY_HOOKS):
+            for node in ast.walk(fn):
+                if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and (
+                        node.module == DISPLAY_LAYER
+                        or node.module.startswith(DISPLAY_LAYER + ".")):
+                    out.add(id(node))
+    return out
+
+
+def _imports(path: Path, modules: dict[str, Path], display: bool = False
+             ) -> list[tuple[str, list[str], int]]:
+    """(imported module, names taken from it, line) for every cra_lang import in the file;
+    without `display`, the display hooks' imports of cra_lang.view are left out."""
     out = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    hooks = set() if display else _display_imports(tree)
+    for node in ast.walk(tree):
+        if id(node) in hooks:
+            continue
         if isinstance(node, ast.Import):
             out += [(a.name, [], node.lineno) for a in node.names if a.name.startswith("cra_lang")]
         elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0 \
@@ -62,7 +91,7 @@ def test_imports_flow_one_way():
     modules = _modules()
     bad = []
     for name, path in modules.items():
-        for target, _names, line in _imports(path, modules):
+        for target, _names, line in _imports(path, modules):  # display hooks: below
             src, dst = _layer(name), _layer(target)
             if name in FACADE:
                 ok = dst in FACADE_MAY_IMPORT or target in FACADE
@@ -90,7 +119,7 @@ def test_no_private_names_across_modules():
     modules = _modules()
     bad = [f"{path.relative_to(PKG.parent)}:{line}: {n} from {target}"
            for name, path in modules.items()
-           for target, names, line in _imports(path, modules)
+           for target, names, line in _imports(path, modules, display=True)
            for n in names if n.startswith("_") and target != name]
     assert not bad, "private names imported across modules:\n" + "\n".join(bad)
 
@@ -102,3 +131,20 @@ def test_narrow_front_ends_import_only_their_layers():
            for target, _names, line in _imports(path, modules)
            if _layer(target) not in ONLY[_layer(name)]]
     assert not bad, "imports outside the allowed layers:\n" + "\n".join(bad)
+
+
+def test_only_display_hooks_import_the_view_upward():
+    """The exception above is as narrow as it says: every import of cra_lang.view from a layer
+    ranked below it sits in a `_repr_*` method of a Spec or a Machine."""
+    modules = _modules()
+    allowed = {"cra_lang.lang.ir", "cra_lang.machine.machine"}
+    for name, path in modules.items():
+        hooks = _display_imports(ast.parse(path.read_text(encoding="utf-8")))
+        if hooks:
+            assert name in allowed, f"{name} has a display hook importing {DISPLAY_LAYER}"
+        extra = {t for t, _, _ in _imports(path, modules, display=True)} - \
+            {t for t, _, _ in _imports(path, modules)}
+        assert all(t.startswith(DISPLAY_LAYER) for t in extra)
+    for name in allowed:
+        assert _display_imports(ast.parse(modules[name].read_text(encoding="utf-8"))), \
+            f"{name} lost its display hook"

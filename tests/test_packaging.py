@@ -19,6 +19,8 @@ def test_wheel_contains_the_grammar(tmp_path):
     wheel = next(tmp_path.glob("cra_lang-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
     assert "cra_lang/grammars/cra.lark" in names
+    assert "cra_lang/view/static/view.js" in names  # cra view's page works from a wheel
+    assert "cra_lang/view/static/view.css" in names
     assert any(n.endswith("entry_points.txt") for n in names)
 
 

@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
-from cra_lang.machine.machine import KIND_ACCEPT, KIND_REJECT, Machine
+from cra_lang.machine.machine import KIND_ACCEPT, KIND_REJECT, Machine, Rule
 
 
 def _q(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def rule_parts(m: Machine, r: Rule) -> tuple[str, str, str]:
+    """(guard, counter updates, reward) as an edge shows them; '' for no update, reward 0.
+
+    The one spelling of a transition on a drawing: DOT edges and `cra view` use it.
+    """
+    updates = ", ".join(f"{m.counters[c]} {'+=' if a >= 0 else '-='} {abs(a)}"
+                        for c, a in r.updates)
+    rew = m.rewards[r.reward].text
+    return r.guard, updates, "" if rew == "0" else f"r = {rew}"
 
 
 def machine_to_dot(m: Machine) -> str:
@@ -24,14 +35,8 @@ def machine_to_dot(m: Machine) -> str:
         if i == m.start:
             out.append(f"  __start -> {_q(s)};")
     for r in m.rules:
-        parts = [r.guard]
-        if r.updates:
-            parts.append(", ".join(f"{m.counters[c]} {'+=' if a >= 0 else '-='} {abs(a)}"
-                                   for c, a in r.updates))
-        rew = m.rewards[r.reward].text
-        if rew != "0":
-            parts.append(f"r = {rew}")
+        label = " / ".join(p for p in rule_parts(m, r) if p)
         out.append(f"  {_q(m.states[r.source])} -> {_q(m.states[r.target])} "
-                   f"[label={_q(' / '.join(parts))}];")
+                   f"[label={_q(label)}];")
     out.append("}")
     return "\n".join(out) + "\n"

@@ -426,6 +426,19 @@ class Spec:
     imports: tuple[Import, ...] = ()
     composition: Composition | None = None
 
+    def _repr_mimebundle_(self, include=None, exclude=None) -> dict[str, str] | None:
+        """Jupyter's rich display: the compiled machine's drawing and a stepper
+        (cra_lang.view.notebook); None (the plain repr) for a spec that does not compile."""
+        from cra_lang.view.notebook import spec_bundle
+
+        return spec_bundle(self)
+
+    def _repr_html_(self) -> str | None:
+        from cra_lang.view.notebook import spec_bundle
+
+        bundle = spec_bundle(self)
+        return None if bundle is None else bundle["text/html"]
+
     def setting(self, key: str) -> Setting | None:
         for s in self.settings:
             if s.key == key:

@@ -154,6 +154,18 @@ class Machine:
         step.__doc__ = Machine.step.__doc__
         return step
 
+    # ------------------------------------------------------------------ notebook display
+    def _repr_mimebundle_(self, include=None, exclude=None) -> dict[str, str]:
+        """Jupyter's rich display: the drawing and a stepper (cra_lang.view.notebook)."""
+        from cra_lang.view.notebook import machine_bundle
+
+        return machine_bundle(self)
+
+    def _repr_html_(self) -> str:
+        from cra_lang.view.notebook import machine_bundle
+
+        return machine_bundle(self)["text/html"]
+
     # ------------------------------------------------------------------ sizes and names
     @property
     def num_states(self) -> int:
