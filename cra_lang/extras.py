@@ -23,6 +23,7 @@ MODULES: dict[str, tuple[str, ...]] = {
     "lsp": ("pygls", "lsprotocol"),
     "minigrid": ("minigrid",),
     "mujoco": ("mujoco", "imageio"),
+    "tensorboard": ("tensorboard",),
 }
 # extras whose install line is more than `pip install 'cra-lang[extra]'`
 INSTALL = {"deep": "pip install torch==2.13.0 && pip install 'cra-lang[deep]'"}

@@ -93,6 +93,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ray-address", default=None, help="join this Ray cluster (HOST:PORT)")
     p.add_argument("--out", default=None, help="output directory (default: runs/<spec>-<env>)")
     p.add_argument("--resume", action="store_true", help="skip runs that already finished")
+    p.add_argument("--tensorboard", nargs="?", const="", default=None, metavar="DIR",
+                   help="write TensorBoard events of every run (greedy success and return, "
+                        "steps to solve, steps/s; runs named ALGO/seed_K) to DIR (default: "
+                        "OUT/tensorboard); with --resume also for the runs already finished. "
+                        "Needs the tensorboard extra")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_param_argument(p, sweep=True)
 
@@ -141,6 +146,9 @@ def _check_flags(args: argparse.Namespace) -> None:
                          f"{MAX_EVAL_EPISODES:,}")
     if args.out is not None and Path(args.out).exists() and not Path(args.out).is_dir():
         raise TrainError(f"--out {args.out} exists and is not a directory")
+    if args.tensorboard and Path(args.tensorboard).exists() and not Path(
+            args.tensorboard).is_dir():
+        raise TrainError(f"--tensorboard {args.tensorboard} exists and is not a directory")
     if args.ray_address is not None and args.backend != "ray":
         raise TrainError("--ray-address needs --backend ray")
 
@@ -171,7 +179,7 @@ def _env_kwargs(items: list[str]) -> dict[str, Any]:
     return env_kwargs
 
 
-def _check_extras(algos: list[str], backend: str) -> None:
+def _check_extras(algos: list[str], backend: str, tensorboard: bool = False) -> None:
     """A missing optional dependency is named with its pip line (exit 1), never a traceback."""
     from cra_lang.extras import missing_extra
     from cra_lang.rl.registry import DEEP, get_algorithm
@@ -182,6 +190,8 @@ def _check_extras(algos: list[str], backend: str) -> None:
         checks.append(("deep", ", ".join(deep)))
     if backend == "ray":
         checks.append(("ray", "--backend ray"))
+    if tensorboard:
+        checks.append(("tensorboard", "--tensorboard"))
     for extra, needed_by in checks:
         if msg := missing_extra(None, extra, needed_by):
             raise TrainError(msg, 1)
@@ -327,12 +337,21 @@ def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
 
 
 def _execute(config: Any, out: Path, args: argparse.Namespace) -> int:
-    code, _ = _execute_one(config, out, args)
+    code, _ = _execute_one(config, out, args, _tensorboard_root(args, out))
     return code
 
 
-def _execute_one(config: Any, out: Path, args: argparse.Namespace
-                 ) -> tuple[int, dict[str, Any]]:
+def _tensorboard_root(args: argparse.Namespace, out: Path) -> Path | None:
+    """--tensorboard's log directory: DIR, OUT/tensorboard for a bare flag, None without it."""
+    from cra_lang.experiments.tensorboard import DIRNAME
+
+    if args.tensorboard is None:
+        return None
+    return Path(args.tensorboard) if args.tensorboard else out / DIRNAME
+
+
+def _execute_one(config: Any, out: Path, args: argparse.Namespace,
+                 tensorboard: Path | None = None) -> tuple[int, dict[str, Any]]:
     """Run one experiment and print its summary: (exit code, summaries by algorithm)."""
     from cra_lang.envs.labelling import LabellingError
     from cra_lang.experiments.backends import run_experiment
@@ -341,7 +360,7 @@ def _execute_one(config: Any, out: Path, args: argparse.Namespace
     try:
         summaries = run_experiment(config, out, backend=args.backend, workers=args.workers,
                                    resume=args.resume, ray_address=args.ray_address,
-                                   show_progress=not args.quiet)
+                                   show_progress=not args.quiet, tensorboard=tensorboard)
     except (ExperimentError, LabellingError) as err:
         return _error(str(err), 1), {}
     except KeyboardInterrupt:
@@ -350,6 +369,8 @@ def _execute_one(config: Any, out: Path, args: argparse.Namespace
         return 130, {}
     _print_summaries(summaries)
     print(f"results in {out}")
+    if tensorboard is not None:
+        print(f"TensorBoard: tensorboard --logdir {tensorboard}")
     return 0, summaries
 
 
@@ -368,7 +389,7 @@ def run(args: argparse.Namespace) -> int:
         spec = Path(args.spec)
         if not spec.is_file():
             raise TrainError(f"spec file {spec} not found", 1)
-        _check_extras(algos, args.backend)
+        _check_extras(algos, args.backend, args.tensorboard is not None)
         points = _sweep_points(args, spec)
         plan = _plan(args, algos, spec, points[0])
         _apply_overrides(plan, args.overrides)
@@ -426,10 +447,12 @@ def _execute_sweep(configs: list[Any], points: list[dict[str, int]], out: Path,
     from cra_lang.experiments.summary import write_sweep_summary
 
     rows: list[tuple[dict[str, int], str, dict[str, Any]]] = []
+    tb_root = _tensorboard_root(args, out)  # one log directory, a folder per point
     for point, config in zip(points, configs, strict=True):
         sub = out / folder_name(point)
         print(f"== {folder_name(point)} -> {sub}")
-        code, summaries = _execute_one(config, sub, args)
+        tb = None if tb_root is None else tb_root / folder_name(point)
+        code, summaries = _execute_one(config, sub, args, tb)
         if code:
             return code
         rows.extend((point, algo, s) for algo, s in summaries.items())

@@ -63,24 +63,59 @@ class Unit:
 
 def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local",
                    workers: int | None = None, resume: bool = False,
-                   ray_address: str | None = None, show_progress: bool = True) -> dict:
-    """Run every unfinished (algo, seed); returns the summaries.  Raises KeyboardInterrupt."""
+                   ray_address: str | None = None, show_progress: bool = True,
+                   tensorboard: Path | None = None) -> dict:
+    """Run every unfinished (algo, seed); returns the summaries.  Raises KeyboardInterrupt.
+
+    With `tensorboard` (a log directory) each unit's runs get their TensorBoard events as soon
+    as their curves are saved, and the directory's finished runs that have none get them at
+    the end (`experiments/tensorboard.py`).
+    """
     if backend not in BACKENDS:
         raise ExperimentError(f"unknown backend {backend!r} ({', '.join(BACKENDS)})")
+    if tensorboard is not None and (msg := missing_extra(None, "tensorboard", "--tensorboard")):
+        raise ExperimentError(msg)
     validate(config)
     if backend == "ray":
         ray_preflight(ray_address)
     merged = prepare_out(config, out, resume)
     todo = pending_runs(config, out)  # this call's runs; the summary covers the directory
+    on_done = None
+    if tensorboard is not None:
+        try:
+            tensorboard.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ExperimentError(f"--tensorboard {tensorboard}: cannot create it "
+                                  f"({err.strerror or err})") from None
+        on_done = _tensorboard_logger(out, tensorboard)
     if todo:
         n_workers = max(1, workers or os.cpu_count() or 1)
         units = plan_units(config, todo, n_workers)
         cfg = config.to_dict()
         if backend == "local":
-            run_local(cfg, out, units, workers, show_progress, config.steps)
+            run_local(cfg, out, units, workers, show_progress, config.steps, on_done)
         else:
-            run_ray(cfg, out, units, ray_address, show_progress, config.steps)
+            run_ray(cfg, out, units, ray_address, show_progress, config.steps, on_done)
+    if tensorboard is not None:
+        from cra_lang.experiments.tensorboard import log_missing
+
+        log_missing(merged.algos, merged.run_seeds(), out, tensorboard)
     return summarize(merged, out)
+
+
+def _tensorboard_logger(out: Path, logdir: Path) -> Callable[[Unit], None]:
+    """After a unit's curves are saved (in this process, whatever ran them): their events."""
+    from cra_lang.experiments.tensorboard import log_saved
+
+    def on_done(unit: Unit) -> None:
+        try:
+            log_saved(out, logdir, unit.algo, unit.seeds)
+        except OSError as err:  # a full disk must not stop the study: the curves are saved
+            print(f"warning: --tensorboard {logdir}: cannot write the events of {unit.label} "
+                  f"({err.strerror or err}); `cra train --resume --tensorboard` writes them "
+                  f"later", file=sys.stderr)
+
+    return on_done
 
 
 def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
@@ -215,8 +250,9 @@ def _advance(bars: Any, task: Any, unit: Unit, t: int) -> None:
 
 # ------------------------------------------------------------------------ local
 def run_local(cfg: dict[str, Any], out: Path, units: list[Unit], workers: int | None,
-              show: bool, steps: int) -> None:
-    """Run the units here (one worker) or in a pool of spawned processes."""
+              show: bool, steps: int, on_done: Callable[[Unit], None] | None = None) -> None:
+    """Run the units here (one worker) or in a pool of spawned processes; `on_done(unit)` is
+    called here once a unit's curves are saved."""
     workers = max(1, min(workers or os.cpu_count() or 1, len(units)))
     with _progress_bars(show) as bars:
         tasks = _add_bars(bars, units, steps)
@@ -225,12 +261,15 @@ def run_local(cfg: dict[str, Any], out: Path, units: list[Unit], workers: int | 
             for u in units:
                 for curve in run_unit(config, u, lambda t, u=u: _advance(bars, tasks[u], u, t)):
                     atomic_write_json(curve_path(out, u.algo, curve["seed"]), curve)
+                if on_done is not None:
+                    on_done(u)
             return
-        _run_pool(cfg, out, units, workers, bars, tasks, steps)
+        _run_pool(cfg, out, units, workers, bars, tasks, steps, on_done)
 
 
 def _run_pool(cfg: dict[str, Any], out: Path, units: list[Unit], workers: int,
-              bars: Any, tasks: dict, steps: int) -> None:
+              bars: Any, tasks: dict, steps: int,
+              on_done: Callable[[Unit], None] | None) -> None:
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -251,6 +290,8 @@ def _run_pool(cfg: dict[str, Any], out: Path, units: list[Unit], workers: int,
                 for f in done:
                     f.result()  # re-raise a worker's error
                     bars.update(tasks[futures[f]], completed=steps)
+                    if on_done is not None:
+                        on_done(futures[f])
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         _stop_children(set(mp.active_children()) - before)
@@ -355,7 +396,7 @@ def _ray_endpoint(address: str) -> tuple[str, int] | None:
 
 
 def run_ray(cfg: dict[str, Any], out: Path, units: list[Unit], address: str | None,
-            show: bool, steps: int) -> None:
+            show: bool, steps: int, on_done: Callable[[Unit], None] | None = None) -> None:
     """Each unit as a Ray task (a local Ray with 2 CPUs unless `address`)."""
     import ray
 
@@ -378,6 +419,8 @@ def run_ray(cfg: dict[str, Any], out: Path, units: list[Unit], address: str | No
                 for ref in done:
                     ray.get(ref)
                     bars.update(tasks[refs[ref]], completed=steps)
+                    if on_done is not None:
+                        on_done(refs[ref])
     except BaseException:
         for ref in refs:
             ray.cancel(ref, force=True)
