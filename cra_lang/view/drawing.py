@@ -10,6 +10,7 @@ of text from the machine is escaped.
 
 from __future__ import annotations
 
+import re
 import textwrap
 from dataclasses import dataclass
 from html import escape
@@ -77,12 +78,23 @@ def groups(m: Machine) -> tuple[Group, ...]:
 Fragment = tuple[str, str]  # (text, css class: g guard, u updates, r reward, s separator)
 
 
+NBSP = "\u00a0"  # textwrap does not break there
+COMPARISON = re.compile(r" (==|!=|<=|>=|<|>|\+=|-=|=) ")
+
+
+def _wrap(text: str) -> list[str]:
+    """Lines of at most WRAP characters, never breaking a comparison (`coffees == 0`)."""
+    glued = COMPARISON.sub(lambda mt: f"{NBSP}{mt.group(1)}{NBSP}", text)
+    lines = textwrap.wrap(glued, WRAP, subsequent_indent="  ", break_long_words=False,
+                          break_on_hyphens=False) or [glued]
+    return [line.replace(NBSP, " ") for line in lines]
+
+
 def rule_lines(m: Machine, rule: int) -> list[list[Fragment]]:
     """A rule's label as lines of styled fragments: guard / updates / reward, wrapped."""
     guard, updates, reward = rule_parts(m, m.rules[rule])
     lines: list[list[Fragment]] = []
-    wrapped = textwrap.wrap(guard, WRAP, subsequent_indent="  ", break_long_words=False,
-                            break_on_hyphens=False) or [guard]
+    wrapped = _wrap(guard)
     lines += [[(t, "g")] for t in wrapped]
     for text, cls in ((updates, "u"), (reward, "r")):
         if not text:

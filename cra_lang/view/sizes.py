@@ -23,8 +23,8 @@ from cra_lang.machine.configurations import reachable, reachable_bound
 from cra_lang.machine.machine import Machine
 
 SAMPLES = 120  # horizons plotted at most
-W, H_PX = 560.0, 250.0
-PAD_L, PAD_R, PAD_T, PAD_B = 58.0, 16.0, 14.0, 40.0
+W, H_PX = 560.0, 290.0
+PAD_L, PAD_R, PAD_T, PAD_B = 58.0, 16.0, 54.0, 40.0  # the legend sits above the frame
 
 
 @dataclass(frozen=True)
@@ -137,7 +137,7 @@ def plot_svg(s: Sizes) -> str:
         dash_attr = f' stroke-dasharray="{dash}"' if dash else ""
         out.append(f'<polyline class="cra-series-{k}" points="{d}" fill="none" '
                    f'stroke="{color}" stroke-width="2"{dash_attr}/>')
-        ly = y1 + 14 + 14 * k
+        ly = 14 + 14 * k
         out.append(f'<line x1="{_f(x0 + 10)}" x2="{_f(x0 + 34)}" y1="{_f(ly - 4)}" '
                    f'y2="{_f(ly - 4)}" stroke="{color}" stroke-width="2"{dash_attr}/>'
                    f'<text x="{_f(x0 + 40)}" y="{_f(ly)}">{escape(name)}</text>')

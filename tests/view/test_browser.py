@@ -282,8 +282,17 @@ def test_screenshots_of_every_shipped_drawing(browser, tmp_path, artifacts):
         w, h = _png_size(shot)
         assert w >= d.width and h >= d.height
         written.append(shot)
-    browser.set_window_size(1280, 1000)
-    _open(browser, tmp_path, ANBCN, "--trace", "A A B C")
+    # the whole page after a trace, its source named as from the checkout (docs/ has one)
+    cwd = Path.cwd()
+    os.chdir(ROOT)
+    try:
+        _open(browser, tmp_path, ANBCN.relative_to(ROOT), "--trace", "A A B C")
+    finally:
+        os.chdir(cwd)
+    browser.set_window_size(1100, 800)
+    height = browser.execute_script(  # the page's height plus the window's own frame
+        "return document.documentElement.scrollHeight + window.outerHeight - window.innerHeight")
+    browser.set_window_size(1100, int(height))
     page_shot = artifacts / "page-letterworld-anbcn.png"
     browser.save_screenshot(str(page_shot))
     written.append(page_shot)
