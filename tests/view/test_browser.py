@@ -235,7 +235,9 @@ def test_feature_rewards_are_shown_as_terms(browser, tmp_path):
 
 def test_the_page_says_before_its_script_what_the_script_says(browser, tmp_path):
     """The status line written by Python (read without scripts) equals the script's."""
-    for spec, trace in ((ANBCN, "A A B C"), (ANBCN, "A B B"), (PUCK, "T1 E")):
+    patrol = ROOT / "specs/officeworld/patrol_continuing.cra"
+    for spec, trace in ((ANBCN, "A A B C"), (ANBCN, "A B B"), (PUCK, "T1 E"), (PUCK, "T1 -"),
+                        (patrol, "a b c d a b"), (patrol, "a b c d a b c d")):
         out = tmp_path / "s.html"
         assert main(["view", str(spec), "--out", str(out), "--trace", trace]) == 0
         html = out.read_text(encoding="utf-8")
