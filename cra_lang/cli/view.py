@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     from cra_lang.analysis.emulating_rm import DEFAULT_MAX_STATES
     from cra_lang.api import load_machine
     from cra_lang.machine.trace import TraceError, parse_trace
-    from cra_lang.view.drawing import TooLargeToDraw
+    from cra_lang.view.drawing import TooLargeToDraw, check_drawable
     from cra_lang.view.page import page
     from cra_lang.view.sizes import sizes
     from cra_lang.view.tables import TooLargeToStep
@@ -53,6 +53,10 @@ def run(args: argparse.Namespace) -> int:
     if out != "-" and Path(out).is_dir():
         return _err(f"--out {out} is a directory; name the page's file", 2)
     m = load_machine(Path(args.file), params=overrides(args))
+    try:
+        check_drawable(m)  # before the search for the sizes, which may take a while
+    except TooLargeToDraw as err:
+        return _err(str(err))
     try:
         trace = parse_trace(m.alphabet, args.trace)
     except TraceError as err:

@@ -437,7 +437,7 @@ class Spec:
         from cra_lang.view.notebook import spec_bundle
 
         bundle = spec_bundle(self)
-        return None if bundle is None else bundle["text/html"]
+        return None if bundle is None else bundle.get("text/html")
 
     def setting(self, key: str) -> Setting | None:
         for s in self.settings:

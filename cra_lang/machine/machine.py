@@ -161,10 +161,10 @@ class Machine:
 
         return machine_bundle(self)
 
-    def _repr_html_(self) -> str:
+    def _repr_html_(self) -> str | None:
         from cra_lang.view.notebook import machine_bundle
 
-        return machine_bundle(self)["text/html"]
+        return machine_bundle(self).get("text/html")
 
     # ------------------------------------------------------------------ sizes and names
     @property

@@ -26,8 +26,9 @@ LINE = 15.0  # label line height
 WRAP = 32  # characters per label line (wider labels make a wide drawing wider)
 NODE_H = 40.0
 DOUBLE = 4.0  # the gap of the accepting and rejecting states' double outline
-MAX_DRAWN_STATES = 400
-"""Beyond this a drawing is no longer readable, and the layout's sweeps get slow."""
+MAX_DRAWN_STATES = 200
+"""Beyond this a drawing is no longer readable (anbcn's emulating RM at H = 60, 182 states, is
+26,000 px wide and takes 4.5 s to lay out; the sweeps grow with the square of the edges)."""
 
 FONT = "ui-monospace, 'DejaVu Sans Mono', Menlo, Consolas, monospace"
 COLORS = {"normal": "#ffffff", KIND_ACCEPT: "#c8f7c5", KIND_REJECT: "#f7c5c5"}
@@ -151,13 +152,18 @@ def machine_graph(m: Machine) -> MachineGraph:
     return MachineGraph(graph, grps, blocks, edge_groups, loop_groups)
 
 
-def draw(m: Machine, current: int | None = None, taken: int | None = None) -> Drawing:
-    """The SVG drawing of `m` (TooLargeToDraw past MAX_DRAWN_STATES states), with state
-    `current` and rule `taken` marked as the stepper marks them."""
+def check_drawable(m: Machine) -> None:
+    """TooLargeToDraw, in words, for a machine with more than MAX_DRAWN_STATES states."""
     if m.num_states > MAX_DRAWN_STATES:
         raise TooLargeToDraw(f"'{m.name}' has {m.num_states:,} states; a drawing shows at "
                              f"most {MAX_DRAWN_STATES} (cra compile --emit dot | dot -Tsvg "
                              f"draws larger ones)")
+
+
+def draw(m: Machine, current: int | None = None, taken: int | None = None) -> Drawing:
+    """The SVG drawing of `m` (TooLargeToDraw past MAX_DRAWN_STATES states), with state
+    `current` and rule `taken` marked as the stepper marks them."""
+    check_drawable(m)
     mg = machine_graph(m)
     lay = layout(mg.graph)
     labels: dict[int, tuple[float, float]] = {}

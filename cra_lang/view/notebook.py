@@ -15,8 +15,9 @@ from typing import TYPE_CHECKING, Any
 
 from cra_lang.machine.machine import Machine
 from cra_lang.machine.trace import Step, parse_trace, run_trace
-from cra_lang.view.drawing import draw
+from cra_lang.view.drawing import TooLargeToDraw, draw
 from cra_lang.view.page import counters_text, fragment, js_number, totals, verdict
+from cra_lang.view.tables import TooLargeToStep
 
 if TYPE_CHECKING:
     from cra_lang.lang.ir import Spec
@@ -28,9 +29,13 @@ def summary(m: Machine) -> str:
 
 
 def machine_bundle(m: Machine, trace: Sequence[int] = ()) -> dict[str, str]:
-    """text/html (the widget), image/svg+xml (the drawing) and text/plain of `m`."""
-    return {"text/html": fragment(m, trace), "image/svg+xml": draw(m).svg,
-            "text/plain": summary(m)}
+    """text/html (the widget), image/svg+xml (the drawing) and text/plain of `m`; only the
+    text, saying why, for a machine too large to draw or to step in a page."""
+    try:
+        return {"text/html": fragment(m, trace), "image/svg+xml": draw(m).svg,
+                "text/plain": summary(m)}
+    except (TooLargeToDraw, TooLargeToStep) as err:
+        return {"text/plain": f"{summary(m)} ({err})"}
 
 
 def _compiled(spec: Spec) -> Machine | None:

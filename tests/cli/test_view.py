@@ -110,3 +110,14 @@ def test_view_imports_stay_light():
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
                        check=True)
     assert "HEAVY []" in r.stderr
+
+
+def test_a_machine_too_large_to_draw_is_one_line(tmp_path, capsys):
+    rm = tmp_path / "rm.cra"
+    assert main(["analyze", str(ANBCN), "--horizon", "100", "--no-code",
+                 "--emulate-rm", str(rm)]) == 0
+    capsys.readouterr()
+    assert main(["view", str(rm), "--out", str(tmp_path / "v.html")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "a drawing shows at most 200" in err
+    assert err.count("\n") == 1 and not (tmp_path / "v.html").exists()

@@ -80,3 +80,12 @@ def test_stepper_in_python():
     assert s.step("E").done and s.state == "fail" and s.reward == -10.0
     bad = cra_lang.load("machine m\nstates u\nstart u\nu -> fial on p\n", strict=False)
     assert bad._repr_html_() is None  # a spec with errors shows its plain repr
+
+
+def test_a_machine_too_large_to_draw_says_so():
+    from cra_lang.analysis.emulating_rm import emulate
+
+    rm = emulate(cra_lang.load_machine(ANBCN), 100).machine(rules=True)  # 302 states
+    bundle = rm._repr_mimebundle_()
+    assert set(bundle) == {"text/plain"} and "a drawing shows at most 200" in bundle["text/plain"]
+    assert rm._repr_html_() is None
