@@ -383,89 +383,80 @@ def _path(points: list[Point]) -> str:
     return " ".join(out)
 
 
+def _chain_points(g: Graph, items: list[_Item], c: _Chain, xs: list[float],
+                  widths: list[float]) -> tuple[list[Point], Point]:
+    """The waypoints of one edge (in drawing order) and its label's top-left: out of the
+    source's side, level through every layer it crosses, into the target's side."""
+    pts: list[Point] = []
+    label: Point = (0.0, 0.0)
+    first, last = items[c.items[0]], items[c.items[-1]]
+    dy = c.ports.get(c.items[0], 0.0)
+    x = xs[first.layer]
+    pts += [(x + _ellipse_x(g.nodes[first.node], dy), first.y + dy),
+            (x + widths[first.layer] / 2, first.y + dy)]
+    for v in c.items[1:-1]:
+        it = items[v]
+        x = xs[it.layer]
+        pts += [(x - widths[it.layer] / 2, it.y), (x + widths[it.layer] / 2, it.y)]
+        if v == c.label_item:
+            lbl = g.edges[c.edge].label
+            label = (x - lbl.w / 2, it.y - LABEL_LIFT - lbl.h)
+    dy = c.ports.get(c.items[-1], 0.0)
+    x = xs[last.layer]
+    pts += [(x - widths[last.layer] / 2, last.y + dy),
+            (x - _ellipse_x(g.nodes[last.node], dy), last.y + dy)]
+    return (pts[::-1] if c.reversed else pts), label
+
+
+def _loop_points(s: Size, loop: Size, x: float, y: float) -> tuple[list[Point], Point]:
+    """A self-loop's cubic (start, two controls, end) on top of its node, and its label's
+    top-left above it."""
+    rx, ry = s.w / 2, s.h / 2
+    a = max(min(rx * 0.45, 14.0), 6.0)
+    y0 = y - ry * math.sqrt(max(1 - (a / rx) ** 2, 0.0))
+    top = y - ry - LOOP_RISE
+    apex = y - ry - 0.75 * LOOP_RISE
+    return ([(x - a, y0), (x - a - 16, top), (x + a + 16, top), (x + a, y0)],
+            (x - loop.w / 2, apex - LABEL_LIFT - loop.h))
+
+
 def _routes(g: Graph, items: list[_Item], chains: list[_Chain], layers: list[list[int]],
             xs: list[float]) -> Layout:
     widths = [max((items[v].width for v in layer), default=0.0) for layer in layers]
     rdy = _assign_ports(g, items, chains)
-    pts_by_chain: list[list[Point]] = []
-    labels: list[Point] = [(0.0, 0.0)] * len(g.edges)
-    for c in chains:
-        pts: list[Point] = []
-        first, last = c.items[0], c.items[-1]
-        a = items[first]
-        dy = c.ports.get(first, 0.0)
-        ax = xs[a.layer]
-        pts.append((ax + _ellipse_x(g.nodes[a.node], dy), a.y + dy))
-        pts.append((ax + widths[a.layer] / 2, a.y + dy))
-        for v in c.items[1:-1]:
-            it = items[v]
-            x = xs[it.layer]
-            pts.append((x - widths[it.layer] / 2, it.y))
-            pts.append((x + widths[it.layer] / 2, it.y))
-            if v == c.label_item:
-                lbl = g.edges[c.edge].label
-                labels[c.edge] = (x - lbl.w / 2, it.y - LABEL_LIFT - lbl.h)
-        b = items[last]
-        dy = c.ports.get(last, 0.0)
-        bx = xs[b.layer]
-        pts.append((bx - widths[b.layer] / 2, b.y + dy))
-        pts.append((bx - _ellipse_x(g.nodes[b.node], dy), b.y + dy))
-        pts_by_chain.append(pts[::-1] if c.reversed else pts)
-    loops: list[tuple[list[Point], Point] | None] = []
-    for v, loop in enumerate(g.loops):
-        if loop is None:
-            loops.append(None)
-            continue
-        x, y, s = xs[items[v].layer], items[v].y, g.nodes[v]
-        rx, ry = s.w / 2, s.h / 2
-        a = max(min(rx * 0.45, 14.0), 6.0)
-        y0 = y - ry * math.sqrt(max(1 - (a / rx) ** 2, 0.0))
-        top = y - ry - LOOP_RISE
-        ctrl = [(x - a, y0), (x - a - 16, top), (x + a + 16, top), (x + a, y0)]
-        apex = y - ry - 0.75 * LOOP_RISE
-        loops.append((ctrl, (x - loop.w / 2, apex - LABEL_LIFT - loop.h)))
+    edges = [_chain_points(g, items, c, xs, widths) for c in chains]
+    loops = [None if loop is None else
+             _loop_points(g.nodes[v], loop, xs[items[v].layer], items[v].y)
+             for v, loop in enumerate(g.loops)]
     root = items[g.root]
-    rx_end = xs[root.layer] - _ellipse_x(g.nodes[g.root], rdy)
     start = [(xs[root.layer] - widths[root.layer] / 2 - START_ARROW, root.y + rdy),
-             (rx_end, root.y + rdy)]
-    # bounds, then shift everything into the margin
-    xs_all, ys_all = [start[0][0]], [start[0][1]]
-    for it in items:
-        if it.node >= 0:
-            x, s = xs[it.layer], g.nodes[it.node]
-            xs_all += [x - it.width / 2, x + it.width / 2]
-            ys_all += [it.y - it.top, it.y + it.bottom]
-    for pts in pts_by_chain:
-        xs_all += [p[0] for p in pts]
-        ys_all += [p[1] for p in pts]
-    for e, (lx, ly) in zip(g.edges, labels, strict=True):
-        xs_all += [lx, lx + e.label.w]
-        ys_all += [ly, ly + e.label.h]
-    for v, lp in enumerate(loops):
-        if lp is not None:
-            loop = g.loops[v]
-            assert loop is not None
-            xs_all += [lp[1][0], lp[1][0] + loop.w]
-            ys_all += [lp[1][1]]
-    dx, dy = MARGIN - min(xs_all), MARGIN - min(ys_all)
+             (xs[root.layer] - _ellipse_x(g.nodes[g.root], rdy), root.y + rdy)]
+    # the bounds of everything drawn, then everything shifted into the margin
+    boxes = [(xs[it.layer] - it.width / 2, it.y - it.top, xs[it.layer] + it.width / 2,
+              it.y + it.bottom) for it in items if it.node >= 0]
+    boxes += [(p[0], p[1], p[0], p[1]) for pts, _ in edges for p in pts]
+    boxes += [(lx, ly, lx + e.label.w, ly + e.label.h)
+              for e, (_, (lx, ly)) in zip(g.edges, edges, strict=True)]
+    boxes += [(lx, ly, lx + size.w, ly + size.h) for size, lp in zip(g.loops, loops, strict=True)
+              if lp is not None and size is not None for lx, ly in [lp[1]]]
+    boxes.append((*start[0], *start[0]))
+    x0, y0 = min(b[0] for b in boxes), min(b[1] for b in boxes)
+    x1, y1 = max(b[2] for b in boxes), max(b[3] for b in boxes)
+    dx, dy = MARGIN - x0, MARGIN - y0
 
     def sh(p: Point) -> Point:
         return p[0] + dx, p[1] + dy
 
     nodes = tuple(sh((xs[items[v].layer], items[v].y)) for v in range(len(g.nodes)))
-    routes = tuple(Route(_path([sh(p) for p in pts]), sh(lbl))
-                   for pts, lbl in zip(pts_by_chain, labels, strict=True))
+    routes = tuple(Route(_path([sh(p) for p in pts]), sh(lbl)) for pts, lbl in edges)
     loop_routes = []
     for lp in loops:
         if lp is None:
             loop_routes.append(None)
             continue
-        (p0, c1, c2, p1), lbl = lp
-        p0, c1, c2, p1 = sh(p0), sh(c1), sh(c2), sh(p1)
+        (p0, c1, c2, p1), lbl = [sh(p) for p in lp[0]], lp[1]
         d = (f"M{_fmt(p0[0])},{_fmt(p0[1])} C{_fmt(c1[0])},{_fmt(c1[1])} "
              f"{_fmt(c2[0])},{_fmt(c2[1])} {_fmt(p1[0])},{_fmt(p1[1])}")
         loop_routes.append(Route(d, sh(lbl)))
-    width = max(xs_all) - min(xs_all) + 2 * MARGIN
-    height = max(ys_all) - min(ys_all) + 2 * MARGIN
-    return Layout(width, height, nodes, routes, tuple(loop_routes),
-                  _path([sh(p) for p in start]))
+    return Layout(x1 - x0 + 2 * MARGIN, y1 - y0 + 2 * MARGIN, nodes, routes,
+                  tuple(loop_routes), _path([sh(p) for p in start]))
