@@ -113,11 +113,14 @@ def label_size(blocks: list[list[list[Fragment]]]) -> Size:
     return Size(chars * LABEL_FONT * ADVANCE + 6, n * LINE + 2)
 
 
-def node_size(name: str) -> Size:
+def node_size(name: str, kind: str = "normal") -> Size:
+    """The outer outline's box: a circle for a short name, else an ellipse around it; the
+    terminals' double outline adds DOUBLE all round (edges end on the outer outline)."""
     w = len(name) * NODE_FONT * ADVANCE
+    pad = 2 * DOUBLE if kind in (KIND_ACCEPT, KIND_REJECT) else 0.0
     if w <= NODE_H - 14:
-        return Size(NODE_H + 2 * DOUBLE, NODE_H + 2 * DOUBLE)
-    return Size(w + 26 + 2 * DOUBLE, NODE_H + 2 * DOUBLE)
+        return Size(NODE_H + pad, NODE_H + pad)
+    return Size(w + 26 + pad, NODE_H + pad)
 
 
 def _f(x: float) -> str:
@@ -146,7 +149,7 @@ def machine_graph(m: Machine) -> MachineGraph:
         if g.loop:
             loops[g.source] = label_size(blocks[k])
             loop_groups[g.source] = k
-    graph = Graph(tuple(node_size(s) for s in m.states),
+    graph = Graph(tuple(node_size(s, k) for s, k in zip(m.states, m.kinds, strict=True)),
                   tuple(Edge(grps[k].source, grps[k].target, label_size(blocks[k]))
                         for k in edge_groups), tuple(loops), m.start)
     return MachineGraph(graph, grps, blocks, edge_groups, loop_groups)
@@ -233,7 +236,7 @@ def _svg(m: Machine, grps: tuple[Group, ...], blocks: dict[int, list[list[list[F
     out.append(f'<g class="cra-states" font-size="{_f(NODE_FONT)}">')
     for i, (name, kind) in enumerate(zip(m.states, m.kinds, strict=True)):
         x, y = lay.nodes[i]
-        size = node_size(name)
+        size = node_size(name, kind)
         out.append(_state(i, name, kind, x, y, size, i == m.start, i == current))
     out.append("</g>")
     out.append("</svg>")
@@ -247,7 +250,8 @@ def _tspan_color(cls: str) -> str:
 
 def _state(i: int, name: str, kind: str, x: float, y: float, size: Size, start: bool,
            current: bool) -> str:
-    rx, ry = size.w / 2 - DOUBLE, size.h / 2 - DOUBLE
+    double = kind in (KIND_ACCEPT, KIND_REJECT)
+    rx, ry = size.w / 2 - (DOUBLE if double else 0), size.h / 2 - (DOUBLE if double else 0)
     fill = COLORS.get(kind, "#ffffff")
     role = {KIND_ACCEPT: "accepting", KIND_REJECT: "rejecting"}.get(kind, "")
     tip = ", ".join(t for t in (name, "start" if start else "", role) if t)
