@@ -99,6 +99,22 @@ class BDD:
         v0, v1 = (self._low[v], self._high[v]) if lv == top else (v, v)
         return self.node(top, op(u0, v0), op(u1, v1))
 
+    def level(self, u: int) -> int:
+        """The variable a node tests (`n_vars` for the two terminals)."""
+        return self._level[u]
+
+    def cofactors(self, u: int, level: int) -> tuple[int, int]:
+        """(u with x_level = 0, u with x_level = 1) for a `level` at or above u's top variable."""
+        if self._level[u] != level:
+            return u, u
+        return self._low[u], self._high[u]
+
+    def evaluate(self, u: int, values) -> bool:
+        """Whether the assignment `values[level]` satisfies u (one path, no recursion)."""
+        while u > TRUE:
+            u = self._high[u] if values[self._level[u]] else self._low[u]
+        return u == TRUE
+
     def restrict(self, u: int, level: int, value: bool) -> int:
         """u with variable `level` fixed (the cofactor)."""
         memo: dict[int, int] = {}

@@ -372,7 +372,25 @@ class COp:
     loc: Location
 
 
-ComposeExpr = CRef | COp
+@dataclass(frozen=True)
+class LtlfDecl:
+    """`ltlf goal "FORMULA" [reward TERM]` or `ltlf constraint "FORMULA" [reward TERM]`: an
+    LTLf formula (lang/ltlf.py), as a statement of a spec or as a part of a composition.
+
+    `formula` is the text between the quotes (its positions are offsets from one past
+    `formula_loc`'s column).  A goal completes when the formula is satisfied and pays `reward`
+    (default 1) on that step; a constraint never completes and pays `reward` (default none)
+    on the step it fails.  The parser expands a statement before any check (`Spec.ltlf` holds
+    it only when `parse` is asked not to); a composition builds its parts."""
+
+    reading: Literal["goal", "constraint"]
+    formula: str
+    formula_loc: Location
+    reward: Term | None
+    loc: Location
+
+
+ComposeExpr = CRef | COp | LtlfDecl
 
 
 def compose_children(e: ComposeExpr) -> tuple[ComposeExpr, ...]:
@@ -423,6 +441,7 @@ class Spec:
     continuing: Continuing | None = None
     params: tuple[ParamDecl, ...] = ()
     patterns: tuple[PatternDecl, ...] = ()
+    ltlf: tuple[LtlfDecl, ...] = ()
     imports: tuple[Import, ...] = ()
     composition: Composition | None = None
 

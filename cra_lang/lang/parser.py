@@ -33,6 +33,8 @@ _HUMAN = {
     "CMP_OP": "'==' or '!='",
     "EXCLUSIVE": "'exclusive'",
     "OTHERWISE": "'otherwise'",
+    "GOAL": "'goal'",
+    "CONSTRAINT": "'constraint'",
     "STRING": "a quoted file name",
     "PATTERN_BODY": "a pattern",
     "$END": "end of file",
@@ -376,6 +378,32 @@ class _ToIR:
         return ("pattern", ir.PatternDecl(str(body), _tok_loc(self.file, body), ignore, reward,
                                           self._loc(meta)))
 
+    # -- LTLf formulas (built by `cra_lang.lang.ltlf`: expanded once the file is read, or as a
+    # part of a composition)
+    @_meta
+    def ltlf_part(self, meta, c):
+        reading = None
+        string = None
+        reward = None
+        for item in c:
+            if _is_token(item) and item.type in ("GOAL", "CONSTRAINT"):
+                reading = str(item)
+            elif _is_token(item) and item.type == "STRING":
+                string = item
+            elif isinstance(item, tuple) and item[0] == "reward":
+                reward = item[1]
+        loc = self._loc(meta)
+        if reading is None:
+            raise _GrammarLevelError(Diagnostic(
+                "error", f"say how the formula is read: 'ltlf goal {string}' completes the task "
+                f"at the first step that satisfies it, 'ltlf constraint {string}' never "
+                f"completes and fails at the first step after which it cannot be satisfied",
+                _tok_loc(self.file, string), code="ltlf-reading"))
+        return ir.LtlfDecl(reading, str(string)[1:-1], _tok_loc(self.file, string), reward, loc)
+
+    def ltlf_decl(self, c):
+        return ("ltlf", c[0])
+
     def pattern_ignore(self, c):
         return ("ignore", tuple(ir.PropositionDecl(str(t), _tok_loc(self.file, t)) for t in c))
 
@@ -518,6 +546,7 @@ class _ToIR:
         params: list[ir.ParamDecl] = []
         continuing: ir.Continuing | None = None
         patterns: list[ir.PatternDecl] = []
+        ltlfs: list[ir.LtlfDecl] = []
         exclusive = False
         imports: list[ir.Import] = []
         compositions: list[ir.Composition] = []
@@ -527,6 +556,8 @@ class _ToIR:
                 params.append(item[1])
             elif tag == "pattern":
                 patterns.append(item[1])
+            elif tag == "ltlf":
+                ltlfs.append(item[1])
             elif tag == "continuing":
                 continuing = continuing or item[1]
                 settings.append(item[2])
@@ -575,6 +606,7 @@ class _ToIR:
             continuing=continuing,
             params=tuple(params),
             patterns=tuple(patterns),
+            ltlf=tuple(ltlfs),
             imports=tuple(imports),
             composition=compositions[0] if compositions else None,
         )
@@ -989,10 +1021,10 @@ def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = 
     Parameters are substituted here (`params.resolve`, with `params` overriding declared
     values), so every later stage sees plain integers; an override naming no declared
     parameter raises `params.ParamUsageError`.  `resolve=False` keeps the `ParamRef`s (for
-    tools that print the spec back as written, e.g. a formatter).  A `pattern` statement is
-    expanded into ordinary states, counters and rules (the result has no `patterns`);
-    `expand_patterns=False` keeps the statement unexpanded in `Spec.patterns` (for tools that
-    print the text back).
+    tools that print the spec back as written, e.g. a formatter).  A `pattern` or `ltlf`
+    statement is expanded into ordinary states, counters and rules (the result has no
+    `patterns` and no `ltlf`); `expand_patterns=False` keeps the statements unexpanded in
+    `Spec.patterns` and `Spec.ltlf` (for tools that print the text back).
     """
     if text.startswith(BOM):  # editors on Windows write one; it is not part of the text
         text = text[len(BOM):]
@@ -1005,6 +1037,10 @@ def parse(text: str, file: str = "<string>", params: Mapping[str, int] | None = 
         from cra_lang.lang.pattern import expand_spec
 
         spec = expand_spec(spec, text)
+    if spec.ltlf and expand_patterns:  # likewise: the formula's machine
+        from cra_lang.lang.ltlf import expand_spec as expand_ltlf
+
+        spec = expand_ltlf(spec, text)
     too_deep = _too_deep(spec)
     if too_deep:
         raise CraError(too_deep, {file: text})

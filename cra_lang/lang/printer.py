@@ -265,6 +265,17 @@ def _pattern_lines(spec: ir.Spec) -> list[str]:
     return out
 
 
+def format_ltlf(decl: ir.LtlfDecl) -> str:
+    """`ltlf goal "FORMULA" [reward TERM]`, the formula as written."""
+    line = f'ltlf {decl.reading} "{decl.formula}"'
+    return line + (f" reward {format_term(decl.reward)}" if decl.reward is not None else "")
+
+
+def _ltlf_lines(spec: ir.Spec) -> list[str]:
+    """Unexpanded `ltlf` statements (parse(..., expand_patterns=False)), as written."""
+    return [format_ltlf(d) for d in spec.ltlf]
+
+
 def _state_lines(spec: ir.Spec, start_first: bool) -> list[str]:
     groups = {}
     for kind, kw in (("normal", "states"), ("accept", "accept"), ("reject", "reject")):
@@ -304,6 +315,8 @@ def format_composition(expr: ir.ComposeExpr) -> str:
     def combine(n: ir.ComposeExpr, args: list[Part]) -> Part:
         if isinstance(n, ir.CRef):
             return n.alias, _TIGHT
+        if isinstance(n, ir.LtlfDecl):
+            return format_ltlf(n), _TIGHT
         prec = _C_PREC[n.op]
         return f" {n.op} ".join(_wrap(a, prec + 1) for a in args), prec
 
@@ -318,7 +331,7 @@ def format_spec(spec: ir.Spec, header: str | None = None, *, layout: Layout = CO
     `lines` (default: the spec's transitions, without comments) the transition part.
     """
     head = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
-    states = (_pattern_lines(spec) + _state_lines(spec, layout.start_first)
+    states = (_pattern_lines(spec) + _ltlf_lines(spec) + _state_lines(spec, layout.start_first)
               + [f"# {r}".rstrip() for r in remarks])
     if lines is None:
         lines = [Line(t) for t in spec.transitions]

@@ -1,0 +1,1003 @@
+"""LTLf formulas (De Giacomo & Vardi, IJCAI 2013) -> their minimal DFA -> the states and rules of
+a CRA, in pure Python (no MONA, no external solver).
+
+    text --parse_formula--> located AST --_Nnf--> interned negation normal form
+         --_Progression (symbolic derivatives, DNF states)--> DFA --_refine--> minimal DFA
+         --done/fail convention, _refine again--> IR states and rules
+
+Semantics.  Traces are finite and non-empty; `X f` (strong next) needs a next position, `WX f`
+(weak next) holds at the last one; `F`, `G`, `U`, `R` as usual.  A label is read as the set of
+its true propositions; propositions the formula does not name are not looked at (the formula
+is over all of them, as in the logic), and with `exclusive` propositions labels holding two of
+them never occur, so the construction ranges over those labels only.
+
+Progression.  After a prefix, what remains to be shown is a positive Boolean combination of
+obligations `X f` / `WX f` on the next position.  Such a combination is always equivalent to
+one pair (f, w): `X a and WX b` is `X (a and b)`, `X a or WX b` is `WX (a or b)`.  A DFA state
+is that pair, f in a canonical form (a minimal DNF over the formula's temporal atoms, which
+identifies equal monotone combinations and keeps the set of states finite) and w whether the
+prefix read so far, as a whole trace, satisfies the formula (`WX` obligations hold at the end,
+`X` ones do not).  The successors of a state are computed once for all labels as a partition
+of the label space into BDD guards (a symbolic derivative), so 2^n labels cost what their
+distinct outcomes cost, not 2^n.  Moore's partition refinement then gives the minimal DFA of
+the formula's language.
+
+Readings.  A *goal* completes at the first prefix that satisfies the formula (its accepting
+states become one `done`) and fails at the first prefix no extension can satisfy (the dead
+state becomes `fail`); a *constraint* never completes and fails at that same point (only its
+dead state matters).  Either machine is minimised again after the terminals are merged, so it
+is the minimal machine of its reading.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Literal
+
+from cra_lang.lang import ir
+from cra_lang.lang.bdd import BDD
+from cra_lang.lang.bdd import FALSE as BFALSE
+from cra_lang.lang.bdd import TRUE as BTRUE
+from cra_lang.lang.diagnostics import CraError, Diagnostic, Location, clip, did_you_mean
+
+MAX_FORMULA_CHARS = 10_000
+"""Longest formula read (one line of a spec)."""
+MAX_PROPOSITIONS = 64
+"""Most distinct propositions one formula may name (one BDD variable each)."""
+MAX_DFA_STATES = 20_000
+"""Most DFA states explored before the formula is refused (the size budget)."""
+MAX_TRANSITIONS = 1_000_000
+"""Most symbolic transitions (state, successor) explored before the formula is refused."""
+MAX_CLAUSES = 5_000
+"""Largest DNF of one state's obligations."""
+
+Reading = Literal["goal", "constraint"]
+READINGS = ("goal", "constraint")
+OPERATORS = ("X", "WX", "F", "G", "U", "R", "true", "false")
+"""Words that are operators inside a formula, never propositions."""
+
+
+class LtlfError(Exception):
+    """A formula that cannot be parsed or built (located diagnostics)."""
+
+    def __init__(self, diagnostics: Sequence[Diagnostic]):
+        super().__init__("; ".join(d.message for d in diagnostics))
+        self.diagnostics = tuple(diagnostics)
+
+
+def _error(msg: str, loc: Location, code: str = "ltlf") -> LtlfError:
+    return LtlfError([Diagnostic("error", msg, loc, code=code)])
+
+
+# ---------------------------------------------------------------------------- the AST
+
+
+@dataclass(frozen=True)
+class LConst:
+    """`true` or `false`."""
+
+    value: bool
+    loc: Location
+
+
+@dataclass(frozen=True)
+class LProp:
+    """A proposition: holds at a position whose label contains it."""
+
+    name: str
+    loc: Location
+
+
+@dataclass(frozen=True)
+class LUnary:
+    """`! f`, `X f` (strong next), `WX f` (weak next), `F f`, `G f`."""
+
+    op: Literal["!", "X", "WX", "F", "G"]
+    arg: Formula
+    loc: Location
+
+
+@dataclass(frozen=True)
+class LBinary:
+    """`f & g`, `f | g`, `f -> g`, `f <-> g`, `f U g`, `f R g`."""
+
+    op: Literal["&", "|", "->", "<->", "U", "R"]
+    left: Formula
+    right: Formula
+    loc: Location
+
+
+Formula = LConst | LProp | LUnary | LBinary
+
+
+def kids(f: Formula) -> tuple[Formula, ...]:
+    if isinstance(f, LUnary):
+        return (f.arg,)
+    if isinstance(f, LBinary):
+        return (f.left, f.right)
+    return ()
+
+
+def atoms(f: Formula) -> list[LProp]:
+    """The proposition occurrences of a formula, left to right (no recursion)."""
+    out, stack = [], [f]
+    while stack:
+        n = stack.pop()
+        if isinstance(n, LProp):
+            out.append(n)
+        stack.extend(reversed(kids(n)))
+    return out
+
+
+def propositions(f: Formula) -> list[str]:
+    """The propositions a formula names, in order of first use."""
+    return list(dict.fromkeys(a.name for a in atoms(f)))
+
+
+# ---------------------------------------------------------------------------- parsing
+
+_TOKEN = re.compile(r"\s+|(?P<name>[A-Za-z_][A-Za-z0-9_]*)|(?P<op><->|->|[!&|()])")
+_BINARY = {"<->": (1, True), "->": (2, True), "|": (3, False), "&": (4, False),
+           "U": (5, True), "R": (5, True)}
+"""Binary operators: (precedence, right-associative).  Unary operators bind tightest."""
+_UNARY = ("!", "X", "WX", "F", "G")
+_OPERAND = "a proposition, 'true', 'false', '(' or a unary operator (! X WX F G)"
+_OPERATOR = "a binary operator (& | -> <-> U R) or ')'"
+
+
+@dataclass(frozen=True)
+class _Tok:
+    kind: str  # "name", "op" or "end"
+    text: str
+    start: int
+    end: int
+
+
+class _Parser:
+    """Operator precedence (shunting-yard) over the formula's tokens: no recursion, so nesting
+    is bounded by the length of the text only.  Positions map into the enclosing file."""
+
+    def __init__(self, text: str, base: Location):
+        self.text, self.base = text, base
+
+    def loc(self, start: int, end: int | None = None) -> Location:
+        end = start + 1 if end is None else max(end, start + 1)
+        b = self.base
+        return Location(b.file, b.line, b.column + start, b.line, b.column + end)
+
+    def span(self, f: Formula) -> tuple[int, int]:
+        start = f.loc.column - self.base.column
+        return start, (f.loc.end_column or f.loc.column) - self.base.column
+
+    def tokens(self) -> list[_Tok]:
+        out, pos = [], 0
+        while pos < len(self.text):
+            m = _TOKEN.match(self.text, pos)
+            if m is None:
+                raise _error(f"unexpected character {self.text[pos]!r} in the formula (LTLf is "
+                             f"written with propositions, true, false, ! & | -> <-> X WX F G "
+                             f"U R and parentheses)", self.loc(pos), "ltlf-syntax")
+            if m.lastgroup is not None:
+                out.append(_Tok(m.lastgroup, m.group(), m.start(), m.end()))
+            pos = m.end()
+        out.append(_Tok("end", "", len(self.text), len(self.text)))
+        return out
+
+    def unexpected(self, t: _Tok, expected: str) -> LtlfError:
+        found = "end of the formula" if t.kind == "end" else f"{t.text!r} in the formula"
+        return _error(f"unexpected {found}; expected {expected}", self.loc(t.start, t.end),
+                      "ltlf-syntax")
+
+    def parse(self) -> Formula:
+        toks = self.tokens()
+        if len(toks) == 1:
+            raise _error("empty formula", self.loc(0), "ltlf-syntax")
+        vals: list[Formula] = []
+        ops: list[_Tok] = []  # pending operators and '('
+        operand = True  # whether an operand is expected next
+
+        def reduce() -> None:
+            t = ops.pop()
+            if is_unary(t):
+                arg = vals.pop()
+                vals.append(LUnary(t.text, arg, self.loc(t.start, self.span(arg)[1])))  # type: ignore[arg-type]
+                return
+            right, left = vals.pop(), vals.pop()
+            vals.append(LBinary(t.text, left, right,  # type: ignore[arg-type]
+                                self.loc(self.span(left)[0], self.span(right)[1])))
+
+        def is_unary(t: _Tok) -> bool:
+            return t.text in _UNARY and (t.kind == "name" or t.text == "!")
+
+        def is_binary(t: _Tok) -> bool:
+            return t.text in _BINARY and (t.kind == "op" or t.text in ("U", "R"))
+
+        for t in toks:
+            if operand:
+                if is_unary(t) or t.text == "(":
+                    ops.append(t)
+                elif t.kind == "name" and t.text not in OPERATORS:
+                    vals.append(LProp(t.text, self.loc(t.start, t.end)))
+                    operand = False
+                elif t.text in ("true", "false"):
+                    vals.append(LConst(t.text == "true", self.loc(t.start, t.end)))
+                    operand = False
+                else:
+                    raise self.unexpected(t, _OPERAND)
+                continue
+            if is_binary(t):
+                prec, right = _BINARY[t.text]
+                while ops and ops[-1].text != "(" and (
+                        is_unary(ops[-1]) or _BINARY[ops[-1].text][0] > prec
+                        or (_BINARY[ops[-1].text][0] == prec and not right)):
+                    reduce()
+                ops.append(t)
+                operand = True
+            elif t.text == ")" or t.kind == "end":
+                while ops and ops[-1].text != "(":
+                    reduce()
+                if t.kind == "end":
+                    if ops:
+                        raise _error("'(' is never closed", self.loc(ops[-1].start),
+                                     "ltlf-syntax")
+                    break
+                if not ops:
+                    raise _error("unmatched ')' in the formula", self.loc(t.start),
+                                 "ltlf-syntax")
+                ops.pop()
+            else:
+                raise self.unexpected(t, _OPERATOR)
+        return vals[0]
+
+
+def parse_formula(text: str, base: Location | None = None) -> Formula:
+    """Parse an LTLf formula; `base` is where its first character sits in the enclosing file.
+    Raises `LtlfError` (located)."""
+    base = base or Location("<ltlf>", 1, 1)
+    if len(text) > MAX_FORMULA_CHARS:
+        raise _error(f"the formula has {len(text):,} characters (at most "
+                     f"{MAX_FORMULA_CHARS:,})", base, "too-large")
+    return _Parser(text, base).parse()
+
+
+def validate(f: Formula, declared: Sequence[str]) -> None:
+    """Every proposition of the formula must be declared (did-you-mean otherwise)."""
+    known = set(declared)
+    diags = []
+    for a in atoms(f):
+        if a.name not in known:
+            diags.append(Diagnostic(
+                "error", f"unknown proposition '{a.name}' in the formula"
+                f"{did_you_mean(a.name, sorted(known))}", a.loc, code="unknown-proposition"))
+    if diags:
+        raise LtlfError(diags)
+    names = propositions(f)
+    if len(names) > MAX_PROPOSITIONS:
+        raise _error(f"the formula names {len(names)} propositions (at most "
+                     f"{MAX_PROPOSITIONS})", f.loc, "too-large")
+
+
+# ---------------------------------------------------------------------------- normal form
+
+_T, _F = 0, 1
+"""The ids of `true` and `false` among the interned formulas."""
+
+
+class _Nnf:
+    """Interned formulas in negation normal form: equal formulas get equal ids.
+
+    Nodes: ("T",), ("F",), ("lit", var, positive), ("and", ids), ("or", ids) with `ids` a
+    frozenset (flattened, duplicates and constants simplified away), ("X", a), ("WX", a),
+    ("U", a, b), ("R", a, b).  `F f` is `true U f` and `G f` is `false R f`."""
+
+    def __init__(self) -> None:
+        self.nodes: list[tuple] = [("T",), ("F",)]
+        self.index: dict[tuple, int] = {("T",): _T, ("F",): _F}
+
+    def mk(self, node: tuple) -> int:
+        i = self.index.get(node)
+        if i is None:
+            i = self.index[node] = len(self.nodes)
+            self.nodes.append(node)
+        return i
+
+    def lit(self, var: int, positive: bool) -> int:
+        return self.mk(("lit", var, positive))
+
+    def junction(self, kind: str, ids: Sequence[int]) -> int:
+        unit, zero = (_T, _F) if kind == "and" else (_F, _T)
+        flat: set[int] = set()
+        for i in ids:
+            node = self.nodes[i]
+            if node[0] == kind:
+                flat |= node[1]
+            elif i == zero:
+                return zero
+            elif i != unit:
+                flat.add(i)
+        lits = {self.nodes[i][1:] for i in flat if self.nodes[i][0] == "lit"}
+        if any((v, not p) in lits for v, p in lits):
+            return zero  # p and !p, or p or !p
+        if not flat:
+            return unit
+        if len(flat) == 1:
+            return next(iter(flat))
+        return self.mk((kind, frozenset(flat)))
+
+    def next(self, strong: bool, a: int) -> int:
+        if strong and a == _F:
+            return _F
+        if not strong and a == _T:
+            return _T
+        return self.mk(("X" if strong else "WX", a))
+
+    def until(self, a: int, b: int) -> int:
+        if b in (_T, _F) or a == _F:
+            return b
+        node = self.nodes[b]
+        if a == _T and node[0] == "U" and node[1] == _T:
+            return b  # F F f = F f
+        return self.mk(("U", a, b))
+
+    def release(self, a: int, b: int) -> int:
+        if b in (_T, _F) or a == _T:
+            return b
+        node = self.nodes[b]
+        if a == _F and node[0] == "R" and node[1] == _F:
+            return b  # G G f = G f
+        return self.mk(("R", a, b))
+
+    def of(self, f: Formula, var: dict[str, int]) -> int:
+        """The NNF of a formula (both polarities of every subformula, bottom-up, no
+        recursion)."""
+        j = self.junction
+
+        def combine(n: Formula, args: list[tuple[int, int]]) -> tuple[int, int]:
+            if isinstance(n, LConst):
+                return (_T, _F) if n.value else (_F, _T)
+            if isinstance(n, LProp):
+                return self.lit(var[n.name], True), self.lit(var[n.name], False)
+            if isinstance(n, LUnary):
+                p, q = args[0]
+                if n.op == "!":
+                    return q, p
+                if n.op == "X":
+                    return self.next(True, p), self.next(False, q)
+                if n.op == "WX":
+                    return self.next(False, p), self.next(True, q)
+                if n.op == "F":
+                    return self.until(_T, p), self.release(_F, q)
+                return self.release(_F, p), self.until(_T, q)
+            (a, na), (b, nb) = args
+            if n.op == "&":
+                return j("and", (a, b)), j("or", (na, nb))
+            if n.op == "|":
+                return j("or", (a, b)), j("and", (na, nb))
+            if n.op == "->":
+                return j("or", (na, b)), j("and", (a, nb))
+            if n.op == "<->":
+                return (j("or", (j("and", (a, b)), j("and", (na, nb)))),
+                        j("or", (j("and", (a, nb)), j("and", (na, b)))))
+            if n.op == "U":
+                return self.until(a, b), self.release(na, nb)
+            return self.release(a, b), self.until(na, nb)
+
+        return ir.fold(f, kids, combine)[0]
+
+
+# ---------------------------------------------------------------------------- progression
+
+Dnf = frozenset  # frozenset[frozenset[int]]: a disjunction of conjunctions of atom ids
+_TOP: Dnf = frozenset({frozenset()})
+_BOTTOM: Dnf = frozenset()
+State = tuple  # (Dnf, bool): the obligation on the next position, and "satisfied if it ends"
+_ONE: State = (_TOP, True)
+_ZERO: State = (_BOTTOM, False)
+
+
+class _Budget(Exception):
+    def __init__(self, what: str, reached: int, limit: int):
+        super().__init__(what)
+        self.what, self.reached, self.limit = what, reached, limit
+
+
+def _minimal(clauses) -> Dnf:
+    """The antichain of a set of clauses: a clause that contains another is dropped."""
+    if len(clauses) > MAX_CLAUSES:
+        raise _Budget("clauses in one state's obligation", len(clauses), MAX_CLAUSES)
+    ordered = sorted(set(clauses), key=len)
+    kept: list[frozenset] = []
+    for c in ordered:
+        if not any(k <= c for k in kept):
+            kept.append(c)
+    return frozenset(kept)
+
+
+class _Progression:
+    """Symbolic derivatives: for a state's obligation, the partition of the label space into
+    guards (BDDs over the formula's propositions) by successor state."""
+
+    def __init__(self, nnf: _Nnf, n_vars: int, exclusive: bool):
+        self.nnf = nnf
+        self.bdd = BDD(n_vars)
+        self.care = self._at_most_one(n_vars) if exclusive else BTRUE
+        self.exclusive = exclusive
+        self._dnf: dict[int, Dnf] = {}
+        self._lin: dict[int, dict] = {}
+        self._state_lin: dict[Dnf, dict] = {}
+        self._and: dict[tuple, Dnf] = {}
+
+    def _at_most_one(self, n: int) -> int:
+        """Labels with at most one true proposition (`exclusive`), built bottom-up."""
+        zero = one = BTRUE  # "no var from i on is true", "at most one from i on"
+        for level in reversed(range(n)):
+            zero, one = (self.bdd.node(level, zero, BFALSE), self.bdd.node(level, one, zero))
+        return one
+
+    # -- DNF over atoms (literals, X, WX, U, R)
+    def dnf(self, i: int) -> Dnf:
+        r = self._dnf.get(i)
+        if r is None:
+            node = self.nnf.nodes[i]
+            if i == _T:
+                r = _TOP
+            elif i == _F:
+                r = _BOTTOM
+            elif node[0] == "and":
+                r = _TOP
+                for k in node[1]:
+                    r = self.dnf_and(r, self.dnf(k))
+            elif node[0] == "or":
+                r = _BOTTOM
+                for k in node[1]:
+                    r = self.dnf_or(r, self.dnf(k))
+            else:
+                r = frozenset({frozenset({i})})
+            self._dnf[i] = r
+        return r
+
+    def dnf_and(self, a: Dnf, b: Dnf) -> Dnf:
+        if not a or not b:
+            return _BOTTOM
+        if a == _TOP:
+            return b
+        if b == _TOP or a == b:
+            return a
+        key = (a, b)
+        r = self._and.get(key)
+        if r is None:
+            r = self._and[key] = _minimal([x | y for x in a for y in b])
+        return r
+
+    def dnf_or(self, a: Dnf, b: Dnf) -> Dnf:
+        if a == _TOP or b == _TOP:
+            return _TOP
+        if not a or a == b:
+            return b
+        if not b:
+            return a
+        return _minimal(a | b)
+
+    def s_and(self, s: State, t: State) -> State:
+        return self.dnf_and(s[0], t[0]), s[1] and t[1]
+
+    def s_or(self, s: State, t: State) -> State:
+        return self.dnf_or(s[0], t[0]), s[1] or t[1]
+
+    # -- partitions: successor state -> guard
+    def combine(self, p: dict, q: dict, op) -> dict:
+        care = self.care
+        if len(p) == 1 and next(iter(p.values())) == care:
+            s = next(iter(p))
+            out: dict = {}
+            for t, g in q.items():
+                u = op(s, t)
+                out[u] = self.bdd.disj(out[u], g) if u in out else g
+            return out
+        if len(q) == 1 and next(iter(q.values())) == care:
+            return self.combine(q, p, lambda a, b: op(b, a))
+        out = {}
+        conj, disj = self.bdd.conj, self.bdd.disj
+        for s, g in p.items():
+            for t, h in q.items():
+                x = conj(g, h)
+                if x != BFALSE:
+                    u = op(s, t)
+                    out[u] = disj(out[u], x) if u in out else x
+        return out
+
+    def lin(self, i: int) -> dict:
+        """The partition of formula i at the current position."""
+        r = self._lin.get(i)
+        if r is not None:
+            return r
+        node = self.nnf.nodes[i]
+        kind = node[0]
+        care = self.care
+        if kind == "T":
+            r = {_ONE: care}
+        elif kind == "F":
+            r = {_ZERO: care}
+        elif kind == "lit":
+            x = self.bdd.var(node[1], node[2])
+            r = {}
+            for s, g in ((_ONE, self.bdd.conj(care, x)),
+                         (_ZERO, self.bdd.conj(care, self.bdd.neg(x)))):
+                if g != BFALSE:
+                    r[s] = g
+        elif kind in ("and", "or"):
+            op = self.s_and if kind == "and" else self.s_or
+            parts = [self.lin(k) for k in sorted(node[1])]
+            r = parts[0]
+            for p in parts[1:]:
+                r = self.combine(r, p, op)
+        elif kind in ("X", "WX"):
+            r = {(self.dnf(node[1]), kind == "WX"): care}
+        elif kind == "U":  # b or (a and X (a U b))
+            again = {(frozenset({frozenset({i})}), False): care}
+            r = self.combine(self.lin(node[2]), self.combine(self.lin(node[1]), again,
+                                                             self.s_and), self.s_or)
+        else:  # R: b and (a or WX (a R b))
+            again = {(frozenset({frozenset({i})}), True): care}
+            r = self.combine(self.lin(node[2]), self.combine(self.lin(node[1]), again,
+                                                             self.s_or), self.s_and)
+        self._lin[i] = r
+        return r
+
+    def successors(self, d: Dnf) -> dict:
+        """The partition of a state's obligation (the next position's letter decides)."""
+        r = self._state_lin.get(d)
+        if r is None:
+            r = {_ZERO: self.care}
+            for clause in sorted(d, key=sorted):
+                part = {_ONE: self.care}
+                for a in sorted(clause):
+                    part = self.combine(part, self.lin(a), self.s_and)
+                r = self.combine(r, part, self.s_or)
+            self._state_lin[d] = r
+        return r
+
+
+# ---------------------------------------------------------------------------- the DFA
+
+
+@dataclass
+class Dfa:
+    """A complete DFA over labels: `rows[i]` is [(target, guard)] with disjoint BDD guards over
+    `variables` covering every label (restricted to at most one true variable when
+    `exclusive`).  State `start` reads the first position; `accepting[i]`: the prefix that led
+    to i, as a whole trace, satisfies the formula."""
+
+    variables: tuple[str, ...]
+    exclusive: bool
+    bdd: BDD
+    start: int
+    accepting: list[bool]
+    rows: list[list[tuple[int, int]]]
+
+    @property
+    def size(self) -> int:
+        return len(self.rows)
+
+    @property
+    def transitions(self) -> int:
+        return sum(len(r) for r in self.rows)
+
+    def step(self, i: int, label: frozenset[str] | set[str]) -> int:
+        """The successor of state i on a label (propositions the formula does not name are
+        not looked at)."""
+        bits = [v in label for v in self.variables]
+        for j, g in self.rows[i]:
+            if self.bdd.evaluate(g, bits):
+                return j
+        raise ValueError(f"label {sorted(label)} is not in the alphabet")
+
+    def live(self) -> list[bool]:
+        """Whether some accepting state is reachable from each state (extension exists)."""
+        back: list[list[int]] = [[] for _ in self.rows]
+        for i, row in enumerate(self.rows):
+            for j, _ in row:
+                back[j].append(i)
+        ok = list(self.accepting)
+        stack = [i for i, a in enumerate(ok) if a]
+        while stack:
+            for k in back[stack.pop()]:
+                if not ok[k]:
+                    ok[k] = True
+                    stack.append(k)
+        return ok
+
+
+def _explore(prog: _Progression, root: int) -> Dfa:
+    start: State = (prog.dnf(root), False)  # the first position must exist
+    index = {start: 0}
+    states = [start]
+    rows: list[list[tuple[int, int]]] = []
+    n_trans = 0
+    i = 0
+    while i < len(states):
+        row = []
+        for s, g in prog.successors(states[i][0]).items():
+            j = index.get(s)
+            if j is None:
+                j = index[s] = len(states)
+                states.append(s)
+                if len(states) > MAX_DFA_STATES:
+                    raise _Budget("DFA states", len(states), MAX_DFA_STATES)
+            row.append((j, g))
+        n_trans += len(row)
+        if n_trans > MAX_TRANSITIONS:
+            raise _Budget("DFA transitions", n_trans, MAX_TRANSITIONS)
+        rows.append(row)
+        i += 1
+    return Dfa((), False, prog.bdd, 0, [s[1] for s in states], rows)
+
+
+def _refine(rows: list[list[tuple[int, int]]], initial: list[int], bdd: BDD) -> list[int]:
+    """Moore's partition refinement over symbolic rows: two states stay together while their
+    classes agree and, class by class, so do the guards leading into each class (BDDs are
+    canonical, so equal guards are equal ids).  Returns each state's class, numbered by first
+    appearance."""
+    cls = list(initial)
+    n = len(set(cls))
+    disj = bdd.disj
+    while True:
+        ids: dict[tuple, int] = {}
+        new = []
+        for i, row in enumerate(rows):
+            by: dict[int, int] = {}
+            for j, g in row:
+                c = cls[j]
+                by[c] = disj(by[c], g) if c in by else g
+            new.append(ids.setdefault((cls[i], frozenset(by.items())), len(ids)))
+        if len(ids) == n:
+            order: dict[int, int] = {}
+            return [order.setdefault(c, len(order)) for c in new]
+        cls, n = new, len(ids)
+
+
+def _quotient(dfa: Dfa, cls: list[int]) -> Dfa:
+    n = max(cls) + 1
+    rows: list[list[tuple[int, int]] | None] = [None] * n
+    acc = [False] * n
+    for i, row in enumerate(dfa.rows):
+        c = cls[i]
+        if rows[c] is None:
+            by: dict[int, int] = {}
+            for j, g in row:
+                d = cls[j]
+                by[d] = dfa.bdd.disj(by[d], g) if d in by else g
+            rows[c] = sorted(by.items())
+            acc[c] = dfa.accepting[i]
+    return replace(dfa, start=cls[dfa.start], accepting=acc, rows=rows)  # type: ignore[arg-type]
+
+
+def minimal_dfa(f: Formula, variables: Sequence[str] | None = None,
+                exclusive: bool = False) -> Dfa:
+    """The minimal complete DFA of the formula's language over non-empty traces (its dead state
+    included when reachable).  `variables`: the propositions, in BDD order (default: the
+    formula's, in order of first use); only the formula's own matter.  Raises `LtlfError`
+    (the size budget, located at the formula)."""
+    names = tuple(variables) if variables is not None else tuple(propositions(f))
+    names = tuple(n for n in names if n in set(propositions(f)))
+    nnf = _Nnf()
+    root = nnf.of(f, {n: i for i, n in enumerate(names)})
+    prog = _Progression(nnf, len(names), exclusive)
+    try:
+        dfa = _explore(prog, root)
+    except _Budget as b:
+        raise _error(f"the automaton of this formula is too large: more than {b.limit:,} "
+                     f"{b.what} ({b.reached:,} reached); simplify the formula or split it "
+                     f"into composed parts", f.loc, "too-large") from None
+    dfa = replace(dfa, variables=names, exclusive=exclusive)
+    return _quotient(dfa, _refine(dfa.rows, [int(a) for a in dfa.accepting], dfa.bdd))
+
+
+# ---------------------------------------------------------------------------- the machine
+
+
+@dataclass(frozen=True)
+class LtlfMachine:
+    """A formula's machine as IR pieces, with its sizes and build time."""
+
+    states: tuple[ir.StateDecl, ...]
+    transitions: tuple[ir.Transition, ...]
+    start: str
+    reading: Reading
+    dfa_states: int
+    seconds: float
+
+    @property
+    def size(self) -> dict[str, int]:
+        return {"states": len(self.states), "transitions": len(self.transitions),
+                "dfa_states": self.dfa_states}
+
+
+_DONE, _FAIL = -1, -2
+
+
+def machine_graph(dfa: Dfa, reading: Reading) -> tuple[int, list[list[tuple[int, int]]]]:
+    """The machine of a reading: (start, rows) over normal states 0..k-1, targets `_DONE` and
+    `_FAIL` for the terminals; minimised after the terminals are merged.  State 0 is the
+    start, the others in breadth-first order."""
+    live = dfa.live()
+    n = dfa.size
+    # node n: done, node n + 1: fail (absorbing); kinds: 0 normal, 1 done, 2 fail
+    kind = []
+    for i in range(n):
+        if i != dfa.start and not live[i]:
+            kind.append(2)
+        elif reading == "goal" and dfa.accepting[i]:
+            kind.append(1)
+        else:
+            kind.append(0)
+    care = _care(dfa) if dfa.exclusive else BTRUE
+    rows = [[(j if kind[j] == 0 else n + kind[j] - 1, g) for j, g in row] for row in dfa.rows]
+    rows += [[(n, care)], [(n + 1, care)]]
+    kinds = [*kind, 1, 2]
+    # the start state keeps a class of its own when it is dead (an unsatisfiable formula)
+    initial = [k if not (i == dfa.start and not live[i]) else 3 for i, k in enumerate(kinds)]
+    cls = _refine(rows, initial, dfa.bdd)
+    done_c, fail_c = cls[n], cls[n + 1]
+    order: dict[int, int] = {cls[dfa.start]: 0}
+    queue = [dfa.start]
+    rep: dict[int, int] = {cls[dfa.start]: dfa.start}
+    while queue:
+        i = queue.pop(0)
+        for j, _ in sorted(rows[i], key=lambda x: x[0]):
+            c = cls[j]
+            if c not in order and c not in (done_c, fail_c):
+                order[c] = len(order)
+                rep[c] = j
+                queue.append(j)
+    out: list[list[tuple[int, int]]] = []
+    for c, _k in sorted(order.items(), key=lambda x: x[1]):
+        by: dict[int, int] = {}
+        for j, g in rows[rep[c]]:
+            d = cls[j]
+            t = _DONE if d == done_c else _FAIL if d == fail_c else order[d]
+            by[t] = dfa.bdd.disj(by[t], g) if t in by else g
+        out.append(sorted(by.items(), key=lambda x: (x[0] < 0, x[0] == _FAIL, x[0])))
+    return 0, out
+
+
+def _care(dfa: Dfa) -> int:
+    """The union of one row's guards: every label (at most one true variable if exclusive)."""
+    u = BFALSE
+    for _, g in dfa.rows[0]:
+        u = dfa.bdd.disj(u, g)
+    return u
+
+
+def _isop(bdd: BDD, lo: int, hi: int, n: int, memo: dict) -> tuple[list[dict[int, bool]], int]:
+    """Minato's irredundant sum of products of some f with lo <= f <= hi: (cubes, f)."""
+    if lo == BFALSE:
+        return [], BFALSE
+    if hi == BTRUE:
+        return [{}], BTRUE
+    key = (lo, hi)
+    if key in memo:
+        return memo[key]
+    x = min(bdd.level(lo), bdd.level(hi))
+    l0, l1 = bdd.cofactors(lo, x)
+    h0, h1 = bdd.cofactors(hi, x)
+    c0, f0 = _isop(bdd, bdd.conj(l0, bdd.neg(h1)), h0, n, memo)
+    c1, f1 = _isop(bdd, bdd.conj(l1, bdd.neg(h0)), h1, n, memo)
+    rest = bdd.disj(bdd.conj(l0, bdd.neg(f0)), bdd.conj(l1, bdd.neg(f1)))
+    cd, fd = _isop(bdd, rest, bdd.conj(h0, h1), n, memo)
+    f = bdd.disj(bdd.disj(bdd.conj(bdd.var(x, False), f0), bdd.conj(bdd.var(x, True), f1)), fd)
+    cubes = [{**c, x: False} for c in c0] + [{**c, x: True} for c in c1] + cd
+    memo[key] = (cubes, f)
+    return cubes, f
+
+
+def _or(args: list[ir.Guard], loc: Location) -> ir.Guard:
+    return args[0] if len(args) == 1 else ir.GOr(tuple(args), loc)
+
+
+def _and(args: list[ir.Guard], loc: Location) -> ir.Guard:
+    return args[0] if len(args) == 1 else ir.GAnd(tuple(args), loc)
+
+
+def guard_of(dfa: Dfa, g: int, loc: Location) -> tuple[ir.Guard, int]:
+    """A BDD guard as a `.cra` guard, and its size (literals): with exclusive propositions,
+    the labels it holds on (`a or b`, or `not (a or b)` when the empty label is among them);
+    otherwise an irredundant sum of products."""
+    names = dfa.variables
+    if dfa.exclusive:
+        n = len(names)
+        hit = [dfa.bdd.evaluate(g, [k == i for k in range(n)]) for i in range(n)]
+        none = dfa.bdd.evaluate(g, [False] * n)
+        if not none:
+            props = [ir.GProp(names[i], loc) for i in range(n) if hit[i]]
+            return _or(props, loc), len(props)  # type: ignore[arg-type]
+        props = [ir.GProp(names[i], loc) for i in range(n) if not hit[i]]
+        if not props:
+            return ir.GConst(True, loc), 0
+        return ir.GNot(_or(props, loc), loc), len(props)  # type: ignore[arg-type]
+    cubes, _ = _isop(dfa.bdd, g, g, len(names), {})
+    if cubes == [{}]:
+        return ir.GConst(True, loc), 0
+    terms = []
+    for c in cubes:
+        lits: list[ir.Guard] = [ir.GProp(names[v], loc) if c[v] else
+                                ir.GNot(ir.GProp(names[v], loc), loc) for v in sorted(c)]
+        terms.append(_and(lits, loc))
+    return _or(terms, loc), sum(len(c) for c in cubes)
+
+
+def _fresh(base: str, taken: set[str]) -> str:
+    name, i = base, 1
+    while name in taken:
+        name, i = f"{base}_{i}", i + 1
+    taken.add(name)
+    return name
+
+
+def build(f: Formula, propositions_: Sequence[str], *, exclusive: bool, reading: Reading,
+          reward: ir.Term | None = None, taken: Sequence[str] = (),
+          loc: Location | None = None) -> LtlfMachine:
+    """The machine of a formula over declared propositions (raises `LtlfError`).
+
+    Goal: the rules into `done` pay `reward` (default 1).  Constraint: there is no `done`; the
+    rules into `fail` pay `reward` (default none).  `taken`: names the generated states
+    avoid; `loc` locates the generated declarations and rules."""
+    t0 = time.perf_counter()
+    loc = loc or f.loc
+    validate(f, propositions_)
+    dfa = minimal_dfa(f, propositions_, exclusive)
+    live = dfa.live()
+    if not live[dfa.start]:
+        why = ("the task could never be completed" if reading == "goal" else
+               "every episode would fail on its first step")
+        how = " (declared exclusive: at most one holds per step)" if exclusive else ""
+        raise _error(f"the formula is unsatisfiable over these propositions{how}: {why}",
+                     f.loc, "ltlf-unsatisfiable")
+    start, rows = machine_graph(dfa, reading)
+    used = set(propositions_) | set(taken)
+    names = [_fresh(f"u{i}", used) for i in range(len(rows))]
+    done = _fresh("done", used) if reading == "goal" else ""
+    fail = _fresh("fail", used)
+    if reading == "goal":
+        pay_done, pay_fail = reward if reward is not None else ir.TNum(1.0, loc), None
+    else:
+        pay_done, pay_fail = None, reward
+    rules: list[ir.Transition] = []
+    has_fail = False
+    for u, row in enumerate(rows):
+        guards = [(t, *guard_of(dfa, g, loc)) for t, g in row]
+        # the most complex guard (the self-loop on a tie) is written `otherwise`
+        other = max(range(len(guards)), key=lambda k: (guards[k][2], guards[k][0] == u))
+        for k, (t, guard, _size) in enumerate(guards):
+            target = done if t == _DONE else fail if t == _FAIL else names[t]
+            has_fail = has_fail or t == _FAIL
+            pay = pay_done if t == _DONE else pay_fail if t == _FAIL else None
+            if k != other:
+                rules.append(ir.Transition(names[u], target, guard, (), pay, loc, loc, loc))
+        t, _guard, _size = guards[other]
+        target = done if t == _DONE else fail if t == _FAIL else names[t]
+        pay = pay_done if t == _DONE else pay_fail if t == _FAIL else None
+        rules.append(ir.Transition(names[u], target, None, (), pay, loc, loc, loc))
+    states = [ir.StateDecl(s, "normal", loc) for s in names]
+    if reading == "goal":
+        states.append(ir.StateDecl(done, "accept", loc))
+    if has_fail:
+        states.append(ir.StateDecl(fail, "reject", loc))
+    return LtlfMachine(tuple(states), tuple(rules), names[start], reading, dfa.size,
+                       time.perf_counter() - t0)
+
+
+# ---------------------------------------------------------------------------- inside a spec
+
+
+def _conflicts(spec: ir.Spec) -> list[Diagnostic]:
+    """A spec with an `ltlf` statement gets its states and rules from it."""
+    first = spec.ltlf[0].loc
+    diags = [Diagnostic("error", "only one 'ltlf' statement per spec; to combine formulas, "
+                        "compose them (machine m = ltlf goal \"...\" and ltlf constraint "
+                        "\"...\")", d.loc, code="ltlf", notes=(("first one here", first),))
+             for d in spec.ltlf[1:]]
+    clashes: list[tuple[str, Location]] = []
+    clashes += [(f"'{s.kind if s.kind != 'normal' else 'states'}' declaration", s.loc)
+                for s in spec.states[:1]]
+    clashes += [("'counters' declaration", c.loc) for c in spec.counters[:1]]
+    clashes += [("transition", t.loc) for t in spec.transitions[:1]]
+    clashes += [("'pattern' statement", p.loc) for p in spec.patterns[:1]]
+    clashes += [("'start' declaration", s.loc) for s in spec.settings if s.key == "start"][:1]
+    for what, where in clashes:
+        diags.append(Diagnostic("error", f"a spec with an 'ltlf' statement gets its states and "
+                                f"transitions from the formula; remove this {what}", where,
+                                code="ltlf", notes=(("the formula", first),)))
+    decl = spec.ltlf[0]
+    if spec.imports or spec.composition is not None:
+        diags.append(Diagnostic("error", "in a composition an LTLf formula is a part of the "
+                                "expression: write 'machine NAME = ltlf goal \"...\" and ...'",
+                                decl.loc, code="ltlf"))
+    if decl.reading == "constraint" and spec.continuing is None:
+        diags.append(Diagnostic(
+            "error", "a spec whose machine is an 'ltlf constraint' never completes: use the "
+            "constraint inside a composition (machine m = ltlf constraint \"...\" and TASK), "
+            "write it as a goal, or declare the spec 'continuing'", decl.loc, code="ltlf"))
+    return diags
+
+
+def formula_base(decl: ir.LtlfDecl) -> Location:
+    """Where the formula's first character sits (one past the opening quote)."""
+    q = decl.formula_loc
+    return Location(q.file, q.line, q.column + 1, q.line, q.column + 2)
+
+
+def machine_of(decl: ir.LtlfDecl, props: Sequence[str], exclusive: bool,
+               taken: Sequence[str] = ()) -> LtlfMachine:
+    """The machine of one `ltlf` statement or part (raises `LtlfError`)."""
+    f = parse_formula(decl.formula, formula_base(decl))
+    return build(f, props, exclusive=exclusive, reading=decl.reading, reward=decl.reward,
+                 taken=taken, loc=decl.loc)
+
+
+def expand_spec(spec: ir.Spec, text: str | None = None) -> ir.Spec:
+    """The spec with its `ltlf` statement expanded into ordinary states and rules (`ltlf` is
+    then empty, so printing it prints the machine).  Raises `CraError` (located)."""
+    if not spec.ltlf:
+        return spec
+    sources = {spec.file: text} if text is not None else {}
+    diags = _conflicts(spec)
+    if diags:
+        raise CraError(diags, sources)
+    decl = spec.ltlf[0]
+    try:
+        m = machine_of(decl, [p.name for p in spec.propositions], spec.exclusive,
+                       [f.name for f in spec.features])
+    except LtlfError as err:
+        raise CraError(list(err.diagnostics), sources) from None
+    return replace(spec, start=m.start, states=m.states, transitions=m.transitions, ltlf=(),
+                   settings=(*spec.settings, ir.Setting("start", m.start, decl.loc)))
+
+
+def display(decl: ir.LtlfDecl) -> str:
+    """`ltlf goal "F a"` (and its reward), as a composition's size report names the part."""
+    from cra_lang.lang.printer import format_ltlf
+
+    return clip(format_ltlf(decl), 60)
+
+
+# ---------------------------------------------------------------------------- a whole spec
+
+LTLF_FILE = "<ltlf>"
+"""The file name of diagnostics about a formula given on the command line."""
+
+
+def ltlf_spec(text: str, *, propositions_: Sequence[str] | None = None,
+              exclusive: bool = False, reading: Reading = "goal", name: str = "ltlf",
+              horizon: int | None = None, reward: float | None = None
+              ) -> tuple[ir.Spec, LtlfMachine]:
+    """A whole spec for a formula (`cra from-ltlf`); `propositions_` default to the formula's
+    own in order of first use.  A constraint is written as a `continuing` spec (it never
+    completes).  Raises `CraError` located in the formula text (file `<ltlf>`)."""
+    loc = Location(LTLF_FILE, 1, 1)
+    try:
+        f = parse_formula(text, loc)
+        props = list(propositions_) if propositions_ is not None else propositions(f)
+        m = build(f, props, exclusive=exclusive, reading=reading,
+                  reward=ir.TNum(float(reward), loc) if reward is not None else None, loc=loc)
+    except LtlfError as err:
+        raise CraError(list(err.diagnostics), {LTLF_FILE: text}) from None
+    spec = ir.Spec(file=LTLF_FILE, name=name, horizon=horizon, start=m.start,
+                   exclusive=exclusive,
+                   propositions=tuple(ir.PropositionDecl(p, loc) for p in props),
+                   counters=(), features=(), states=m.states, transitions=m.transitions,
+                   settings=(), loc=loc,
+                   continuing=ir.Continuing(None, loc) if reading == "constraint" else None)
+    return spec, m
+
+
+def header(text: str, reading: Reading) -> str:
+    """The comment at the top of a generated spec: the formula and how it is read."""
+    how = ("completes at the first step after which the trace so far satisfies it, and fails "
+           "as soon as no continuation can" if reading == "goal" else
+           "never completes; it fails as soon as no continuation can satisfy it")
+    return (f"The LTLf formula {text}, generated by `cra from-ltlf` (docs/language.md, "
+            f"\"LTLf\").\nRead as a {reading}: the task {how}.")
