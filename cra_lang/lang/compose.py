@@ -37,7 +37,7 @@ MAX_IMPORT_DEPTH = 64
 MAX_PRODUCT_STATES = 200_000
 """Largest product explored; past it the composition is a located error, not a long wait."""
 
-_DISALLOWED = (("propositions", "propositions"), ("counters", "counters"),
+_DISALLOWED = (("counters", "counters"),
                ("features", "features"), ("states", "states"), ("transitions", "transitions"))
 
 
@@ -127,6 +127,8 @@ class Operand:
     start: int
     rules: list[list[PRule]]
     horizon: int | None
+    goal: bool = True  # False: an `ltlf constraint`, which never completes
+    timeless: bool = True  # whether it has no horizon of its own (an `ltlf` part)
     explicit_cache: dict[int, ir.Guard | None] = field(default_factory=dict)
 
     def otherwise_guard(self, u: int, loc: Location) -> ir.Guard | None:
@@ -206,7 +208,7 @@ def leaf_operand(spec: ir.Spec, alias: str, union: Alphabet, loc: Location) -> O
             if t.guard is None:
                 out.append(_leaf_rule(t, None, ~covered, proj, index, cmap))
     return Operand([f"{alias}{SEP}{n}" for n in names], kinds, index[spec.start],  # type: ignore[index]
-                   rules, spec.horizon)
+                   rules, spec.horizon, timeless=False)
 
 
 def _leaf_rule(t: ir.Transition, guard: ir.Guard | None, m: np.ndarray, proj: np.ndarray,
@@ -230,6 +232,23 @@ def _pair_kind(op: str, ka: str, kb: str) -> str:
     if "accept" in (ka, kb):
         return "accept"
     return "reject" if ka == kb == "reject" else "normal"
+
+
+def _kind_rule(op: str, a: Operand, b: Operand):
+    """`_pair_kind`, except that in `a and b` a constraint side (`goal` False) that has not
+    failed counts as completed: the product completes when the goal side does and fails when
+    either side fails.  Two constraints make a constraint (the plain rule never accepts)."""
+    if op != "and" or a.goal == b.goal:
+        return _pair_kind
+
+    def kind(op: str, ka: str, kb: str) -> str:
+        if not a.goal and ka == "normal":
+            ka = "accept"
+        if not b.goal and kb == "normal":
+            kb = "accept"
+        return _pair_kind(op, ka, kb)
+
+    return kind
 
 
 def _conj(a: ir.Guard | None, b: ir.Guard | None, loc: Location) -> ir.Guard | None:
@@ -369,10 +388,12 @@ def pair_product(op: str, a: Operand, b: Operand, n_labels: int,
     """`a and b` or `a or b`: both run on every step; reachable pairs only.  Returns the
     product and the number of product states explored.  The rule pairs are decided by matrix
     products (`_PairTables`); only the guards themselves are built pair by pair, and the
-    product rules' label sets are gathered in one step at the end."""
+    product rules' label sets are gathered in one step at the end.  A constraint side counts
+    as completed while it runs (`_kind_rule`; `_evaluate` refuses one under `or`/`then`)."""
     out = _Builder()
+    pair_kind = _kind_rule(op, a, b)
     start = out.get((a.start, b.start), f"{a.states[a.start]}{SEP}{b.states[b.start]}",
-                    _pair_kind(op, a.kinds[a.start], b.kinds[b.start]))
+                    pair_kind(op, a.kinds[a.start], b.kinds[b.start]))
     sa, sb = _SideRules(a, n_labels), _SideRules(b, n_labels)
     pairs = _PairTables(sa, sb)
     made: list[PRule] = []
@@ -391,7 +412,7 @@ def pair_product(op: str, a: Operand, b: Operand, n_labels: int,
             guard = _pair_guard(a, ua, p, b, ub, q, drop, loc)
             ta, tb = p.target, q.target
             j = out.get((ta, tb), f"{a.states[ta]}{SEP}{b.states[tb]}",
-                        _pair_kind(op, a.kinds[ta], b.kinds[tb]))
+                        pair_kind(op, a.kinds[ta], b.kinds[tb]))
             rule = PRule(guard, j, p.updates + q.updates, _sum(p.reward, q.reward, loc),
                          None, None)  # type: ignore[arg-type]  (set below, batched)
             out.rules[i].append(rule)
@@ -401,8 +422,13 @@ def pair_product(op: str, a: Operand, b: Operand, n_labels: int,
     sure = ~(sa.unsure[xa] | sb.unsure[xb])
     for k, rule in enumerate(made):
         rule.labels, rule.sure = labels[k], sure[k]
-    horizon = None if a.horizon is None or b.horizon is None else max(a.horizon, b.horizon)
-    return Operand(out.states, out.kinds, start, out.rules, horizon), len(rows_a)
+    if a.timeless or b.timeless:  # an `ltlf` part has no horizon: the other side's
+        horizon, timeless = (b.horizon, b.timeless) if a.timeless else (a.horizon, False)
+    else:
+        timeless = False
+        horizon = None if a.horizon is None or b.horizon is None else max(a.horizon, b.horizon)
+    return Operand(out.states, out.kinds, start, out.rules, horizon, a.goal or b.goal,
+                   timeless), len(rows_a)
 
 
 def then_product(a: Operand, b: Operand) -> tuple[Operand, int]:
@@ -425,7 +451,8 @@ def then_product(a: Operand, b: Operand) -> tuple[Operand, int]:
         out.rules[i] = [replace(r, target=node(side, r.target)) for r in m.rules[u]
                         if r.labels.any()]
     horizon = None if a.horizon is None or b.horizon is None else a.horizon + b.horizon
-    return Operand(out.states, out.kinds, start, out.rules, horizon), explored
+    return Operand(out.states, out.kinds, start, out.rules, horizon,
+                   timeless=a.timeless and b.timeless), explored
 
 
 # ---------------------------------------------------------------------------- imports
@@ -591,6 +618,24 @@ def product_warnings(diags: list[Diagnostic]) -> list[Diagnostic]:
 # ---------------------------------------------------------------------------- shared names
 
 
+def _own_part(spec: ir.Spec) -> _Part | None:
+    """The composing file's own `propositions` (the alphabet of its `ltlf` parts, which
+    declare none), as a part that shares them: None when it declares none."""
+    if not spec.propositions:
+        return None
+    loc = spec.propositions[0].loc
+    own = replace(spec, imports=(), composition=None, states=(), transitions=())
+    return _Part(ir.Import(spec.file, OWN, loc, loc, loc), own, spec.file)
+
+
+OWN = "this file"
+"""How messages name the composing file when its own declarations are at issue."""
+
+
+def _named(part: _Part) -> str:
+    return OWN if part.imp.alias == OWN else f"'{part.imp.alias}'"
+
+
 def _union_alphabet(leaves: list[_Part]) -> tuple[Alphabet | None, list[Diagnostic]]:
     """Propositions by name, in order of first use; exclusive when every part that declares
     propositions declares them exclusive, an error when some do and some do not."""
@@ -603,8 +648,8 @@ def _union_alphabet(leaves: list[_Part]) -> tuple[Alphabet | None, list[Diagnost
         a = next(p for p in with_props if p.spec.exclusive)
         b = next(p for p in with_props if not p.spec.exclusive)
         return None, [Diagnostic(
-            "error", f"conflicting 'exclusive' declarations: '{a.imp.alias}' declares its "
-            f"propositions exclusive and '{b.imp.alias}' does not; the composition needs one "
+            "error", f"conflicting 'exclusive' declarations: {_named(a)} declares its "
+            f"propositions exclusive and {_named(b)} does not; the composition needs one "
             f"alphabet, so declare both exclusive or neither", b.imp.alias_loc,
             (("exclusive here", a.spec.propositions[0].loc),
              ("not exclusive here", b.spec.propositions[0].loc)), "exclusive-conflict")]
@@ -630,8 +675,8 @@ def _shared_names(leaves: list[_Part]) -> tuple[list[ir.FeatureDecl], list[Diagn
             kinds[name] = (kind, loc, part)
         elif prev[0] != kind:
             errors.append(Diagnostic(
-                "error", f"name clash: '{name}' is a {prev[0]} of '{prev[2].imp.alias}' and a "
-                f"{kind} of '{part.imp.alias}'", part.imp.alias_loc,
+                "error", f"name clash: '{name}' is a {prev[0]} of {_named(prev[2])} and a "
+                f"{kind} of {_named(part)}", part.imp.alias_loc,
                 ((f"the {prev[0]}", prev[1]), (f"the {kind}", loc)), "name-clash"))
 
     for part in leaves:
@@ -656,14 +701,74 @@ def _shared_names(leaves: list[_Part]) -> tuple[list[ir.FeatureDecl], list[Diagn
 # ---------------------------------------------------------------------------- the product spec
 
 
+class _Refused(Exception):
+    def __init__(self, diagnostic: Diagnostic):
+        super().__init__(diagnostic.message)
+        self.diagnostic = diagnostic
+
+
+@dataclass
+class _LtlfPart:
+    """An `ltlf` part of the expression, built over the composition's alphabet."""
+
+    decl: ir.LtlfDecl
+    alias: str
+    spec: ir.Spec
+
+
+def _ltlf_parts(spec: ir.Spec, union: Alphabet, taken: set[str]
+                ) -> tuple[dict[int, _LtlfPart], list[Diagnostic]]:
+    """The machine of each `ltlf` part (keyed by `id` of its node), aliased `ltlf`, `ltlf_2`,
+    ... in the order they are written; their errors located in the formulas."""
+    from cra_lang.lang.ltlf import LtlfError, machine_of
+
+    out: dict[int, _LtlfPart] = {}
+    errors: list[Diagnostic] = []
+    loc = spec.composition.loc  # type: ignore[union-attr]
+    nodes = [n for n in _walk(spec.composition.expr)  # type: ignore[union-attr]
+             if isinstance(n, ir.LtlfDecl)]
+    for k, decl in enumerate(nodes):
+        alias = "ltlf" if k == 0 else f"ltlf_{k + 1}"
+        while alias in taken:
+            alias += "_"
+        taken.add(alias)
+        try:
+            m = machine_of(decl, union.propositions, union.exclusive)
+        except LtlfError as err:
+            errors.extend(err.diagnostics)
+            continue
+        part = ir.Spec(
+            file=spec.file, name=alias, horizon=None, start=m.start, exclusive=union.exclusive,
+            propositions=tuple(ir.PropositionDecl(p, loc) for p in union.propositions),
+            counters=(), features=(), states=m.states, transitions=m.transitions, settings=(),
+            loc=decl.loc)
+        out[id(decl)] = _LtlfPart(decl, alias, part)
+    return out, errors
+
+
 def _evaluate(expr: ir.ComposeExpr, parts: dict[str, _Part], union: Alphabet,
-              loc: Location) -> tuple[Operand, int]:
-    """The operand of an expression, bottom-up without recursion; chains fold left."""
+              loc: Location, ltlf: dict[int, _LtlfPart]) -> tuple[Operand, int]:
+    """The operand of an expression, bottom-up without recursion; chains fold left.  A
+    constraint (an `ltlf constraint`, or an `and` of them) may only be a side of `and`."""
 
     def combine(node: ir.ComposeExpr, args: list[tuple[Operand, int]]) -> tuple[Operand, int]:
         if isinstance(node, ir.CRef):
             part = parts[node.alias]
             return leaf_operand(part.spec, node.alias, union, loc), 0
+        if isinstance(node, ir.LtlfDecl):
+            lp = ltlf[id(node)]
+            m = leaf_operand(lp.spec, lp.alias, union, loc)
+            return replace(m, goal=node.reading == "goal", timeless=True), 0
+        if node.op != "and":
+            for sub, (m, _) in zip(node.args, args, strict=True):
+                if not m.goal:
+                    raise _Refused(Diagnostic(
+                        "error", f"a constraint cannot be a side of '{node.op}': it never "
+                        f"completes, so only 'and' can carry it (it fails the composition "
+                        f"when violated); write it as 'ltlf goal' or move it under 'and'",
+                        sub.loc, (), "ltlf-constraint"))
+        else:  # constraints last, so that each watches the whole chain until it completes
+            args = sorted(args, key=lambda r: not r[0].goal)
         acc, explored = args[0]
         for nxt, n in args[1:]:
             acc, k = (then_product(acc, nxt) if node.op == "then"
@@ -736,23 +841,45 @@ def _compose(spec: ir.Spec, text: str, stack: tuple[tuple[str, str], ...]) -> Co
     if errors:
         raise CraError(errors, sources)
     leaves = [parts[r.alias] for r in _refs(spec.composition.expr)]  # type: ignore[union-attr]
-    union, alpha_errors = _union_alphabet(leaves)
-    features, name_errors = _shared_names(leaves)
+    own = _own_part(spec)
+    declaring = ([own] if own is not None else []) + leaves
+    union, alpha_errors = _union_alphabet(declaring)
+    features, name_errors = _shared_names(declaring)
     if alpha_errors or name_errors:
         raise CraError(alpha_errors + name_errors, sources)
     comp = spec.composition
     t0 = time.perf_counter()
+    ltlf, ltlf_errors = _ltlf_parts(spec, union, set(parts) | {i.alias for i in spec.imports})  # type: ignore[arg-type]
+    if ltlf_errors:
+        raise CraError(ltlf_errors, sources)
     try:
-        m, explored = _evaluate(comp.expr, parts, union, comp.loc)  # type: ignore[arg-type, union-attr]
+        m, explored = _evaluate(comp.expr, parts, union, comp.loc, ltlf)  # type: ignore[arg-type, union-attr]
     except _TooLarge:
         raise CraError([Diagnostic(
             "error", f"the product has more than {MAX_PRODUCT_STATES:,} reachable states",
             comp.loc, (), "too-large")], sources) from None  # type: ignore[union-attr]
+    except _Refused as err:
+        raise CraError([err.diagnostic], sources) from None
+    if not m.goal:
+        raise CraError([Diagnostic(
+            "error", "the composition never completes: every part is an 'ltlf constraint'; "
+            "add a goal (an imported task or an 'ltlf goal')", comp.loc, (),  # type: ignore[union-attr]
+            "ltlf-constraint")], sources)
     product = _product_spec(spec, m, union, leaves, features)
     seconds = time.perf_counter() - t0
+    sizes = {}
+    for p in leaves:
+        sizes[p.imp.alias] = PartSize(p.imp.alias, p.path, len(p.spec.states),
+                                      len(p.spec.counters), len(p.spec.transitions))
+    for lp in ltlf.values():
+        from cra_lang.lang.ltlf import display
+
+        sizes[lp.alias] = PartSize(lp.alias, display(lp.decl), len(lp.spec.states), 0,
+                                   len(lp.spec.transitions))
+    order = [n.alias if isinstance(n, ir.CRef) else ltlf[id(n)].alias
+             for n in _walk(comp.expr) if isinstance(n, (ir.CRef, ir.LtlfDecl))]  # type: ignore[union-attr]
     report = SizeReport(
         spec.name or "", format_composition(comp.expr),  # type: ignore[union-attr]
-        tuple(PartSize(p.imp.alias, p.path, len(p.spec.states), len(p.spec.counters),
-                       len(p.spec.transitions)) for p in leaves),
+        tuple(sizes[a] for a in order),
         len(product.states), len(product.counters), len(product.transitions), explored, seconds)
     return Composed(product, sources, res.warnings + unused, report)

@@ -26,6 +26,7 @@ GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("keyword.operator.logical.cra", ("and", "or", "not")),
     ("constant.language.boolean.cra", ("true", "false")),
     ("storage.modifier.cra", ("exclusive", "in")),
+    ("keyword.other.ltlf.cra", ("ltlf", "goal", "constraint")),
 )
 """(scope, keywords) for the keywords this grammar knows today."""
 
