@@ -269,9 +269,14 @@ def validate(f: Formula, declared: Sequence[str]) -> None:
     diags = []
     for a in atoms(f):
         if a.name not in known:
-            diags.append(Diagnostic(
-                "error", f"unknown proposition '{a.name}' in the formula"
-                f"{did_you_mean(a.name, sorted(known))}", a.loc, code="unknown-proposition"))
+            hint = did_you_mean(a.name, sorted(known))
+            if not hint:
+                hint = (f"; the propositions are {', '.join(declared)}" if 0 < len(known) <= 20
+                        else " (none are declared)" if not known else "")
+            if a.name in OPERATORS:
+                hint = f" ('{a.name}' is an operator here)"
+            diags.append(Diagnostic("error", f"unknown proposition '{a.name}' in the formula"
+                                    f"{hint}", a.loc, code="unknown-proposition"))
     if diags:
         raise LtlfError(diags)
     names = propositions(f)

@@ -315,8 +315,8 @@ def format_composition(expr: ir.ComposeExpr) -> str:
     def combine(n: ir.ComposeExpr, args: list[Part]) -> Part:
         if isinstance(n, ir.CRef):
             return n.alias, _TIGHT
-        if isinstance(n, ir.LtlfDecl):
-            return format_ltlf(n), _TIGHT
+        if isinstance(n, ir.LtlfDecl):  # parenthesised inside an operator when it has a reward
+            return format_ltlf(n), (_TIGHT if n.reward is None else 0)
         prec = _C_PREC[n.op]
         return f" {n.op} ".join(_wrap(a, prec + 1) for a in args), prec
 

@@ -19,6 +19,7 @@ from cra_lang.lang import ir
 from cra_lang.lang.check import check
 from cra_lang.lang.compose import compose, is_composition, product_warnings
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
+from cra_lang.lang.ltlf import OPERATORS
 from cra_lang.lang.parser import lark_parser, parse
 from cra_lang.lang.printer import format_number, transition_body, transition_head
 from cra_lang.lang.terms import FUNCTIONS
@@ -209,6 +210,7 @@ _STATEMENT = ("machine", "horizon", "propositions", "counters", "features", "sta
 _DECLARING = {"machine", "horizon", "propositions", "counters", "features", "states", "accept",
               "reject"}
 _GUARD_OPEN = {"on", "and", "or", "not", "("}
+_IN_FORMULA = re.compile(r'\bltlf\s+(?:goal\s+|constraint\s+)?"[^"]*$')
 
 
 def _of(syms: dict[str, Symbol], *kinds: Kind) -> list[Completion]:
@@ -233,6 +235,9 @@ def completions(text: str, line: int, column: int,
     prefix = lines[line - 1][:column - 1] if 1 <= line <= len(lines) else ""
     if "#" in prefix:
         return []
+    if _IN_FORMULA.search(prefix):  # inside the quotes of an `ltlf` formula
+        return _of(syms, "proposition") + [Completion(w, "keyword", "LTLf operator")
+                                             for w in OPERATORS]
     toks = TOKEN.findall(prefix)
     if toks and WORD.fullmatch(toks[-1]) and not prefix[-1:].isspace():
         toks = toks[:-1]  # the word being typed
@@ -240,6 +245,8 @@ def completions(text: str, line: int, column: int,
         return _kw(*_STATEMENT) + _of(syms, "state") + [
             Completion(k, "keyword", "keyword") for k in keywords() if k not in _STATEMENT]
     last = toks[-1]
+    if last == "ltlf":
+        return _kw("goal", "constraint")
     context = next((t for t in reversed(toks) if t in keywords() or t == "->"), None)
     if last == "->" or context == "start":
         return _of(syms, "state")
