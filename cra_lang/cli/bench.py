@@ -1,7 +1,8 @@
-"""`cra bench machine|env|cql|cdqn|emulating-rm|check|lockstep|deep`: benchmarks (cra_lang.bench).
+"""`cra bench machine|env|cql|cdqn|emulating-rm|check|lockstep|deep|ltlf`: benchmarks
+(cra_lang.bench).
 
-`check` (check-time scaling), `lockstep` (the many-seed tabular engine) and `deep` (the many-seed
-deep trainer) have their own flags,
+`check` (check-time scaling), `lockstep` (the many-seed tabular engine), `deep` (the many-seed
+deep trainer) and `ltlf` (the LTLf construction, vs ltlf2dfa + MONA) have their own flags,
 passed through to their module's `main`.
 
 Each benchmark checks that its two sides agree (or do equal work) before timing, and times in
@@ -43,6 +44,8 @@ PASS_THROUGH: dict[str, tuple[str, str, list[tuple[tuple[str, ...], str]]]] = {
                  [(("gymnasium",), "rl")]),
     "deep": ("deep", "the deep lockstep trainer (1 and K seeds) vs pycrm's CounterfactualDQN",
              [(("torch", "stable_baselines3"), "deep"), (("pycrm",), "bench")]),
+    "ltlf": ("ltlf", "LTLf -> minimal DFA: construction time and states per formula family, "
+             "vs ltlf2dfa + MONA where installed", []),
 }
 DEFAULT_REPEATS = {"machine": 7, "env": 5, "cql": 3, "cdqn": 2, "emulating-rm": 5}
 

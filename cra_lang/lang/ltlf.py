@@ -409,16 +409,8 @@ class _Budget(Exception):
         self.what, self.reached, self.limit = what, reached, limit
 
 
-def _minimal(clauses) -> Dnf:
-    """The antichain of a set of clauses: a clause that contains another is dropped."""
-    if len(clauses) > MAX_CLAUSES:
-        raise _Budget("clauses in one state's obligation", len(clauses), MAX_CLAUSES)
-    ordered = sorted(set(clauses), key=len)
-    kept: list[frozenset] = []
-    for c in ordered:
-        if not any(k <= c for k in kept):
-            kept.append(c)
-    return frozenset(kept)
+MAX_IMPLICATION_DEPTH = 200
+"""Deepest structural implication check (deeper: "not known to imply", which is sound)."""
 
 
 class _Progression:
@@ -434,6 +426,8 @@ class _Progression:
         self._lin: dict[int, dict] = {}
         self._state_lin: dict[Dnf, dict] = {}
         self._and: dict[tuple, Dnf] = {}
+        self._implies: dict[tuple[int, int], bool] = {}
+        self._or: dict[tuple, Dnf] = {}
 
     def _at_most_one(self, n: int) -> int:
         """Labels with at most one true proposition (`exclusive`), built bottom-up."""
@@ -441,6 +435,78 @@ class _Progression:
         for level in reversed(range(n)):
             zero, one = (self.bdd.node(level, zero, BFALSE), self.bdd.node(level, one, zero))
         return one
+
+    # -- syntactic implication, which keeps the DNF states small: `b` implies `a U b`, so the
+    # disjunction of a chain of untils is its outermost one, `F p` and `F (p & F q)` merge...
+    def implies(self, x: int, y: int, depth: int = 0) -> bool:
+        """Whether formula x implies formula y by the structural rules below (sound, not
+        complete: False means "not shown")."""
+        if x in (y, _F) or y == _T:
+            return True
+        if depth > MAX_IMPLICATION_DEPTH:
+            return False
+        key = (x, y)
+        r = self._implies.get(key)
+        if r is not None:
+            return r
+        nodes, d = self.nnf.nodes, depth + 1
+        nx, ny = nodes[x], nodes[y]
+        r = False
+        if ny[0] == "U":  # b -> a U b; a U b -> c U d when a -> c and b -> d
+            r = self.implies(x, ny[2], d) or (nx[0] == "U" and self.implies(nx[1], ny[1], d)
+                                                and self.implies(nx[2], ny[2], d))
+            if not r and ny[1] == _T and nx[0] == "U":  # a U b -> F d when b -> F d
+                r = self.implies(nx[2], y, d)
+        elif ny[0] == "R":  # a & b -> a R b; a R b -> c R d when a -> c and b -> d
+            r = (nx[0] == "R" and self.implies(nx[1], ny[1], d)
+                 and self.implies(nx[2], ny[2], d)) or (
+                self.implies(x, ny[1], d) and self.implies(x, ny[2], d))
+        elif ny[0] == "or":
+            r = any(self.implies(x, k, d) for k in ny[1])
+        elif ny[0] == "and":
+            r = all(self.implies(x, k, d) for k in ny[1])
+        elif ny[0] in ("X", "WX") and nx[0] in ("X", "WX") and (nx[0] == "X" or
+                                                             ny[0] == "WX"):
+            r = self.implies(nx[1], ny[1], d)  # X a -> X b, X a -> WX b, WX a -> WX b
+        if not r and nx[0] == "R":  # a R b -> b
+            r = self.implies(nx[2], y, d)
+        if not r and nx[0] == "and":
+            r = any(self.implies(k, y, d) for k in nx[1])
+        elif not r and nx[0] == "or":
+            r = all(self.implies(k, y, d) for k in nx[1])
+        self._implies[key] = r
+        return r
+
+    def _clause(self, c: frozenset) -> frozenset:
+        """A conjunction without the atoms another of its atoms implies."""
+        if len(c) < 2:
+            return c
+        atoms_ = sorted(c)
+        keep = [a for a in atoms_ if not any(
+            b != a and self.implies(b, a) and (not self.implies(a, b) or b < a)
+            for b in atoms_)]
+        return frozenset(keep)
+
+    def _clause_implies(self, c: frozenset, d: frozenset) -> bool:
+        """Whether conjunction c implies conjunction d: each atom of d is implied by one of c."""
+        if len(c) == 1 and len(d) == 1:
+            return self.implies(next(iter(c)), next(iter(d)))
+        return d <= c or all(any(self.implies(b, a) for b in c) for a in d)
+
+    def _minimal(self, clauses) -> Dnf:
+        """The disjunction without redundant clauses: each clause reduced (`_clause`), and a
+        clause dropped when it implies another one (of two equivalent ones, the later)."""
+        if len(clauses) > MAX_CLAUSES:
+            raise _Budget("clauses in one state's obligation", len(clauses), MAX_CLAUSES)
+        cs = sorted({self._clause(c) for c in clauses}, key=lambda c: (len(c), sorted(c)))
+        if len(cs) < 2:
+            return frozenset(cs)
+        keep = []
+        for i, c in enumerate(cs):
+            if not any(i != j and self._clause_implies(c, d) and (
+                    j < i or not self._clause_implies(d, c)) for j, d in enumerate(cs)):
+                keep.append(c)
+        return frozenset(keep)
 
     # -- DNF over atoms (literals, X, WX, U, R)
     def dnf(self, i: int) -> Dnf:
@@ -474,7 +540,7 @@ class _Progression:
         key = (a, b)
         r = self._and.get(key)
         if r is None:
-            r = self._and[key] = _minimal([x | y for x in a for y in b])
+            r = self._and[key] = self._minimal([x | y for x in a for y in b])
         return r
 
     def dnf_or(self, a: Dnf, b: Dnf) -> Dnf:
@@ -484,7 +550,24 @@ class _Progression:
             return b
         if not b:
             return a
-        return _minimal(a | b)
+        key = (a, b)
+        r = self._or.get(key)
+        if r is None:
+            r = self._or[key] = self._union(a, b)
+        return r
+
+    def _union(self, a: Dnf, b: Dnf) -> Dnf:
+        """a or b, both already without redundant clauses: b's clauses that imply one of a's
+        are left out, then a's that imply one of the new ones (so every clause dropped implies
+        one kept)."""
+        if len(a) + len(b) > MAX_CLAUSES:
+            raise _Budget("clauses in one state's obligation", len(a) + len(b), MAX_CLAUSES)
+        implies = self._clause_implies
+        new = [d for d in b if not any(implies(d, c) for c in a)]
+        if not new:
+            return a
+        old = [c for c in a if not any(implies(c, d) for d in new)]
+        return frozenset(old + new)
 
     def s_and(self, s: State, t: State) -> State:
         return self.dnf_and(s[0], t[0]), s[1] and t[1]
@@ -699,6 +782,21 @@ def minimal_dfa(f: Formula, variables: Sequence[str] | None = None,
                      f"into composed parts", f.loc, "too-large") from None
     dfa = replace(dfa, variables=names, exclusive=exclusive)
     return _quotient(dfa, _refine(dfa.rows, [int(a) for a in dfa.accepting], dfa.bdd))
+
+
+def minimise(dfa: Dfa) -> Dfa:
+    """The minimal DFA of another `Dfa`'s language (its states reachable from the start,
+    merged by Moore's refinement), in the same BDD manager; state 0 is the start."""
+    seen = {dfa.start: 0}
+    order = [dfa.start]
+    for i in order:
+        for j, _ in dfa.rows[i]:
+            if j not in seen:
+                seen[j] = len(order)
+                order.append(j)
+    rows = [[(seen[j], g) for j, g in dfa.rows[i]] for i in order]
+    part = replace(dfa, start=0, accepting=[dfa.accepting[i] for i in order], rows=rows)
+    return _quotient(part, _refine(rows, [int(a) for a in part.accepting], dfa.bdd))
 
 
 # ---------------------------------------------------------------------------- the machine
