@@ -474,6 +474,7 @@ def check(spec: ir.Spec) -> list[Diagnostic]:
     with no_gc():  # as when parsing: ~10 objects per rule, no cycles among them
         c = _Checker(spec)
         c.diags.extend(number_ranges(spec))
+        c.diags.extend(spec.warnings)
         c.declarations()
         c.table_budget()
         c.rules()

@@ -716,10 +716,11 @@ class _LtlfPart:
     spec: ir.Spec
 
 
-def _ltlf_parts(spec: ir.Spec, union: Alphabet, taken: set[str]
+def _ltlf_parts(spec: ir.Spec, union: Alphabet, taken: set[str], warnings: list[Diagnostic]
                 ) -> tuple[dict[int, _LtlfPart], list[Diagnostic]]:
     """The machine of each `ltlf` part (keyed by `id` of its node), aliased `ltlf`, `ltlf_2`,
-    ... in the order they are written; their errors located in the formulas."""
+    ... in the order they are written; their errors located in the formulas (their warnings
+    go to `warnings`)."""
     from cra_lang.lang.ltlf import LtlfError, machine_of
 
     out: dict[int, _LtlfPart] = {}
@@ -737,6 +738,7 @@ def _ltlf_parts(spec: ir.Spec, union: Alphabet, taken: set[str]
         except LtlfError as err:
             errors.extend(err.diagnostics)
             continue
+        warnings.extend(m.warnings)
         part = ir.Spec(
             file=spec.file, name=alias, horizon=None, start=m.start, exclusive=union.exclusive,
             propositions=tuple(ir.PropositionDecl(p, loc) for p in union.propositions),
@@ -849,7 +851,9 @@ def _compose(spec: ir.Spec, text: str, stack: tuple[tuple[str, str], ...]) -> Co
         raise CraError(alpha_errors + name_errors, sources)
     comp = spec.composition
     t0 = time.perf_counter()
-    ltlf, ltlf_errors = _ltlf_parts(spec, union, set(parts) | {i.alias for i in spec.imports})  # type: ignore[arg-type]
+    ltlf_warnings: list[Diagnostic] = []
+    ltlf, ltlf_errors = _ltlf_parts(spec, union, set(parts) | {i.alias for i in spec.imports},  # type: ignore[arg-type]
+                                    ltlf_warnings)
     if ltlf_errors:
         raise CraError(ltlf_errors, sources)
     try:
@@ -882,4 +886,4 @@ def _compose(spec: ir.Spec, text: str, stack: tuple[tuple[str, str], ...]) -> Co
         spec.name or "", format_composition(comp.expr),  # type: ignore[union-attr]
         tuple(sizes[a] for a in order),
         len(product.states), len(product.counters), len(product.transitions), explored, seconds)
-    return Composed(product, sources, res.warnings + unused, report)
+    return Composed(product, sources, res.warnings + unused + ltlf_warnings, report)

@@ -11,7 +11,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal, TypeVar
 
-from cra_lang.lang.diagnostics import Location
+from cra_lang.lang.diagnostics import Diagnostic, Location
 
 # ---------------------------------------------------------------------------- guards
 
@@ -442,6 +442,7 @@ class Spec:
     params: tuple[ParamDecl, ...] = ()
     patterns: tuple[PatternDecl, ...] = ()
     ltlf: tuple[LtlfDecl, ...] = ()
+    warnings: tuple[Diagnostic, ...] = ()  # found while expanding a statement; `check` adds them
     imports: tuple[Import, ...] = ()
     composition: Composition | None = None
 

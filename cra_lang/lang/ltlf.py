@@ -812,6 +812,7 @@ class LtlfMachine:
     reading: Reading
     dfa_states: int
     seconds: float
+    warnings: tuple[Diagnostic, ...] = ()
 
     @property
     def size(self) -> dict[str, int]:
@@ -959,6 +960,13 @@ def build(f: Formula, propositions_: Sequence[str], *, exclusive: bool, reading:
         how = " (declared exclusive: at most one holds per step)" if exclusive else ""
         raise _error(f"the formula is unsatisfiable over these propositions{how}: {why}",
                      f.loc, "ltlf-unsatisfiable")
+    warnings = []
+    if reading == "goal" and dfa.accepting[dfa.step(dfa.start, frozenset())]:
+        warnings.append(Diagnostic(
+            "warning", "as a goal, this formula is satisfied by one step on which none of its "
+            "propositions holds, so the task completes on the first such step; a condition "
+            "that must hold throughout the episode is an 'ltlf constraint'", f.loc,
+            code="ltlf-trivial-goal"))
     start, rows = machine_graph(dfa, reading)
     used = set(propositions_) | set(taken)
     names = [_fresh(f"u{i}", used) for i in range(len(rows))]
@@ -990,7 +998,7 @@ def build(f: Formula, propositions_: Sequence[str], *, exclusive: bool, reading:
     if has_fail:
         states.append(ir.StateDecl(fail, "reject", loc))
     return LtlfMachine(tuple(states), tuple(rules), names[start], reading, dfa.size,
-                       time.perf_counter() - t0)
+                       time.perf_counter() - t0, tuple(warnings))
 
 
 # ---------------------------------------------------------------------------- inside a spec
@@ -1057,7 +1065,8 @@ def expand_spec(spec: ir.Spec, text: str | None = None) -> ir.Spec:
     except LtlfError as err:
         raise CraError(list(err.diagnostics), sources) from None
     return replace(spec, start=m.start, states=m.states, transitions=m.transitions, ltlf=(),
-                   settings=(*spec.settings, ir.Setting("start", m.start, decl.loc)))
+                   settings=(*spec.settings, ir.Setting("start", m.start, decl.loc)),
+                   warnings=(*spec.warnings, *m.warnings))
 
 
 def display(decl: ir.LtlfDecl) -> str:
