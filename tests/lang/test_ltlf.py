@@ -319,3 +319,57 @@ def _from_text(text: str):
         return left
 
     return level(1)
+
+
+@st.composite
+def _pairs(draw):
+    props = ("p", "q", "r")
+    return draw(formulas(props)), draw(formulas(props))
+
+
+def test_a_constraint_and_a_goal_compose_as_documented():
+    """`ltlf constraint "C" and ltlf goal "G"`: fails on the step C or G can no longer be
+    satisfied (failure first when both happen together), completes on the first step that
+    satisfies G while C can still be; checked on every label prefix up to length P."""
+    count = [0]
+
+    @settings(max_examples=40, deadline=None, derandomize=True, database=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @given(_pairs())
+    def check(pair):
+        c, g = pair
+        alphabet = labels(("p", "q", "r"), True)
+        oc, og = Oracle(c, alphabet), Oracle(g, alphabet)
+        text = ("propositions p, q, r exclusive\nhorizon 10\nmachine m = ltlf constraint "
+                f'"{show(c)}" and ltlf goal "{show(g)}"\n')
+        try:
+            m = load_machine(text)
+        except CraError as err:
+            msg = err.diagnostics[0].message
+            assert "unsatisfiable" in msg or "no accepting state" in msg, err.render()
+            return
+        bc = _longest_witness(minimal_dfa(parse_formula(show(c)), ("p", "q", "r"), True))
+        bg = _longest_witness(minimal_dfa(parse_formula(show(g)), ("p", "q", "r"), True))
+        index = {lab: m.label_index(lab) for lab in alphabet}
+        for n in range(1, P + 1):
+            if W - n < max(bc, bg):
+                continue  # extension existence not exact at this length
+            for word in itertools.product(alphabet, repeat=n):
+                u, cs = m.initial()
+                for x in word:
+                    if m.kinds[u] == "normal":
+                        u, cs, _ = m.step(u, cs, index[x])
+                expected = "normal"
+                for k in range(1, n + 1):
+                    prefix = word[:k]
+                    if prefix not in oc.extendable or prefix not in og.extendable:
+                        expected = "reject"
+                        break
+                    if og.member[prefix]:
+                        expected = "accept"
+                        break
+                assert m.kinds[u] == expected, (show(c), show(g), word)
+                count[0] += 1
+
+    check()
+    assert count[0] >= 2_000, count
