@@ -128,7 +128,7 @@ class Operand:
     rules: list[list[PRule]]
     horizon: int | None
     goal: bool = True  # False: an `ltlf constraint`, which never completes
-    timeless: bool = True  # whether it has no horizon of its own (an `ltlf` part)
+    timeless: bool = False  # whether it has no horizon of its own (an `ltlf` part)
     explicit_cache: dict[int, ir.Guard | None] = field(default_factory=dict)
 
     def otherwise_guard(self, u: int, loc: Location) -> ir.Guard | None:

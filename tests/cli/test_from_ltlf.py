@@ -108,3 +108,13 @@ def test_fmt_keeps_the_formula():
             'propositions a, b\n')
     assert format_text(comp) == comp
     assert main(["fmt", "--check", "specs/ltlf"]) == 0
+
+
+def test_the_counting_example_trains(tmp_path, capsys):
+    """The doc example at a tiny budget: CQL on OfficeWorld learns from the composed spec."""
+    assert main(["train", "specs/ltlf/coffee_for_everyone.cra", "--env", "OfficeWorld-v0",
+                 "--algo", "cql", "--preset", "reward-machines", "--steps", "20000",
+                 "--seeds", "1", "--eval-every", "5000", "--eval-episodes", "1", "--quiet",
+                 "--out", str(tmp_path / "o")]) == 0
+    curve = json.loads((tmp_path / "o" / "cql" / "seed_0.json").read_text())
+    assert curve["success"][-1] == 1.0
