@@ -26,13 +26,13 @@ is the number ours must equal.  Timing is interleaved rounds, medians.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass
 
@@ -124,41 +124,78 @@ class MonaRun:
     output: str
 
 
+_LAUNCHER = """
+import os, resource, sys
+limit, program, report = int(sys.argv[1]), sys.argv[2], sys.argv[3]
+resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+pid = os.posix_spawnp(program, [program, *sys.argv[4:]], os.environ,
+                      file_actions=[(os.POSIX_SPAWN_DUP2, 1, 2)])
+_, status, usage = os.wait4(pid, 0)
+with open(report, "w") as f:
+    f.write(f"{usage.ru_maxrss} {status}")
+"""
+"""Runs MONA from a small process (`python -S`, no site): a child's peak RSS (`ru_maxrss`)
+counts the address space it was spawned from, so spawned from this process it would count
+this process's size.  What the launcher itself adds is measured (`launcher_kib`)."""
+
+
+def _launch(argv: list[str], timeout: float, memory_bytes: int, out_path: str
+            ) -> tuple[str, float, int, int]:
+    """(status, seconds, peak KiB, exit status) of one program run through the launcher."""
+    report = out_path + ".rusage"
+    t0 = time.perf_counter()
+    with open(out_path, "w", encoding="utf-8") as out:
+        proc = subprocess.Popen([sys.executable, "-S", "-c", _LAUNCHER, str(memory_bytes),
+                                 argv[0], report, *argv[1:]], stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            proc.wait(timeout)
+            status = "ok"
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, 9)
+            proc.wait()
+            status = "timeout"
+    seconds = time.perf_counter() - t0
+    try:
+        with open(report, encoding="utf-8") as f:
+            peak, code = (int(x) for x in f.read().split())
+    except (OSError, ValueError):
+        peak, code = 0, -1
+    return status, seconds, peak, code
+
+
+@functools.cache
+def launcher_kib() -> int:
+    """The peak RSS of a trivial program run through the launcher: its own share of MONA's
+    figure."""
+    with tempfile.TemporaryDirectory() as d:
+        return _launch(["true"], 30, 1 << 30, os.path.join(d, "out"))[2]
+
+
 def run_mona(f: Formula, timeout: float, memory_bytes: int) -> MonaRun:
     """Translate with ltlf2dfa (its own parser and MONA program) and run `mona -q -u -w`,
-    under a wall-clock timeout and an address-space limit; peak RSS from the child's rusage."""
+    under a wall-clock timeout and an address-space limit; peak RSS from MONA's rusage."""
     from ltlf2dfa.base import MonaProgram
     from ltlf2dfa.parser.ltlf import LTLfParser
 
     t0 = time.perf_counter()
     program = MonaProgram(LTLfParser()(to_ltlf2dfa(f))).mona_program()
+    translate = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "automaton.mona")
         with open(path, "w", encoding="utf-8") as fh:
             fh.write(program)
         out_path = os.path.join(d, "out.txt")
-
-        # the limit is set by a shell that then becomes mona: no Python `preexec_fn`, so the
-        # child is spawned without copying this process (whose size its rusage would count)
-        kib = max(1, memory_bytes >> 10)
-        command = ["sh", "-c", f'ulimit -v {kib} && exec mona -q -u -w "$0"', path]
-        with open(out_path, "w", encoding="utf-8") as out:
-            proc = subprocess.Popen(command, stdout=out, stderr=subprocess.STDOUT)
-            timer = threading.Timer(timeout, proc.kill)
-            timer.start()
-            try:
-                _, status, usage = os.wait4(proc.pid, 0)
-            finally:
-                timer.cancel()
-            proc.returncode = os.waitstatus_to_exitcode(status)
-        seconds = time.perf_counter() - t0
+        status, seconds, peak, code = _launch(["mona", "-q", "-u", "-w", path], timeout,
+                                              memory_bytes, out_path)
         with open(out_path, encoding="utf-8", errors="replace") as fh:
             text = fh.read()
-    peak = int(usage.ru_maxrss)
-    if os.WIFSIGNALED(status) and os.WTERMSIG(status) == 9 and seconds >= timeout:
+    seconds += translate
+    if status == "timeout":
         return MonaRun("timeout", seconds, peak, text)
     if "Transitions:" not in text and "unsatisfiable" not in text:
-        oom = "memory" in text.lower() or "alloc" in text.lower() or os.WIFSIGNALED(status)
+        oom = code != 0 and ("memory" in text.lower() or "alloc" in text.lower()
+                             or os.WIFSIGNALED(code))
         return MonaRun("out of memory" if oom else "failed", seconds, peak, text)
     return MonaRun("ok", seconds, peak, text)
 
@@ -291,6 +328,7 @@ def run_benchmark(families: list[str], repeats: int = 3, mona: bool = True,
                               int(memory_gib * (1 << 30)), say))
     load.append(os.getloadavg()[0])
     return {"repeats": repeats, "mona": use_mona, "mona_missing": why, "load": load,
+            "launcher_kib": launcher_kib() if use_mona else None,
             "timeout_s": timeout, "memory_gib": memory_gib, "cases": rows}
 
 

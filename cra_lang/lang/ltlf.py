@@ -906,7 +906,24 @@ def _and(args: list[ir.Guard], loc: Location) -> ir.Guard:
     return args[0] if len(args) == 1 else ir.GAnd(tuple(args), loc)
 
 
-def guard_of(dfa: Dfa, g: int, loc: Location) -> tuple[ir.Guard, int]:
+def _cube(bdd: BDD, g: int) -> dict[int, bool] | None:
+    """The literals of a BDD that is one conjunction of literals (one path to true), else
+    None: most guards of a DFA over free propositions are such cubes."""
+    out: dict[int, bool] = {}
+    while g > BTRUE:
+        level = bdd.level(g)
+        low, high = bdd.cofactors(g, level)
+        if low == BFALSE:
+            out[level], g = True, high
+        elif high == BFALSE:
+            out[level], g = False, low
+        else:
+            return None
+    return out if g == BTRUE else None
+
+
+def guard_of(dfa: Dfa, g: int, loc: Location, memo: dict | None = None
+             ) -> tuple[ir.Guard, int]:
     """A BDD guard as a `.cra` guard, and its size (literals): with exclusive propositions,
     the labels it holds on (`a or b`, or `not (a or b)` when the empty label is among them);
     otherwise an irredundant sum of products."""
@@ -922,14 +939,19 @@ def guard_of(dfa: Dfa, g: int, loc: Location) -> tuple[ir.Guard, int]:
         if not props:
             return ir.GConst(True, loc), 0
         return ir.GNot(_or(props, loc), loc), len(props)  # type: ignore[arg-type]
-    cubes, _ = _isop(dfa.bdd, g, g, len(names), {})
+    cube = _cube(dfa.bdd, g)
+    cubes = [cube] if cube is not None else _isop(dfa.bdd, g, g, len(names),
+                                                   {} if memo is None else memo)[0]
     if cubes == [{}]:
         return ir.GConst(True, loc), 0
+    memo = {} if memo is None else memo
+    lits = memo.get("literals")
+    if lits is None:  # one node per literal, shared by every guard (IR nodes are immutable)
+        pos = [ir.GProp(n, loc) for n in names]
+        lits = memo["literals"] = (pos, [ir.GNot(p, loc) for p in pos])
     terms = []
     for c in cubes:
-        lits: list[ir.Guard] = [ir.GProp(names[v], loc) if c[v] else
-                                ir.GNot(ir.GProp(names[v], loc), loc) for v in sorted(c)]
-        terms.append(_and(lits, loc))
+        terms.append(_and([lits[0][v] if c[v] else lits[1][v] for v in sorted(c)], loc))
     return _or(terms, loc), sum(len(c) for c in cubes)
 
 
@@ -978,8 +1000,9 @@ def build(f: Formula, propositions_: Sequence[str], *, exclusive: bool, reading:
         pay_done, pay_fail = None, reward
     rules: list[ir.Transition] = []
     has_fail = False
+    memo: dict = {}  # ISOP sub-results, shared by every guard of the machine
     for u, row in enumerate(rows):
-        guards = [(t, *guard_of(dfa, g, loc)) for t, g in row]
+        guards = [(t, *guard_of(dfa, g, loc, memo)) for t, g in row]
         # the most complex guard (the self-loop on a tie) is written `otherwise`
         other = max(range(len(guards)), key=lambda k: (guards[k][2], guards[k][0] == u))
         for k, (t, guard, _size) in enumerate(guards):
