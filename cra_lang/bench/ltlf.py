@@ -18,7 +18,8 @@ post-processing of the DOT text is left out) and MONA's peak resident memory.  B
 the two DFAs are checked for the same language on non-empty traces (a product search over
 their guards); ltlf2dfa accepts the empty trace for formulas such as `G a`, so MONA's states
 are also given for its language less the empty trace, re-minimised (`mona_nonempty`), which
-is the number ours must equal.  Timing is interleaved rounds, medians.
+is the number ours must equal: a difference in either stops the benchmark (exit 1) before
+anything is timed.  Timing is interleaved rounds, medians.
 
 `main(argv)` prints a Markdown table (`--json`: the JSON result).
 """
@@ -36,6 +37,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 
+from cra_lang.bench.common import BenchError
 from cra_lang.bench.timing import interleaved_runs
 from cra_lang.lang.bdd import FALSE
 from cra_lang.lang.ltlf import (
@@ -290,6 +292,11 @@ def _case(family: str, n: int, repeats: int, mona: bool, timeout: float,
             row["mona_states"] = theirs.size
             row["mona_nonempty"] = without_empty_trace(theirs).size
             row["same_language"] = same_language(ours, theirs) is None
+            if not row["same_language"] or row["mona_nonempty"] != ours.size:
+                how = ("accept different traces" if not row["same_language"] else
+                       "differ in size")
+                raise BenchError(f"{family} {n} ({text}): our DFA ({ours.size} states) and "
+                                 f"MONA's ({row['mona_nonempty']} on non-empty traces) {how}")
             peaks = [first.peak_kib]
 
             def again(_r: int) -> float:
@@ -374,8 +381,13 @@ def main(argv: list[str] | None = None) -> int:
                 "--repeats, --timeout and --memory must be positive")
         print(f"error: {what}", file=sys.stderr)
         return 2
-    res = run_benchmark(families, args.repeats, not args.no_mona, args.timeout, args.memory,
-                        say=lambda m: print(m, file=sys.stderr) if sys.stderr.isatty() else None)
+    try:
+        res = run_benchmark(families, args.repeats, not args.no_mona, args.timeout,
+                            args.memory, say=lambda m: print(m, file=sys.stderr)
+                            if sys.stderr.isatty() else None)
+    except BenchError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     print(json.dumps(res, indent=2) if args.json else format_report(res))
     return 0
 
