@@ -126,19 +126,8 @@ class MonaRun:
     output: str
 
 
-_LAUNCHER = """
-import os, resource, sys
-limit, program, report = int(sys.argv[1]), sys.argv[2], sys.argv[3]
-resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
-pid = os.posix_spawnp(program, [program, *sys.argv[4:]], os.environ,
-                      file_actions=[(os.POSIX_SPAWN_DUP2, 1, 2)])
-_, status, usage = os.wait4(pid, 0)
-with open(report, "w") as f:
-    f.write(f"{usage.ru_maxrss} {status}")
-"""
-"""Runs MONA from a small process (`python -S`, no site): a child's peak RSS (`ru_maxrss`)
-counts the address space it was spawned from, so spawned from this process it would count
-this process's size.  What the launcher itself adds is measured (`launcher_kib`)."""
+LAUNCHER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "mona_launcher.py")
+"""The small process MONA is run from (see its docstring: why its peak RSS is honest)."""
 
 
 def _launch(argv: list[str], timeout: float, memory_bytes: int, out_path: str
@@ -147,8 +136,8 @@ def _launch(argv: list[str], timeout: float, memory_bytes: int, out_path: str
     report = out_path + ".rusage"
     t0 = time.perf_counter()
     with open(out_path, "w", encoding="utf-8") as out:
-        proc = subprocess.Popen([sys.executable, "-S", "-c", _LAUNCHER, str(memory_bytes),
-                                 argv[0], report, *argv[1:]], stdout=out,
+        proc = subprocess.Popen([sys.executable, "-S", LAUNCHER, str(memory_bytes), report,
+                                 *argv], stdout=out,
                                 stderr=subprocess.STDOUT, start_new_session=True)
         try:
             proc.wait(timeout)
