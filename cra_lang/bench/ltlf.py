@@ -13,8 +13,10 @@ write, and the ones that make MONA blow up):
 
 Every alphabet is the free one (2^props labels, as MONA's), built symbolically.  Per case: the
 states of our minimal DFA, our construction time (parse, progression, minimisation), MONA's
-states, its time (ltlf2dfa's translation to MONA's input plus the `mona` run; its sympy
-post-processing of the DOT text is left out) and MONA's peak resident memory.  Before timing,
+states, its time (ltlf2dfa's translation to MONA's input plus the `mona` run's wall time; its
+sympy post-processing of the DOT text is left out) and MONA's peak resident memory (run from a
+small launcher, `mona_launcher.py`, whose own ~9 MB is in the figure; none is known for a run
+killed at the timeout).  Before timing,
 the two DFAs are checked for the same language on non-empty traces (a product search over
 their guards); ltlf2dfa accepts the empty trace for formulas such as `G a`, so MONA's states
 are also given for its language less the empty trace, re-minimised (`mona_nonempty`), which
@@ -146,10 +148,11 @@ def _launch(argv: list[str], timeout: float, memory_bytes: int, out_path: str
             os.killpg(proc.pid, 9)
             proc.wait()
             status = "timeout"
-    seconds = time.perf_counter() - t0
+    seconds = time.perf_counter() - t0  # the launcher's own figure when it wrote one
     try:
         with open(report, encoding="utf-8") as f:
-            peak, code = (int(x) for x in f.read().split())
+            peak_s, code_s, seconds_s = f.read().split()
+        peak, code, seconds = int(peak_s), int(code_s), float(seconds_s)
     except (OSError, ValueError):
         peak, code = 0, -1
     return status, seconds, peak, code
