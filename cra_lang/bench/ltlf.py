@@ -166,14 +166,21 @@ def launcher_kib() -> int:
         return _launch(["true"], 30, 1 << 30, os.path.join(d, "out"))[2]
 
 
+@functools.cache
+def _ltlf2dfa_parser():
+    from ltlf2dfa.parser.ltlf import LTLfParser
+
+    return LTLfParser()
+
+
 def run_mona(f: Formula, timeout: float, memory_bytes: int) -> MonaRun:
     """Translate with ltlf2dfa (its own parser and MONA program) and run `mona -q -u -w`,
     under a wall-clock timeout and an address-space limit; peak RSS from MONA's rusage."""
     from ltlf2dfa.base import MonaProgram
-    from ltlf2dfa.parser.ltlf import LTLfParser
 
+    parser = _ltlf2dfa_parser()  # built once, as a caller translating many formulas would
     t0 = time.perf_counter()
-    program = MonaProgram(LTLfParser()(to_ltlf2dfa(f))).mona_program()
+    program = MonaProgram(parser(to_ltlf2dfa(f))).mona_program()
     translate = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "automaton.mona")
