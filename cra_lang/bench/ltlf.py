@@ -145,9 +145,11 @@ def _launch(argv: list[str], timeout: float, memory_bytes: int, out_path: str
             proc.wait(timeout)
             status = "ok"
         except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, 9)
-            proc.wait()
             status = "timeout"
+        finally:  # a timeout, or an interrupted benchmark: MONA goes with its launcher
+            if proc.poll() is None:
+                os.killpg(proc.pid, 9)
+                proc.wait()
     seconds = time.perf_counter() - t0  # the launcher's own figure when it wrote one
     try:
         with open(report, encoding="utf-8") as f:

@@ -35,7 +35,7 @@ _HUMAN = {
     "OTHERWISE": "'otherwise'",
     "GOAL": "'goal'",
     "CONSTRAINT": "'constraint'",
-    "STRING": "a quoted file name",
+    "STRING": "a quoted string",
     "PATTERN_BODY": "a pattern",
     "$END": "end of file",
 }

@@ -92,7 +92,7 @@ CRA_KEYWORDS = frozenset({
     "machine", "horizon", "propositions", "counters", "features", "states", "start", "accept",
     "reject", "on", "otherwise", "do", "reward", "exclusive", "in", "and", "or", "not", "true",
     "false", "continuing", "param", "success", "pattern", "ignore", "import", "as",
-    "then",
+    "then", "ltlf", "goal", "constraint",
 })
 
 _MAX_ENUMERATED_PROPS = 16  # beyond this, overlap is decided syntactically (still exact)
