@@ -8,6 +8,11 @@ conjunctions of the parts' guards (an `otherwise` becomes the negation of its st
 guards where it meets an explicit guard), merged updates and summed rewards.  Every tool then
 works on that spec unchanged, and the printer prints it as a `.cra` that checks.
 
+An `ltlf goal|constraint "FORMULA"` part (lang/ltlf.py) is built over the composition's
+alphabet (the parts' propositions and the composing file's own) and composed like an imported
+one, except that a constraint, which never completes, counts as completed under `and` while
+it has not failed, and may not be a side of `or` or `then`.
+
 Propositions are shared by name; counters and states are namespaced `alias__name`.  Which
 pairs of rules can fire together is decided on label sets (numpy, one matrix product per
 product state): the parts' counters are disjoint, so a conjunction of two satisfiable guards is
@@ -546,7 +551,8 @@ def _noted(d: Diagnostic, notes) -> Diagnostic:
 
 
 def _shape_errors(spec: ir.Spec) -> list[Diagnostic]:
-    """A composing spec holds imports, `machine NAME = EXPR` and at most a horizon."""
+    """A composing spec holds imports, `machine NAME = EXPR`, at most a horizon, and the
+    propositions of its `ltlf` parts."""
     out = []
 
     def err(msg: str, loc: Location) -> None:
