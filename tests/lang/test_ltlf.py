@@ -372,4 +372,5 @@ def test_a_constraint_and_a_goal_compose_as_documented():
                 count[0] += 1
 
     check()
+    print(f"\n(constraint, goal, prefix) cases: {count[0]:,}")
     assert count[0] >= 2_000, count
