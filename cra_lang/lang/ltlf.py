@@ -32,6 +32,7 @@ is the minimal machine of its reading.
 from __future__ import annotations
 
 import re
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -45,6 +46,9 @@ from cra_lang.lang.diagnostics import CraError, Diagnostic, Location, clip, did_
 
 MAX_FORMULA_CHARS = 10_000
 """Longest formula read (one line of a spec)."""
+MAX_DEPTH = 100
+"""Deepest operator nesting (`nesting`; parentheses alone add none, nor does a longer chain of
+one of `&`, `|`): the progression recurses on it."""
 MAX_PROPOSITIONS = 64
 """Most distinct propositions one formula may name (one BDD variable each)."""
 MAX_DFA_STATES = 20_000
@@ -253,6 +257,18 @@ class _Parser:
         return vals[0]
 
 
+def nesting(f: Formula) -> int:
+    """Levels of operators, a chain of one of `&` or `|` counted once (the normal form
+    flattens it: `a & b & c` is one conjunction)."""
+
+    def combine(n: Formula, ds: list[tuple[int, str]]) -> tuple[int, str]:
+        op = n.op if isinstance(n, (LUnary, LBinary)) else ""
+        flat = op in ("&", "|")
+        return max((d + (0 if flat and k == op else 1) for d, k in ds), default=1), op
+
+    return ir.fold(f, kids, combine)[0]
+
+
 def parse_formula(text: str, base: Location | None = None) -> Formula:
     """Parse an LTLf formula; `base` is where its first character sits in the enclosing file.
     Raises `LtlfError` (located)."""
@@ -260,7 +276,12 @@ def parse_formula(text: str, base: Location | None = None) -> Formula:
     if len(text) > MAX_FORMULA_CHARS:
         raise _error(f"the formula has {len(text):,} characters (at most "
                      f"{MAX_FORMULA_CHARS:,})", base, "too-large")
-    return _Parser(text, base).parse()
+    f = _Parser(text, base).parse()
+    depth = nesting(f)
+    if depth > MAX_DEPTH:
+        raise _error(f"the formula is nested too deep ({depth} levels of operators, at most "
+                     f"{MAX_DEPTH})", f.loc, "too-large")
+    return f
 
 
 def validate(f: Formula, declared: Sequence[str]) -> None:
@@ -774,12 +795,19 @@ def minimal_dfa(f: Formula, variables: Sequence[str] | None = None,
     nnf = _Nnf()
     root = nnf.of(f, {n: i for i, n in enumerate(names)})
     prog = _Progression(nnf, len(names), exclusive)
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(limit, 5_000))  # the progression recurses on the nesting
     try:
         dfa = _explore(prog, root)
+    except RecursionError:  # not expected within MAX_DEPTH: a located refusal all the same
+        raise _error("the formula is nested too deep for the construction", f.loc,
+                     "too-large") from None
     except _Budget as b:
         raise _error(f"the automaton of this formula is too large: more than {b.limit:,} "
                      f"{b.what} ({b.reached:,} reached); simplify the formula or split it "
                      f"into composed parts", f.loc, "too-large") from None
+    finally:
+        sys.setrecursionlimit(limit)
     dfa = replace(dfa, variables=names, exclusive=exclusive)
     return _quotient(dfa, _refine(dfa.rows, [int(a) for a in dfa.accepting], dfa.bdd))
 

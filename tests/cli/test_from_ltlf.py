@@ -47,6 +47,8 @@ def test_from_ltlf_constraint_is_a_continuing_spec(tmp_path, capsys):
     ("F (a & b)", "unsatisfiable", 1),
     ("a U U b", "unexpected 'U' in the formula", 5),
     ("p @ q", "unexpected character '@'", 3),
+    ("X " * 150 + "a", "nested too deep (151 levels of operators, at most 100)", 1),
+    (" & ".join(["F (p"] * 60) + ")" * 60, "nested too deep (120 levels", 1),
 ])
 def test_from_ltlf_refusals_are_located_and_write_nothing(tmp_path, capsys, formula, message,
                                                           column):
