@@ -55,6 +55,8 @@ MAX_DFA_STATES = 20_000
 """Most DFA states explored before the formula is refused (the size budget)."""
 MAX_TRANSITIONS = 1_000_000
 """Most symbolic transitions (state, successor) explored before the formula is refused."""
+MAX_SUCCESSORS = 100_000
+"""Most distinct successors of one state (and 4x that many guard pairs while computing them)."""
 MAX_CLAUSES = 5_000
 """Largest DNF of one state's obligations."""
 
@@ -608,6 +610,8 @@ class _Progression:
             return out
         if len(q) == 1 and next(iter(q.values())) == care:
             return self.combine(q, p, lambda a, b: op(b, a))
+        if len(p) * len(q) > 4 * MAX_SUCCESSORS:
+            raise _Budget("successors of one state", len(p) * len(q), MAX_SUCCESSORS)
         out = {}
         conj, disj = self.bdd.conj, self.bdd.disj
         for s, g in p.items():
@@ -616,6 +620,8 @@ class _Progression:
                 if x != BFALSE:
                     u = op(s, t)
                     out[u] = disj(out[u], x) if u in out else x
+            if len(out) > MAX_SUCCESSORS:
+                raise _Budget("successors of one state", len(out), MAX_SUCCESSORS)
         return out
 
     def lin(self, i: int) -> dict:
