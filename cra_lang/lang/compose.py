@@ -881,9 +881,9 @@ def _compose(spec: ir.Spec, text: str, stack: tuple[tuple[str, str], ...]) -> Co
     for p in leaves:
         sizes[p.imp.alias] = PartSize(p.imp.alias, p.path, len(p.spec.states),
                                       len(p.spec.counters), len(p.spec.transitions))
-    for lp in ltlf.values():
-        from cra_lang.lang.ltlf import display
+    from cra_lang.lang.ltlf import display
 
+    for lp in ltlf.values():
         sizes[lp.alias] = PartSize(lp.alias, display(lp.decl), len(lp.spec.states), 0,
                                    len(lp.spec.transitions))
     order = [n.alias if isinstance(n, ir.CRef) else ltlf[id(n)].alias

@@ -43,6 +43,7 @@ from cra_lang.lang.bdd import BDD
 from cra_lang.lang.bdd import FALSE as BFALSE
 from cra_lang.lang.bdd import TRUE as BTRUE
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location, clip, did_you_mean
+from cra_lang.lang.printer import format_ltlf
 
 MAX_FORMULA_CHARS = 10_000
 """Longest formula read (one line of a spec)."""
@@ -1128,8 +1129,6 @@ def expand_spec(spec: ir.Spec, text: str | None = None) -> ir.Spec:
 
 def display(decl: ir.LtlfDecl) -> str:
     """`ltlf goal "F a"` (and its reward), as a composition's size report names the part."""
-    from cra_lang.lang.printer import format_ltlf
-
     return clip(format_ltlf(decl), 60)
 
 
