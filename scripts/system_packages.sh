@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Debian packages some tests drive (they skip, saying why, where these are absent):
 #   chromium, chromium-driver  the browser test of `cra view` (tests/view/test_browser.py)
-#   mona                       the LTLf differential test against MONA (tests/lang/test_ltlf*.py)
+#   mona                       the LTLf differential test against MONA (tests/lang/test_ltlf_mona.py)
 # Installed only where apt-get runs as root and something is missing; a failure is a warning.
 set -uo pipefail
 need=()
