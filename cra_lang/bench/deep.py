@@ -140,15 +140,23 @@ def _numerics_child(mode: str, steps: int, seeds: int, device: str, round_: int)
 
 
 def numerics_child_run(steps: int, seeds: int, round_: int, device: str) -> dict[str, Any]:
+    """Seconds per env step of our trainer with 1 and K seeds: wall (evaluation excluded, as
+    `run_benchmark`) and this process's CPU time (the final one-episode evaluation included),
+    which a loaded host distorts less."""
     import torch
 
+    from cra_lang.rl.deep.lockstep import run as train
     from cra_lang.rl.deep.numerics import ensure
 
     torch.set_num_threads(1)
-    got = ensure()
-    return {"numerics": got.describe(),
-            "ours_1": _ours_run(steps, 1, device)(round_),
-            "ours_k": _ours_run(steps, seeds, device)(round_)}
+    out: dict[str, Any] = {"numerics": ensure().describe()}
+    for name, k in (("ours_1", 1), ("ours_k", seeds)):
+        agent = build_ours(steps, [100 * round_ + i for i in range(k)], device)
+        cpu = time.process_time()
+        _, wall, eval_s = train(agent, steps, 1)
+        out[name + "_cpu"] = (time.process_time() - cpu) / steps
+        out[name] = (wall - eval_s) / steps
+    return out
 
 
 def numerics_cost(repeats: int = 3, steps: int = 3000, seeds: int = 10,
@@ -167,16 +175,20 @@ def numerics_cost(repeats: int = 3, steps: int = 3000, seeds: int = 10,
             rounds[mode].append(_numerics_child(mode, steps, seeds, device, r))
     out: dict[str, Any] = {"benchmark": "deep-numerics", "steps": steps, "repeats": repeats,
                            "seeds": seeds, "device": device, "modes": {}}
+    def ratio(key: str, runs: list[dict[str, Any]]) -> float:
+        return statistics.median(n[key] / x[key]
+                                 for n, x in zip(rounds["native"], runs, strict=True))
+
     for mode, runs in rounds.items():
         out["modes"][mode] = {
             "numerics": runs[0]["numerics"],
             "ours_1_steps_per_s": 1 / statistics.median(x["ours_1"] for x in runs),
             "ours_k_aggregate_steps_per_s":
                 seeds / statistics.median(x["ours_k"] for x in runs),
-            "speed_vs_native_1": statistics.median(
-                n["ours_1"] / x["ours_1"] for n, x in zip(rounds["native"], runs, strict=True)),
-            "speed_vs_native_k": statistics.median(
-                n["ours_k"] / x["ours_k"] for n, x in zip(rounds["native"], runs, strict=True)),
+            "speed_vs_native_1": ratio("ours_1", runs),
+            "speed_vs_native_k": ratio("ours_k", runs),
+            "cpu_speed_vs_native_1": ratio("ours_1_cpu", runs),
+            "cpu_speed_vs_native_k": ratio("ours_k_cpu", runs),
             "rounds_1": [1 / x["ours_1"] for x in runs],
             "rounds_k": [seeds / x["ours_k"] for x in runs]}
     out["environment"] = environment()
@@ -188,9 +200,11 @@ def format_numerics(r: dict[str, Any]) -> str:
              f"median of {r['repeats']} interleaved rounds (one process per mode and round)"]
     for mode, m in r["modes"].items():
         lines.append(f"{mode:9s} ({m['numerics']}): 1 seed {m['ours_1_steps_per_s']:.0f} "
-                     f"steps/s ({m['speed_vs_native_1']:.2f}x native), {r['seeds']} seeds "
+                     f"steps/s ({m['speed_vs_native_1']:.2f}x native; CPU time "
+                     f"{m['cpu_speed_vs_native_1']:.2f}x), {r['seeds']} seeds "
                      f"{m['ours_k_aggregate_steps_per_s']:.0f} aggregate "
-                     f"({m['speed_vs_native_k']:.2f}x native)")
+                     f"({m['speed_vs_native_k']:.2f}x; CPU time "
+                     f"{m['cpu_speed_vs_native_k']:.2f}x)")
     return "\n".join(lines)
 
 

@@ -26,11 +26,18 @@ units, all speeds per step) and documented in docs/environments.md:
 * episode: truncated by the environment after ``max_steps`` (1000) steps; never terminated,
   because the enemy and the task order are the reward machine's business.
 
+Three arguments vary the task for the barrier study (issue 29; the defaults are the task
+above, bit for bit): ``enemy_speed`` (default ENEMY_SPEED; 0 leaves the enemy where it starts),
+``target_speed`` (a factor on TARGET_SPEEDS; 0 makes the targets static) and ``track_radius``
+(default TRACK_RADIUS: how near the agent must be for T_i to hold).  `Dynamics` checks them
+once for the single and the batched environment.
+
 The dynamics are deterministic given the reset; all randomness comes from ``self.np_random``.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -55,6 +62,32 @@ NOOP = 4
 ACTION_DIRECTIONS = np.array(
     [[0.0, 1.0], [1.0, 0.0], [0.0, -1.0], [-1.0, 0.0], [0.0, 0.0]], dtype=np.float64
 )
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """The task-variant arguments of PuckWorld-v0, checked (a bad value fails when the env is
+    made, where `cra train` reports it in one line)."""
+
+    enemy_speed: float = ENEMY_SPEED
+    target_speed: float = 1.0
+    track_radius: float = TRACK_RADIUS
+
+    def __post_init__(self) -> None:
+        bounds = {"enemy_speed": (0.0, MAX_SPEED), "target_speed": (0.0, 10.0),
+                  "track_radius": (1e-3, 0.5)}
+        for name, (low, high) in bounds.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float | np.floating) \
+                    or not low <= float(value) <= high:
+                raise ValueError(f"{name} must be a number in [{low:g}, {high:g}], "
+                                 f"got {value!r}")
+            object.__setattr__(self, name, float(value))
+
+    @property
+    def target_speeds(self) -> np.ndarray:
+        """Each target's speed per step (TARGET_SPEEDS times `target_speed`)."""
+        return np.asarray(TARGET_SPEEDS) * self.target_speed
 
 
 def planar_norm(v: np.ndarray) -> np.ndarray:
@@ -113,10 +146,12 @@ class PuckWorld(LabelledEnv):
     }
 
     def __init__(self, max_steps: int = 1000, render_mode: str | None = None,
-                 observation: str = "absolute") -> None:
+                 observation: str = "absolute", enemy_speed: float = ENEMY_SPEED,
+                 target_speed: float = 1.0, track_radius: float = TRACK_RADIUS) -> None:
         if render_mode not in (None, "ansi"):
             raise ValueError(f"unsupported render_mode {render_mode!r}")
         self.max_steps = step_limit(max_steps)
+        self.dynamics = Dynamics(enemy_speed, target_speed, track_radius)
         self.render_mode = render_mode
         low, high = observation_bounds(observation)
         self.frame = observation
@@ -154,7 +189,7 @@ class PuckWorld(LabelledEnv):
         labels = {
             f"T{i + 1}"
             for i in range(3)
-            if planar_norm(self.agent - self.targets[i]) <= TRACK_RADIUS
+            if planar_norm(self.agent - self.targets[i]) <= self.dynamics.track_radius
         }
         if planar_norm(self.agent - self.enemy) <= ENEMY_RADIUS:
             labels.add("E")
@@ -186,7 +221,7 @@ class PuckWorld(LabelledEnv):
                     and not self.current_labels()):
                 break
         headings = rng.uniform(0.0, 2 * np.pi, size=3)
-        speeds = np.asarray(TARGET_SPEEDS)
+        speeds = self.dynamics.target_speeds
         self.target_vel = np.stack([np.cos(headings), np.sin(headings)], axis=1) * speeds[:, None]
         self.agent_vel = np.zeros(2)
         self._t = 0
@@ -219,7 +254,7 @@ class PuckWorld(LabelledEnv):
         chase = self.agent - self.enemy
         dist = float(planar_norm(chase))
         if dist > 0.0:
-            self.enemy = self.enemy + chase * min(1.0, ENEMY_SPEED / dist)
+            self.enemy = self.enemy + chase * min(1.0, self.dynamics.enemy_speed / dist)
 
         self._t += 1
         truncated = self._t >= self.max_steps

@@ -33,8 +33,8 @@ from cra_lang.envs.puckworld import (
     ENEMY_SPEED,
     ENEMY_START_DIST,
     MAX_SPEED,
-    TARGET_SPEEDS,
     TRACK_RADIUS,
+    Dynamics,
     PuckWorld,
     check_frame,
     observe,
@@ -42,9 +42,10 @@ from cra_lang.envs.puckworld import (
 )
 
 
-def _any_label(agent: np.ndarray, enemy: np.ndarray, targets: np.ndarray) -> bool:
+def _any_label(agent: np.ndarray, enemy: np.ndarray, targets: np.ndarray,
+               track_radius: float) -> bool:
     """Whether a proposition holds in one lane's state (`PuckWorld.current_labels`' tests)."""
-    return (any(planar_norm(agent - t) <= TRACK_RADIUS for t in targets)
+    return (any(planar_norm(agent - t) <= track_radius for t in targets)
             or bool(planar_norm(agent - enemy) <= ENEMY_RADIUS))
 
 
@@ -57,10 +58,12 @@ class VectorPuckWorld:
     n_actions = 5
 
     def __init__(self, num_envs: int, max_steps: int = 1000,
-                 observation: str = "absolute") -> None:
+                 observation: str = "absolute", enemy_speed: float = ENEMY_SPEED,
+                 target_speed: float = 1.0, track_radius: float = TRACK_RADIUS) -> None:
         if num_envs < 1:
             raise ValueError("num_envs must be at least 1")
         self.frame = check_frame(observation)
+        self.dynamics = Dynamics(enemy_speed, target_speed, track_radius)
         k = self.num_envs = int(num_envs)
         self.max_steps = step_limit(max_steps)
         self.agent = np.full((k, 2), 0.5)
@@ -81,10 +84,10 @@ class VectorPuckWorld:
             enemy = rng.uniform(0.0, ARENA, size=2)
             targets = rng.uniform(0.0, ARENA, size=(3, 2))
             if (planar_norm(agent - enemy) >= ENEMY_START_DIST
-                    and not _any_label(agent, enemy, targets)):
+                    and not _any_label(agent, enemy, targets, self.dynamics.track_radius)):
                 break
         headings = rng.uniform(0.0, 2 * np.pi, size=3)
-        speeds = np.asarray(TARGET_SPEEDS)
+        speeds = self.dynamics.target_speeds
         self.target_vel[i] = np.stack([np.cos(headings), np.sin(headings)], axis=1) \
             * speeds[:, None]
         self.agent[i], self.enemy[i], self.targets[i] = agent, enemy, targets
@@ -126,18 +129,20 @@ class VectorPuckWorld:
         chase = self.agent - self.enemy
         dist = planar_norm(chase)
         safe = np.where(dist > 0.0, dist, 1.0)
-        move = np.where(dist > 0.0, np.minimum(1.0, ENEMY_SPEED / safe), 0.0)
+        move = np.where(dist > 0.0, np.minimum(1.0, self.dynamics.enemy_speed / safe), 0.0)
         self.enemy = self.enemy + chase * move[:, None]
 
         self.t += 1
         trunc = self.t >= self.max_steps
-        labels = self._labels_of(self.agent, self.enemy, self.targets)
+        labels = self._labels_of(self.agent, self.enemy, self.targets,
+                                 self.dynamics.track_radius)
         return self.observation(), labels, self._false, trunc
 
     @staticmethod
-    def _labels_of(agent: np.ndarray, enemy: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        """Bitmask per lane: bit i for T(i+1) within TRACK_RADIUS, bit 3 for E."""
-        near = planar_norm(agent[:, None, :] - targets) <= TRACK_RADIUS  # (K, 3)
+    def _labels_of(agent: np.ndarray, enemy: np.ndarray, targets: np.ndarray,
+                   track_radius: float = TRACK_RADIUS) -> np.ndarray:
+        """Bitmask per lane: bit i for T(i+1) within `track_radius`, bit 3 for E."""
+        near = planar_norm(agent[:, None, :] - targets) <= track_radius  # (K, 3)
         caught = planar_norm(agent - enemy) <= ENEMY_RADIUS
         return (near[:, 0] * 1 + near[:, 1] * 2 + near[:, 2] * 4 + caught * 8).astype(np.int64)
 

@@ -40,3 +40,16 @@ def test_profile_reports_our_trainers_calls(capsys):
     out = capsys.readouterr().out
     assert out.startswith("our trainer, 2 seeds, 50 steps: CPU ") and "tottime" in out
     assert main(["bench", "deep", "--", "--profile", "--steps", "0"]) == 1
+
+
+@pytest.mark.slow
+def test_numerics_cost_times_each_mode_in_its_own_process(capsys):
+    """`--numerics`: one fresh process per mode (MKL and ATen read their settings once), each
+    reporting what took effect; the ratios are to `native` within a round."""
+    pytest.importorskip("torch")
+    assert main(["bench", "deep", "--", "--numerics", "--repeats", "1", "--steps", "60",
+                 "--seeds", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "(invariant: MKL CNR AUTO" in out
+    assert "(portable: MKL CNR COMPATIBLE, ATen AVX2)" in out
+    assert "(native: MKL CNR OFF" in out and "1.00x native" in out

@@ -12,11 +12,11 @@ from cra_lang.envs.vector_puck import VectorPuckWorld
 
 
 def _compare(seeds: list[int], steps: int, max_steps: int, rng: np.random.Generator,
-             biased: bool, frame: str = "absolute") -> int:
+             biased: bool, frame: str = "absolute", **task: float) -> int:
     """Drive the batch and one PuckWorld per lane with the same actions; count label hits."""
-    singles = [gym.make("PuckWorld-v0", max_steps=max_steps, observation=frame).unwrapped
-               for _ in seeds]
-    vec = VectorPuckWorld(len(seeds), max_steps=max_steps, observation=frame)
+    singles = [gym.make("PuckWorld-v0", max_steps=max_steps, observation=frame,
+                        **task).unwrapped for _ in seeds]
+    vec = VectorPuckWorld(len(seeds), max_steps=max_steps, observation=frame, **task)
     obs = vec.reset(seeds=seeds)
     for i, env in enumerate(singles):
         o, _ = env.reset(seed=seeds[i])
@@ -100,3 +100,42 @@ def test_bad_actions_and_seeds_are_refused() -> None:
         vec.step(np.array([0, 5]))
     with pytest.raises(ValueError):
         vec.reset(seeds=[1])
+
+
+@pytest.mark.parametrize("task", [{"enemy_speed": 0.0}, {"enemy_speed": 0.001},
+                                  {"target_speed": 0.0}, {"target_speed": 0.5},
+                                  {"track_radius": 0.15}])
+def test_task_variants_equal_the_single_env_step_by_step(task: dict) -> None:
+    """The barrier study's arguments (issue 29) move the batch and the single env alike."""
+    hits = _compare([0, 5, 8], steps=250, max_steps=100, rng=np.random.default_rng(1),
+                    biased=True, **task)
+    assert hits > 0
+
+
+def test_task_variants_do_what_they_say() -> None:
+    still = VectorPuckWorld(3, enemy_speed=0.0, target_speed=0.0)
+    still.reset(seeds=[0, 1, 2])
+    enemy, targets = still.enemy.copy(), still.targets.copy()
+    for _ in range(50):
+        still.step(np.zeros(3, dtype=np.int64))
+    np.testing.assert_array_equal(still.enemy, enemy)
+    np.testing.assert_array_equal(still.targets, targets)
+    wide, plain = VectorPuckWorld(1, track_radius=0.3), VectorPuckWorld(1)
+    for env in (wide, plain):
+        env.reset(seeds=[4])
+        env.agent[0], env.targets[0, 0] = [0.5, 0.5], [0.5, 0.7]  # 0.2 away from T1
+    assert wide.step(np.array([4]))[1][0] & 1 and not plain.step(np.array([4]))[1][0] & 1
+
+
+def test_the_defaults_are_the_task_and_bad_values_fail_when_made() -> None:
+    from cra_lang.envs.puckworld import ENEMY_SPEED, TRACK_RADIUS, Dynamics
+
+    assert Dynamics() == Dynamics(ENEMY_SPEED, 1.0, TRACK_RADIUS)
+    for kwargs, message in [({"enemy_speed": -0.1}, "enemy_speed must be a number in"),
+                            ({"target_speed": "fast"}, "target_speed must be a number in"),
+                            ({"track_radius": 0.0}, "track_radius must be a number in"),
+                            ({"enemy_speed": True}, "enemy_speed must be a number in")]:
+        with pytest.raises(ValueError, match=message):
+            VectorPuckWorld(2, **kwargs)
+        with pytest.raises(ValueError, match=message):
+            gym.make("PuckWorld-v0", **kwargs)
