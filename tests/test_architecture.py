@@ -166,6 +166,7 @@ def test_narrow_front_ends_import_only_their_layers():
     assert not bad, "imports outside the allowed layers:\n" + "\n".join(bad)
 
 
+@pytest.mark.slow
 def test_only_display_hooks_import_the_view_upward():
     """The exception above is as narrow as it says: every import of cra_lang.view from a layer
     ranked below it sits in a `_repr_*` method of a Spec or a Machine."""

@@ -13,6 +13,7 @@ def test_deep_benchmark_help_is_its_own(capsys):
     assert "--seeds" in out and "--kernels" in out
 
 
+@pytest.mark.slow
 def test_both_sides_do_the_same_work():
     pytest.importorskip("pycrm")
     pytest.importorskip("stable_baselines3")

@@ -133,6 +133,7 @@ def test_bad_arguments(argv, code, text, capsys):
     assert text in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_through_a_real_process(tmp_path):
     out = subprocess.run([sys.executable, "-m", "cra_lang.cli", "fmt", "-"], input=UGLY,
                          capture_output=True, text=True, cwd=ROOT, timeout=120)

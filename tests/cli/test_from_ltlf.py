@@ -112,6 +112,7 @@ def test_fmt_keeps_the_formula():
     assert main(["fmt", "--check", "specs/ltlf"]) == 0
 
 
+@pytest.mark.slow
 def test_the_counting_example_trains(tmp_path, capsys):
     """The doc example at a tiny budget: CQL on OfficeWorld learns from the composed spec."""
     assert main(["train", "specs/ltlf/coffee_for_everyone.cra", "--env", "OfficeWorld-v0",

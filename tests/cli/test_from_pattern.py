@@ -112,6 +112,7 @@ def test_bad_input_is_one_located_message(argv: list[str], code: int, message: s
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_every_accepted_small_pattern_writes_a_spec_that_checks(tmp_path: Path) -> None:
     """A sweep of small patterns: each is written and checks, or is refused with exit 1."""
     blocks = ["a", "a^n", "b^n", "(a|b)^n", "c", "c?", "(b c)^m", "a^m"]

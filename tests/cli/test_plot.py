@@ -15,6 +15,7 @@ def _curves(rng: np.random.Generator, n: int) -> list[dict]:
     return [{"steps": steps, "success": rng.random(len(steps)).tolist()} for _ in range(n)]
 
 
+@pytest.mark.slow
 def test_the_bands_are_labelled_as_95_percent_bootstrap_cis():
     pytest.importorskip("matplotlib")
     import matplotlib

@@ -85,6 +85,7 @@ def test_the_engine_asks_the_trainers_own_table() -> None:
     assert deep_lockstep("cdqn", "PuckWorld-v0") and not deep_lockstep("cdqn", "OfficeWorld-v0")
 
 
+@pytest.mark.slow
 def test_deciding_the_engine_imports_no_torch() -> None:
     import subprocess
     import sys

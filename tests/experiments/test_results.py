@@ -46,6 +46,7 @@ def _table(out: Path) -> str:
     return done.stdout
 
 
+@pytest.mark.slow
 def test_a_packed_study_reads_resumes_and_unpacks_as_it_was(tmp_path, capsys) -> None:
     assert _train(tmp_path, "--seeds", "3") == 0
     out = tmp_path / "o"

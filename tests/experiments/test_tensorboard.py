@@ -116,11 +116,13 @@ def test_tabular_process_engine_runs_read_back_equal(tmp_path):
     _check_equal_to_seed_files(out, logdir, ("ql", "hcra"), 2)
 
 
+@pytest.mark.slow
 def test_deep_lockstep_runs_read_back_equal(tmp_path):
     out = _deep(tmp_path, "lockstep", "--tensorboard")
     _check_equal_to_seed_files(out, out / "tensorboard", ("dqn", "cdqn"), 2)
 
 
+@pytest.mark.slow
 def test_deep_sb3_runs_read_back_equal(tmp_path):
     out = _deep(tmp_path, "process", "--tensorboard")
     _check_equal_to_seed_files(out, out / "tensorboard", ("dqn", "cdqn"), 2)
@@ -140,6 +142,7 @@ def test_resume_writes_the_events_of_finished_runs_without_training(tmp_path, ca
     _check_equal_to_seed_files(out, out / "tensorboard", ("ql", "cql"), 2)
 
 
+@pytest.mark.slow
 def test_tabular_runs_import_no_torch(tmp_path):
     spec = tmp_path / "t.cra"
     spec.write_text(SPEC)

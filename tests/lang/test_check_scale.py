@@ -249,6 +249,7 @@ def test_budget_boundary_is_exact():
         assert (not any(d.code == "table-budget" for d in diags)) is ok, n_states
 
 
+@pytest.mark.slow
 def test_many_exclusive_propositions_check_and_compile():
     # 200,000 once tried to allocate an [L, P] matrix of 37 GiB; the benchmark runs that size
     n = 30_000

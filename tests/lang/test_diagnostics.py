@@ -38,7 +38,12 @@ def test_catalogue_is_large_enough():
     assert len(CASES) >= 25
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c.stem for c in CASES])
+SLOW_CASES = {"ltlf_too_large"}  # builds 20,000 DFA states before refusing (~5-14 s)
+
+
+@pytest.mark.parametrize("case", [
+    pytest.param(c, id=c.stem, marks=[pytest.mark.slow] if c.stem in SLOW_CASES else [])
+    for c in CASES])
 def test_golden(case: Path):
     expected = case.with_suffix(".expected").read_text(encoding="utf-8")
     assert run_check(GOLDEN / case.name) == expected

@@ -250,6 +250,7 @@ def _longest_witness(dfa) -> int:
     return max(dist.values(), default=0)
 
 
+@pytest.mark.slow
 def test_machine_verdicts_agree_with_the_semantics():
     seen: set = set()
     TALLY.clear()
@@ -327,6 +328,7 @@ def _pairs(draw):
     return draw(formulas(props)), draw(formulas(props))
 
 
+@pytest.mark.slow
 def test_a_constraint_and_a_goal_compose_as_documented():
     """`ltlf constraint "C" and ltlf goal "G"`: fails on the step C or G can no longer be
     satisfied (failure first when both happen together), completes on the first step that

@@ -377,6 +377,7 @@ def test_random_rm_agrees_with_reference(text: str, exclusive: bool, published: 
         assert sim.run(trace) == ref.run(trace), cra
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(spec=st.sampled_from(sorted(OFFICE_SPECS)), published=st.booleans(),
        trace=_traces(OFFICE_PROPS, True))

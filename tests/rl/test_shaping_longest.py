@@ -70,6 +70,7 @@ def test_lockstep_and_process_agents_learn_the_same_q_with_the_longest_potential
     lockstep_tests.test_same_transitions_give_the_single_learners_option_q("hcra+rs-longest", {})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["lockstep", "process"])
 def test_cra_train_runs_the_longest_variants(tmp_path, capsys, engine):
     out = tmp_path / "o"

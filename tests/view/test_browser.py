@@ -149,6 +149,7 @@ def _check_against(shown: dict, sim: list[dict], m, labels: list[int]) -> None:
         assert float(row[4]) == s["reward"]
 
 
+@pytest.mark.slow
 def test_clicking_a_trace_is_cra_simulate(browser, tmp_path, capsys):
     _open(browser, tmp_path, ANBCN)
     m = cra_lang.load_machine(ANBCN)
@@ -233,6 +234,7 @@ def test_feature_rewards_are_shown_as_terms(browser, tmp_path):
     assert [r[4] for r in shown["rows"][1:]] == ["-dist(agent, t1)"] * 4
 
 
+@pytest.mark.slow
 def test_the_page_says_before_its_script_what_the_script_says(browser, tmp_path):
     """The status line written by Python (read without scripts) equals the script's."""
     patrol = ROOT / "specs/officeworld/patrol_continuing.cra"

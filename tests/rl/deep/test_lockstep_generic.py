@@ -62,6 +62,7 @@ def config(algo: str, spec_path: Path, spec_text: str, kwargs: dict, steps: int
                            steps=steps, eval_every=steps // 2, eval_episodes=1, device="cpu")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["cdqn", "hrm-dqn"])
 def test_door_cycles_seed_alone_equals_seed_in_a_batch_of_three(algo: str) -> None:
     pytest.importorskip("minigrid", reason="needs the minigrid extra")
@@ -116,6 +117,7 @@ def test_supports_labelled_box_envs() -> None:
     assert not supports("sac", "LabelledGym-v0", CART)
 
 
+@pytest.mark.slow
 def test_cra_train_on_door_cycles_flat_uses_the_lockstep_engine(tmp_path: Path) -> None:
     pytest.importorskip("minigrid", reason="needs the minigrid extra")
     import json

@@ -72,6 +72,7 @@ def batches(n: int, size: int, dim: int, a_dim: int, seed: int) -> list[ReplayBu
     return out
 
 
+@pytest.mark.slow
 def test_hundred_updates_agree_with_sb3(monkeypatch) -> None:
     torch.set_num_threads(1)
     model = sb3_csac()

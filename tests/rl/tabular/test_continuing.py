@@ -65,6 +65,7 @@ ALGOS = [pytest.param(a, marks=QL_RS_IDLES) if a == "ql+rs" else a
          for a in sorted(names(TABULAR))]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ALGOS)
 def test_every_tabular_algorithm_learns_a_continuing_task(algo):
     try:
@@ -73,6 +74,7 @@ def test_every_tabular_algorithm_learns_a_continuing_task(algo):
         pytest.skip(str(err))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ALGOS)
 def test_the_lockstep_engine_learns_a_continuing_task(algo):
     for curve in train_lockstep(config(algo), algo, [0, 1]):
