@@ -22,6 +22,7 @@ from cra_lang.lang import ir
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
 from cra_lang.lang.fmt import format_text
 from cra_lang.lsp import language
+from cra_lang.lsp.protocol import CraProtocol
 
 NAME = "cra-lsp"
 VERSION = "0.1.0"
@@ -51,12 +52,15 @@ def file_to_uri(path: str) -> str:
 
 
 def _units(text: str, encoding: str) -> int:
-    """Length of `text` in the protocol's code units."""
-    if encoding == types.PositionEncodingKind.Utf8:
-        return len(text.encode("utf-8"))
+    """Length of `text` in the protocol's code units, counted from the code points (encoding
+    the text would fail on a lone surrogate, which JSON can carry: one UTF-16 unit, and the
+    three bytes of its code point in UTF-8)."""
     if encoding == types.PositionEncodingKind.Utf32:
         return len(text)
-    return len(text.encode("utf-16-le")) // 2
+    if encoding == types.PositionEncodingKind.Utf8:
+        return sum(1 if c < "\x80" else 2 if c < "\u0800" else 3 if c < "\U00010000" else 4
+                   for c in text)
+    return len(text) + sum(1 for c in text if c > "\uffff")
 
 
 class Positions:
@@ -106,15 +110,18 @@ class Document:
 
 class CraServer(LanguageServer):
     def __init__(self) -> None:
-        super().__init__(NAME, VERSION)
+        super().__init__(NAME, VERSION, protocol_cls=CraProtocol)
         self.documents: dict[str, Document] = {}
 
     def positions(self, text: str) -> Positions:
         encoding = self.server_capabilities.position_encoding or types.PositionEncodingKind.Utf16
         return Positions(text, str(encoding))
 
-    def text(self, uri: str) -> str:
-        return self.workspace.get_text_document(uri).source
+    def text(self, uri: str) -> str | None:
+        """The text of an open document; None for one the client has not opened (requests are
+        answered with nothing rather than by reading the disk)."""
+        doc = self.workspace.text_documents.get(urllib.parse.unquote(uri))
+        return None if doc is None else doc.source
 
     def to_lsp(self, d: Diagnostic, uri: str, pos: Positions) -> types.Diagnostic:
         """One diagnostic; one located in another file is shown at the top of this one."""
@@ -132,7 +139,7 @@ class CraServer(LanguageServer):
 
     def refresh(self, uri: str) -> None:
         """Re-check a document and publish its diagnostics."""
-        text = self.text(uri)
+        text = self.text(uri) or ""
         spec, diags = language.diagnostics(text, uri_to_file(uri))
         doc = self.documents.setdefault(uri, Document())
         if spec is not None:
@@ -147,6 +154,8 @@ class CraServer(LanguageServer):
                   ) -> tuple[language.Symbol | None, str | None]:
         """The declared name under the cursor (from the last spec that parsed), and the word."""
         text = self.text(uri)
+        if text is None:
+            return None, None
         line, col = self.positions(text).from_client(position)
         found = language.word_at(text, line, col)
         if found is None:
@@ -183,10 +192,10 @@ def build_server() -> CraServer:
     @server.feature(types.TEXT_DOCUMENT_DEFINITION)
     def definition(params: types.DefinitionParams) -> types.Location | None:
         sym, _word = server.symbol_at(params.text_document.uri, params.position)
-        if sym is None:
+        text = server.text(params.text_document.uri)
+        if sym is None or text is None:
             return None
-        pos = server.positions(server.text(params.text_document.uri))
-        return types.Location(params.text_document.uri, pos.range(sym.loc))
+        return types.Location(params.text_document.uri, server.positions(text).range(sym.loc))
 
     @server.feature(types.TEXT_DOCUMENT_COMPLETION)
     def completion(params: types.CompletionParams) -> types.CompletionList:
@@ -203,9 +212,9 @@ def _hover(server: CraServer, params: types.HoverParams) -> types.Hover | None:
     uri = params.text_document.uri
     sym, word = server.symbol_at(uri, params.position)
     doc = server.documents.get(uri)
-    if word is None or doc is None or doc.spec is None:
-        return None
     text = server.text(uri)
+    if word is None or doc is None or doc.spec is None or text is None:
+        return None
     if sym is None and word in doc.symbols:  # declared, but the declaration has moved
         return None
     value = language.hover(doc.spec, text if sym is not None else "", word)
@@ -217,6 +226,8 @@ def _hover(server: CraServer, params: types.HoverParams) -> types.Hover | None:
 def _completion(server: CraServer, params: types.CompletionParams) -> types.CompletionList:
     uri = params.text_document.uri
     text = server.text(uri)
+    if text is None:
+        return types.CompletionList(is_incomplete=False, items=[])
     line, col = server.positions(text).from_client(params.position)
     doc = server.documents.get(uri)
     items = language.completions(text, line, col, doc.symbols if doc else {})
@@ -228,6 +239,8 @@ def _formatting(server: CraServer, uri: str) -> list[types.TextEdit] | None:
     """One edit replacing the whole document by `cra fmt`'s output; none when it is already
     formatted; a warning (and no edit) when it cannot be formatted."""
     text = server.text(uri)
+    if text is None:
+        return None
     try:
         new = format_text(text, uri_to_file(uri))
     except CraError as err:
