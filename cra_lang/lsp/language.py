@@ -1,5 +1,6 @@
 """What the editor server knows about a spec, without any protocol: diagnostics, the declared
-names, hover text, definitions and completions.
+names, hover text, definitions and completions, and `analyse` / `format_document`, the two
+jobs the server runs in its worker processes.
 
 Positions here are 1-based lines and columns in code points, as in `Location`; the server
 converts them to the protocol's units.  Everything comes from the language core: the parser,
@@ -19,6 +20,7 @@ from cra_lang.lang import ir
 from cra_lang.lang.check import check
 from cra_lang.lang.compose import compose, is_composition, product_warnings
 from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
+from cra_lang.lang.fmt import format_text
 from cra_lang.lang.ltlf import OPERATORS
 from cra_lang.lang.parser import lark_parser, parse
 from cra_lang.lang.printer import format_number, transition_body, transition_head
@@ -29,6 +31,11 @@ Kind = Literal["proposition", "counter", "feature", "state", "keyword", "functio
 WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 TOKEN = re.compile(r"->|\+=|-=|==|!=|[A-Za-z_][A-Za-z0-9_]*|[0-9][0-9.eE+-]*|\S")
 MAX_RULES_SHOWN = 40
+"""Rules of a state its hover shows; "# ... and N more" says how many it leaves out."""
+MAX_LINE = 160
+"""Longest line a hover shows: rules and declarations past it are cut around the name."""
+MAX_COMPLETIONS = 200
+"""Completion items per answer (a 20,000-state spec would send 20,000 after `->`)."""
 
 
 @functools.cache
@@ -70,6 +77,33 @@ def _composition_diagnostics(spec: ir.Spec, text: str, file: str) -> list[Diagno
             d = Diagnostic(d.severity, f"{d.location}: {d.message}", here, d.notes, d.code)
         out.append(d)
     return out
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """One check of a document, as the server's worker process sends it back: the diagnostics
+    of `cra check`, and the index of the spec (None when the text did not parse; then
+    `scanned` holds the names of its declaration lines)."""
+
+    diagnostics: list[Diagnostic]
+    index: Index | None
+    scanned: dict[str, Symbol]
+
+
+def analyse(text: str, file: str) -> Analysis:
+    """Check a document and index what parsed: all the work the server does off its loop."""
+    spec, diags = diagnostics(text, file)
+    if spec is None:
+        return Analysis(diags, None, scan_symbols(text))
+    return Analysis(diags, index(spec), {})
+
+
+def format_document(text: str, file: str) -> tuple[str | None, Diagnostic | None]:
+    """`cra fmt`'s output for a document, or (None, the first reason it cannot be formatted)."""
+    try:
+        return format_text(text, file), None
+    except CraError as err:
+        return None, err.diagnostics[0]
 
 
 # ---------------------------------------------------------------------------- names
@@ -133,10 +167,11 @@ def scan_symbols(text: str) -> dict[str, Symbol]:
 
 def word_at(text: str, line: int, column: int) -> tuple[str, Location] | None:
     """The name under (or just before) a position, outside comments, and its span."""
-    lines = text.split("\n")
-    if not 1 <= line <= len(lines):
-        return None
-    src = lines[line - 1]
+    return word_on_line(_line(text, line) if line >= 1 else "", line, column)
+
+
+def word_on_line(src: str, line: int, column: int) -> tuple[str, Location] | None:
+    """`word_at` given the text of the line (for callers that have the lines already)."""
     hash_at = src.find("#")
     for m in WORD.finditer(src):
         if m.start() <= column - 1 <= m.end() and (hash_at < 0 or m.start() < hash_at):
@@ -153,31 +188,74 @@ def still_declared(text: str, sym: Symbol) -> bool:
 # ---------------------------------------------------------------------------- hover
 
 
-def _source_line(text: str, line: int) -> str:
-    lines = text.split("\n")
-    return lines[line - 1].strip() if 1 <= line <= len(lines) else ""
+@dataclass(frozen=True)
+class Index:
+    """What hover, definition and completion need of a spec that parsed: its names, each
+    counter's uses and each state's rules as a hover prints them.  It is built where the spec
+    was checked (the server's worker process) and is a small fraction of the spec's size, so
+    the server never holds a spec, only this."""
+
+    symbols: dict[str, Symbol]
+    uses: dict[str, str]
+    """counter -> "updated by U rule(s), tested by T"."""
+    rules: dict[str, tuple[int, tuple[str, ...]]]
+    """state -> (how many rules it has, the first MAX_RULES_SHOWN printed as `cra fmt` does)."""
 
 
-def _uses(spec: ir.Spec, counter: str) -> str:
-    updated = sum(any(u.counter == counter for u in t.updates) for t in spec.transitions)
-    tested = sum(any(isinstance(n, ir.GZero) and n.counter == counter for n in ir.walk(t.guard))
-                 for t in spec.transitions if t.guard is not None)
-    return f"updated by {updated} rule(s), tested by {tested}"
+def index(spec: ir.Spec) -> Index:
+    """The hover facts of every name, in one pass over the rules (a 20,000-state spec has
+    40,000 rules: one pass per state would be quadratic)."""
+    updated: dict[str, int] = {}
+    tested: dict[str, int] = {}
+    by_state: dict[str, list[ir.Transition]] = {}
+    for t in spec.transitions:
+        by_state.setdefault(t.source, []).append(t)
+        for c in {u.counter for u in t.updates}:
+            updated[c] = updated.get(c, 0) + 1
+        zero = {n.counter for n in ir.walk(t.guard) if isinstance(n, ir.GZero)} \
+            if t.guard is not None else set()
+        for c in zero:
+            tested[c] = tested.get(c, 0) + 1
+    uses = {c.name: f"updated by {updated.get(c.name, 0)} rule(s), tested by "
+                    f"{tested.get(c.name, 0)}" for c in spec.counters}
+    return Index(symbols(spec), uses, {s: (len(rules), _rules(rules))
+                                       for s, rules in by_state.items()})
 
 
-def _rules(spec: ir.Spec, state: str) -> list[str]:
-    rules = [t for t in spec.transitions if t.source == state]
+def _rules(rules: list[ir.Transition]) -> tuple[str, ...]:
     width = max((len(transition_head(t)) for t in rules), default=0)
-    shown = [f"{transition_head(t).ljust(width)} {transition_body(t, grouped=True)}"
+    shown = [_clip(f"{transition_head(t).ljust(width)} {transition_body(t, grouped=True)}")
              for t in rules[:MAX_RULES_SHOWN]]
     if len(rules) > MAX_RULES_SHOWN:
         shown.append(f"# ... and {len(rules) - MAX_RULES_SHOWN} more")
-    return shown
+    return tuple(shown)
 
 
-def hover(spec: ir.Spec, text: str, name: str) -> str | None:
-    """Markdown for a declared name: its declaration (and, for a state, its rules)."""
-    sym = symbols(spec).get(name)
+def _clip(line: str, column: int = 1) -> str:
+    """A line of at most MAX_LINE characters: a longer one is cut to a window around `column`
+    (1-based) with "..." on the cut sides (a 20,000-name `states` line is 150 KB)."""
+    if len(line) <= MAX_LINE:
+        return line
+    lo = max(0, min(column - 1 - MAX_LINE // 2, len(line) - MAX_LINE))
+    hi = lo + MAX_LINE
+    return ("..." if lo else "") + line[lo:hi] + ("..." if hi < len(line) else "")
+
+
+def _line(text: str, line: int) -> str:
+    """Line `line` (1-based) of `text`, found without splitting a 1.5 MB text into a list."""
+    start = 0
+    for _ in range(line - 1):
+        start = text.find("\n", start) + 1
+        if start == 0:
+            return ""
+    end = text.find("\n", start)
+    return text[start:] if end < 0 else text[start:end]
+
+
+def hover(idx: Index, text: str, name: str) -> str | None:
+    """Markdown for a declared name: its declaration (and, for a state, its rules), at most
+    MAX_RULES_SHOWN rules of MAX_LINE characters each."""
+    sym = idx.symbols.get(name)
     if sym is None:
         if name in keywords():
             return f"`{name}`: keyword of the `.cra` language (docs/language.md)"
@@ -185,12 +263,13 @@ def hover(spec: ir.Spec, text: str, name: str) -> str | None:
             return f"`{name}(...)`: reward-term function"
         return None
     out = [f"**{sym.kind}** `{name}`: {sym.detail}", "",
-           f"declared on line {sym.loc.line}:", "```cra", _source_line(text, sym.loc.line), "```"]
+           f"declared on line {sym.loc.line}:", "```cra",
+           _clip(_line(text, sym.loc.line), sym.loc.column).strip(), "```"]
     if sym.kind == "counter":
-        out.insert(1, _uses(spec, name))
+        out.insert(1, idx.uses.get(name, "updated by 0 rule(s), tested by 0"))
     if sym.kind == "state":
-        rules = _rules(spec, name)
-        out += ["", f"rules ({len([t for t in spec.transitions if t.source == name])}):"]
+        count, rules = idx.rules.get(name, (0, ()))
+        out += ["", f"rules ({count}):"]
         out += ["```cra", *rules, "```"] if rules else ["none (a terminal state absorbs)"]
     return "\n".join(out)
 
@@ -231,8 +310,7 @@ def completions(text: str, line: int, column: int,
                 syms: dict[str, Symbol]) -> list[Completion]:
     """What may be typed at a position: names of the right kind and keywords, chosen from the
     statement so far on that line (anything, when the context says nothing)."""
-    lines = text.split("\n")
-    prefix = lines[line - 1][:column - 1] if 1 <= line <= len(lines) else ""
+    prefix = _line(text, line)[:column - 1] if line >= 1 else ""
     if "#" in prefix:
         return []
     if _IN_FORMULA.search(prefix):  # inside the quotes of an `ltlf` formula
@@ -265,3 +343,14 @@ def completions(text: str, line: int, column: int,
         return _kw("do", "reward")
     return [*_of(syms, "proposition", "counter", "feature", "state"),
             *(Completion(k, "keyword", "keyword") for k in keywords())]
+
+
+def bounded(items: list[Completion], text: str, line: int, column: int
+            ) -> tuple[list[Completion], bool]:
+    """At most MAX_COMPLETIONS of `items`, those starting with the word being typed at the
+    position, and whether some were left out (a client then asks again as the word grows): a
+    20,000-state spec would otherwise send 20,000 states after every `->`."""
+    before = _line(text, line)[:max(column - 1, 0)] if line >= 1 else ""
+    typed = m.group() if (m := re.search(r"[A-Za-z_][A-Za-z0-9_]*\Z", before)) else ""
+    fits = [c for c in items if c.label.startswith(typed)]
+    return fits[:MAX_COMPLETIONS], len(fits) > MAX_COMPLETIONS

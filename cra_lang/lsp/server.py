@@ -1,10 +1,12 @@
 """`cra lsp`: the Language Server Protocol server (pygls) over standard input and output.
 
-Features: diagnostics on open and change (those of `cra check`, from `language.diagnostics`),
-hover, go to definition, completion and document formatting (`lang.fmt.format_text`, the
-function behind `cra fmt`).  This module only translates between the protocol and
-`cra_lang.lsp.language`: positions (the protocol counts in the negotiated code units, UTF-16 by
-default; the language core counts code points), ranges, kinds and severities.
+Features: diagnostics on open and change (those of `cra check`), hover, go to definition,
+completion and document formatting (the function behind `cra fmt`).  This module translates
+between the protocol and `cra_lang.lsp.language`: positions (the protocol counts in the
+negotiated code units, UTF-16 by default; the language core counts code points), ranges, kinds
+and severities.  Checks and formats run in child processes (`worker`), checks only for a
+document's newest version (`checks`), so the request loop only ever does quick work; replies
+are bounded (`language.MAX_LINE`, `MAX_RULES_SHOWN`, `MAX_COMPLETIONS`, `MAX_DIAGNOSTICS`).
 
 While a document does not parse (mid-edit), hover, definition and completion use the last
 version that did, as long as the declaration they point at is still where it was.
@@ -12,20 +14,28 @@ version that did, as long as the declaration they point at is still where it was
 
 from __future__ import annotations
 
+import logging
+import os
+import sys
 import urllib.parse
 from dataclasses import dataclass, field
+from typing import BinaryIO
 
 from lsprotocol import types
+from pygls.exceptions import JsonRpcContentModified
 from pygls.lsp.server import LanguageServer
 
-from cra_lang.lang import ir
-from cra_lang.lang.diagnostics import CraError, Diagnostic, Location
-from cra_lang.lang.fmt import format_text
-from cra_lang.lsp import language
+from cra_lang.lang.diagnostics import Diagnostic, Location
+from cra_lang.lsp import language, worker
+from cra_lang.lsp.checks import Checks
 from cra_lang.lsp.protocol import CraProtocol
 
 NAME = "cra-lsp"
-VERSION = "0.1.0"
+VERSION = "0.2.0"
+MAX_DIAGNOSTICS = 1000
+"""Diagnostics published per document; past it, one more says how many were left out."""
+
+log = logging.getLogger(__name__)
 
 _SEVERITY = {"error": types.DiagnosticSeverity.Error,
              "warning": types.DiagnosticSeverity.Warning,
@@ -89,7 +99,8 @@ class Positions:
     def range(self, loc: Location) -> types.Range:
         start = self.to_client(loc.line, loc.column)
         if loc.end_line is None or loc.end_column is None:
-            word = language.word_at("\n".join(self.lines), loc.line, loc.column)
+            src = self.lines[loc.line - 1] if 1 <= loc.line <= len(self.lines) else ""
+            word = language.word_on_line(src, loc.line, loc.column)
             end_col = word[1].end_column if word and word[1].column == loc.column else None
             end = self.to_client(loc.line, (end_col or loc.column + 1))
         else:
@@ -102,9 +113,10 @@ class Positions:
 
 @dataclass
 class Document:
-    """What the server keeps per open document: its last spec that parsed."""
+    """What the server keeps per open document: the index of its last version that parsed
+    (None before one did) and the names completion offers."""
 
-    spec: ir.Spec | None = None
+    index: language.Index | None = None
     symbols: dict[str, language.Symbol] = field(default_factory=dict)
 
 
@@ -112,6 +124,11 @@ class CraServer(LanguageServer):
     def __init__(self) -> None:
         super().__init__(NAME, VERSION, protocol_cls=CraProtocol)
         self.documents: dict[str, Document] = {}
+        self.checks = Checks(self._check, self.publish)
+
+    @staticmethod
+    async def _check(text: str, file: str) -> language.Analysis:
+        return await worker.run("analyse", text, file)
 
     def positions(self, text: str) -> Positions:
         encoding = self.server_capabilities.position_encoding or types.PositionEncodingKind.Utf16
@@ -122,6 +139,11 @@ class CraServer(LanguageServer):
         answered with nothing rather than by reading the disk)."""
         doc = self.workspace.text_documents.get(urllib.parse.unquote(uri))
         return None if doc is None else doc.source
+
+    def changed(self, uri: str, at_once: bool = False) -> None:
+        """Schedule a check of the document's current version."""
+        doc = self.workspace.get_text_document(uri)
+        self.checks.changed(uri, doc.version, doc.source, uri_to_file(uri), at_once)
 
     def to_lsp(self, d: Diagnostic, uri: str, pos: Positions) -> types.Diagnostic:
         """One diagnostic; one located in another file is shown at the top of this one."""
@@ -137,18 +159,25 @@ class CraServer(LanguageServer):
         return types.Diagnostic(rng, message, severity=_SEVERITY[d.severity], code=d.code or None,
                                 source="cra", related_information=related or None)
 
-    def refresh(self, uri: str) -> None:
-        """Re-check a document and publish its diagnostics."""
-        text = self.text(uri) or ""
-        spec, diags = language.diagnostics(text, uri_to_file(uri))
+    def publish(self, uri: str, version: int | None, text: str,
+                analysis: language.Analysis) -> None:
+        """Keep what a check found and publish its diagnostics (positions in `text`, the
+        version that was checked)."""
         doc = self.documents.setdefault(uri, Document())
-        if spec is not None:
-            doc.spec, doc.symbols = spec, language.symbols(spec)
-        elif doc.spec is None:  # never parsed: the names on its declaration lines
-            doc.symbols = language.scan_symbols(text)
+        if analysis.index is not None:
+            doc.index, doc.symbols = analysis.index, analysis.index.symbols
+        elif doc.index is None:  # never parsed: the names on its declaration lines
+            doc.symbols = analysis.scanned
         pos = self.positions(text)
+        diags = [self.to_lsp(d, uri, pos) for d in analysis.diagnostics[:MAX_DIAGNOSTICS]]
+        if len(analysis.diagnostics) > MAX_DIAGNOSTICS:
+            diags.append(types.Diagnostic(
+                types.Range(types.Position(0, 0), types.Position(0, 0)),
+                f"... and {len(analysis.diagnostics) - MAX_DIAGNOSTICS} more diagnostics "
+                f"(`cra check` lists them all)", severity=types.DiagnosticSeverity.Information,
+                source="cra"))
         self.text_document_publish_diagnostics(types.PublishDiagnosticsParams(
-            uri, [self.to_lsp(d, uri, pos) for d in diags]))
+            uri, diags, version=version))
 
     def symbol_at(self, uri: str, position: types.Position
                   ) -> tuple[language.Symbol | None, str | None]:
@@ -173,14 +202,15 @@ def build_server() -> CraServer:
 
     @server.feature(types.TEXT_DOCUMENT_DID_OPEN)
     def did_open(params: types.DidOpenTextDocumentParams) -> None:
-        server.refresh(params.text_document.uri)
+        server.changed(params.text_document.uri, at_once=True)
 
     @server.feature(types.TEXT_DOCUMENT_DID_CHANGE)
     def did_change(params: types.DidChangeTextDocumentParams) -> None:
-        server.refresh(params.text_document.uri)
+        server.changed(params.text_document.uri)
 
     @server.feature(types.TEXT_DOCUMENT_DID_CLOSE)
     def did_close(params: types.DidCloseTextDocumentParams) -> None:
+        server.checks.closed(params.text_document.uri)
         server.documents.pop(params.text_document.uri, None)
         server.text_document_publish_diagnostics(
             types.PublishDiagnosticsParams(params.text_document.uri, []))
@@ -202,8 +232,8 @@ def build_server() -> CraServer:
         return _completion(server, params)
 
     @server.feature(types.TEXT_DOCUMENT_FORMATTING)
-    def formatting(params: types.DocumentFormattingParams) -> list[types.TextEdit] | None:
-        return _formatting(server, params.text_document.uri)
+    async def formatting(params: types.DocumentFormattingParams) -> list[types.TextEdit] | None:
+        return await _formatting(server, params.text_document.uri)
 
     return server
 
@@ -213,11 +243,11 @@ def _hover(server: CraServer, params: types.HoverParams) -> types.Hover | None:
     sym, word = server.symbol_at(uri, params.position)
     doc = server.documents.get(uri)
     text = server.text(uri)
-    if word is None or doc is None or doc.spec is None or text is None:
+    if word is None or doc is None or doc.index is None or text is None:
         return None
     if sym is None and word in doc.symbols:  # declared, but the declaration has moved
         return None
-    value = language.hover(doc.spec, text if sym is not None else "", word)
+    value = language.hover(doc.index, text if sym is not None else "", word)
     if value is None:
         return None
     return types.Hover(types.MarkupContent(types.MarkupKind.Markdown, value))
@@ -230,23 +260,29 @@ def _completion(server: CraServer, params: types.CompletionParams) -> types.Comp
         return types.CompletionList(is_incomplete=False, items=[])
     line, col = server.positions(text).from_client(params.position)
     doc = server.documents.get(uri)
-    items = language.completions(text, line, col, doc.symbols if doc else {})
-    return types.CompletionList(is_incomplete=False, items=[
+    items, more = language.bounded(language.completions(text, line, col,
+                                                        doc.symbols if doc else {}),
+                                   text, line, col)
+    return types.CompletionList(is_incomplete=more, items=[
         types.CompletionItem(c.label, kind=_KIND[c.kind], detail=c.detail) for c in items])
 
 
-def _formatting(server: CraServer, uri: str) -> list[types.TextEdit] | None:
+async def _formatting(server: CraServer, uri: str) -> list[types.TextEdit] | None:
     """One edit replacing the whole document by `cra fmt`'s output; none when it is already
-    formatted; a warning (and no edit) when it cannot be formatted."""
+    formatted; a warning (and no edit) when it cannot be formatted.  The formatter runs in a
+    child process: a cancelled request kills it."""
     text = server.text(uri)
     if text is None:
         return None
-    try:
-        new = format_text(text, uri_to_file(uri))
-    except CraError as err:
-        d = err.diagnostics[0]
+    version = server.workspace.get_text_document(uri).version
+    new, problem = await worker.run("format", text, uri_to_file(uri))
+    if server.text(uri) is None or server.workspace.get_text_document(uri).version != version:
+        raise JsonRpcContentModified("the document changed while it was being formatted")
+    if new is None:
+        assert problem is not None
         server.window_show_message(types.ShowMessageParams(
-            types.MessageType.Warning, f"cra fmt: {d.location}: {d.severity}: {d.message}"))
+            types.MessageType.Warning,
+            f"cra fmt: {problem.location}: {problem.severity}: {problem.message}"))
         return None
     if new == text:
         return []
@@ -254,6 +290,19 @@ def _formatting(server: CraServer, uri: str) -> list[types.TextEdit] | None:
     return [types.TextEdit(types.Range(types.Position(0, 0), end), new)]
 
 
+def _private_stdio() -> tuple[BinaryIO, BinaryIO]:
+    """The editor's channel on descriptors of its own, standard input and output pointed at
+    /dev/null and standard error: children (and any stray print) cannot touch the channel."""
+    stdin, stdout = os.fdopen(os.dup(0), "rb"), os.fdopen(os.dup(1), "wb")
+    devnull = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(devnull, 0)
+    os.close(devnull)
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    return stdin, stdout
+
+
 def serve() -> None:
     """Run the server on standard input and output until the client says exit."""
-    build_server().start_io()
+    stdin, stdout = _private_stdio()
+    build_server().start_io(stdin, stdout)

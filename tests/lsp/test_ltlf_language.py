@@ -22,7 +22,7 @@ def test_a_good_formula_has_no_diagnostics_and_hovers():
     text = TEXT.replace("decoraton", "decoration")
     spec, diags = language.diagnostics(text, "t.cra")
     assert diags == [] and spec is not None
-    assert "**proposition** `office`" in language.hover(spec, text, "office")
+    assert "**proposition** `office`" in language.hover(language.index(spec), text, "office")
 
 
 def test_completion_inside_a_formula_and_after_ltlf():
