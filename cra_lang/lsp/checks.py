@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from collections.abc import Awaitable, Callable
+from collections.abc import AsyncIterator, Callable
 
-from cra_lang.lsp.language import Analysis
+from cra_lang.lsp.language import Diagnosed, Index
 
 DEBOUNCE_S = 0.1
 """Pause in a document's edits before it is checked: shorter than a person notices, longer than
@@ -23,10 +23,12 @@ the gap between the keystrokes of a burst (an editor sends one version per keyst
 
 log = logging.getLogger(__name__)
 
-Check = Callable[[str, str], Awaitable[Analysis]]
-"""(text, file) -> the analysis: `worker.run("analyse", ...)`, or a stand-in in tests."""
-Publish = Callable[[str, "int | None", str, Analysis], None]
-"""(uri, version, text of that version, its analysis)."""
+Part = Diagnosed | Index
+Check = Callable[[str, str], AsyncIterator[Part]]
+"""(text, file) -> the parts of its analysis as they come: `worker.parts("analyse", ...)`, or
+a stand-in in tests."""
+Publish = Callable[[str, "int | None", str, Part], None]
+"""(uri, version, text of that version, one part of its analysis)."""
 
 
 class Checks:
@@ -37,6 +39,9 @@ class Checks:
         self.publish = publish
         self.debounce = debounce
         self.pending: dict[str, asyncio.Task[None]] = {}
+        self.streaming: set[str] = set()
+        """Documents whose check has published its diagnostics and is still sending the rest
+        (the index): a request on one waits for it (`indexed`)."""
 
     def changed(self, uri: str, version: int | None, text: str, file: str,
                 at_once: bool = False) -> None:
@@ -45,6 +50,7 @@ class Checks:
         old = self.pending.pop(uri, None)
         if old is not None:
             old.cancel()
+        self.streaming.discard(uri)
         self.pending[uri] = asyncio.ensure_future(
             self._run(uri, version, text, file, 0.0 if at_once else self.debounce))
 
@@ -52,21 +58,33 @@ class Checks:
         old = self.pending.pop(uri, None)
         if old is not None:
             old.cancel()
+        self.streaming.discard(uri)
 
     async def _run(self, uri: str, version: int | None, text: str, file: str,
                    delay: float) -> None:
         await asyncio.sleep(delay)
+        mine = asyncio.current_task()
         try:
-            analysis = await self.check(text, file)
+            async for part in self.check(text, file):
+                self.publish(uri, version, text, part)
+                if self.pending.get(uri) is mine:
+                    self.streaming.add(uri)
         except asyncio.CancelledError:
             raise
         except Exception:  # a crash of the checker: say so in the log, keep serving
             log.exception("checking %s (version %s) failed", uri, version)
-            return
         finally:
-            if self.pending.get(uri) is asyncio.current_task():
+            if self.pending.get(uri) is mine:
                 del self.pending[uri]
-        self.publish(uri, version, text, analysis)
+                self.streaming.discard(uri)
+
+    async def indexed(self, uri: str, timeout: float = 5.0) -> None:
+        """Wait, if the document's diagnostics are out and the rest of its check is on its way,
+        for the rest (milliseconds for a small spec, about 0.5 s for 20,000 states), so that a
+        request right after the diagnostics sees the names they speak of."""
+        task = self.pending.get(uri)
+        if uri in self.streaming and task is not None:
+            await asyncio.wait({task}, timeout=timeout)
 
     async def settled(self) -> None:
         """Wait until no check is pending (tests)."""

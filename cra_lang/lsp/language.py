@@ -13,6 +13,7 @@ from __future__ import annotations
 import functools
 import itertools
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Literal
 
@@ -80,22 +81,24 @@ def _composition_diagnostics(spec: ir.Spec, text: str, file: str) -> list[Diagno
 
 
 @dataclass(frozen=True)
-class Analysis:
-    """One check of a document, as the server's worker process sends it back: the diagnostics
-    of `cra check`, and the index of the spec (None when the text did not parse; then
-    `scanned` holds the names of its declaration lines)."""
+class Diagnosed:
+    """The first part of a check, as the server's worker sends it: the diagnostics of
+    `cra check`, whether the text parsed (an `Index` follows if it did) and, if it did not,
+    the names of its declaration lines."""
 
     diagnostics: list[Diagnostic]
-    index: Index | None
+    parsed: bool
     scanned: dict[str, Symbol]
 
 
-def analyse(text: str, file: str) -> Analysis:
-    """Check a document and index what parsed: all the work the server does off its loop."""
+def analyse(text: str, file: str) -> Iterator[Diagnosed | Index]:
+    """Check a document, then index what parsed: all the work the server does off its loop.
+    The diagnostics come first, so that they are published while the index (a quarter of
+    the time on a big spec, with sending it) is still being built."""
     spec, diags = diagnostics(text, file)
-    if spec is None:
-        return Analysis(diags, None, scan_symbols(text))
-    return Analysis(diags, index(spec), {})
+    yield Diagnosed(diags, spec is not None, {} if spec is not None else scan_symbols(text))
+    if spec is not None:
+        yield index(spec)
 
 
 def format_document(text: str, file: str) -> tuple[str | None, Diagnostic | None]:

@@ -18,6 +18,7 @@ import logging
 import os
 import sys
 import urllib.parse
+from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
 from typing import BinaryIO
 
@@ -127,8 +128,8 @@ class CraServer(LanguageServer):
         self.checks = Checks(self._check, self.publish)
 
     @staticmethod
-    async def _check(text: str, file: str) -> language.Analysis:
-        return await worker.run("analyse", text, file)
+    def _check(text: str, file: str) -> AsyncIterator[language.Diagnosed | language.Index]:
+        return worker.parts("analyse", text, file)
 
     def positions(self, text: str) -> Positions:
         encoding = self.server_capabilities.position_encoding or types.PositionEncodingKind.Utf16
@@ -160,20 +161,21 @@ class CraServer(LanguageServer):
                                 source="cra", related_information=related or None)
 
     def publish(self, uri: str, version: int | None, text: str,
-                analysis: language.Analysis) -> None:
-        """Keep what a check found and publish its diagnostics (positions in `text`, the
-        version that was checked)."""
+                part: language.Diagnosed | language.Index) -> None:
+        """Keep what a check found: publish its diagnostics (positions in `text`, the version
+        that was checked), then take its index."""
         doc = self.documents.setdefault(uri, Document())
-        if analysis.index is not None:
-            doc.index, doc.symbols = analysis.index, analysis.index.symbols
-        elif doc.index is None:  # never parsed: the names on its declaration lines
-            doc.symbols = analysis.scanned
+        if isinstance(part, language.Index):
+            doc.index, doc.symbols = part, part.symbols
+            return
+        if not part.parsed and doc.index is None:  # never parsed: its declaration lines' names
+            doc.symbols = part.scanned
         pos = self.positions(text)
-        diags = [self.to_lsp(d, uri, pos) for d in analysis.diagnostics[:MAX_DIAGNOSTICS]]
-        if len(analysis.diagnostics) > MAX_DIAGNOSTICS:
+        diags = [self.to_lsp(d, uri, pos) for d in part.diagnostics[:MAX_DIAGNOSTICS]]
+        if len(part.diagnostics) > MAX_DIAGNOSTICS:
             diags.append(types.Diagnostic(
                 types.Range(types.Position(0, 0), types.Position(0, 0)),
-                f"... and {len(analysis.diagnostics) - MAX_DIAGNOSTICS} more diagnostics "
+                f"... and {len(part.diagnostics) - MAX_DIAGNOSTICS} more diagnostics "
                 f"(`cra check` lists them all)", severity=types.DiagnosticSeverity.Information,
                 source="cra"))
         self.text_document_publish_diagnostics(types.PublishDiagnosticsParams(
@@ -216,11 +218,13 @@ def build_server() -> CraServer:
             types.PublishDiagnosticsParams(params.text_document.uri, []))
 
     @server.feature(types.TEXT_DOCUMENT_HOVER)
-    def hover(params: types.HoverParams) -> types.Hover | None:
+    async def hover(params: types.HoverParams) -> types.Hover | None:
+        await server.checks.indexed(params.text_document.uri)
         return _hover(server, params)
 
     @server.feature(types.TEXT_DOCUMENT_DEFINITION)
-    def definition(params: types.DefinitionParams) -> types.Location | None:
+    async def definition(params: types.DefinitionParams) -> types.Location | None:
+        await server.checks.indexed(params.text_document.uri)
         sym, _word = server.symbol_at(params.text_document.uri, params.position)
         text = server.text(params.text_document.uri)
         if sym is None or text is None:
@@ -228,7 +232,8 @@ def build_server() -> CraServer:
         return types.Location(params.text_document.uri, server.positions(text).range(sym.loc))
 
     @server.feature(types.TEXT_DOCUMENT_COMPLETION)
-    def completion(params: types.CompletionParams) -> types.CompletionList:
+    async def completion(params: types.CompletionParams) -> types.CompletionList:
+        await server.checks.indexed(params.text_document.uri)
         return _completion(server, params)
 
     @server.feature(types.TEXT_DOCUMENT_FORMATTING)

@@ -18,10 +18,11 @@ from __future__ import annotations
 
 import asyncio
 import functools
+import inspect
 import multiprocessing
 import multiprocessing.connection
 import traceback
-from collections.abc import Callable
+from collections.abc import AsyncIterator, Callable
 from typing import Any
 
 from cra_lang.lsp import language
@@ -45,12 +46,18 @@ def _context() -> multiprocessing.context.BaseContext:
 
 
 def _child(conn: multiprocessing.connection.Connection, job: str, args: tuple[Any, ...]) -> None:
-    """Run one job in the child and send back ("ok", result) or ("error", traceback)."""
+    """Run one job in the child.  It sends ("part", item) for each item a generator job yields,
+    then ("done", None); ("ok", result) for a plain one; ("error", traceback) if it raises."""
     try:
-        answer: tuple[str, Any] = ("ok", JOBS[job](*args))
+        result = JOBS[job](*args)
+        if inspect.isgenerator(result):
+            for item in result:
+                conn.send(("part", item))
+            conn.send(("done", None))
+        else:
+            conn.send(("ok", result))
     except Exception:
-        answer = ("error", traceback.format_exc())
-    conn.send(answer)
+        conn.send(("error", traceback.format_exc()))
     conn.close()
 
 
@@ -66,9 +73,10 @@ def _reap(proc: multiprocessing.process.BaseProcess) -> None:
     proc.close()
 
 
-async def run(job: str, *args: Any) -> Any:
-    """Run `JOBS[job](*args)` in a child process and return its result; cancelling the
-    awaiting task kills the child at once."""
+async def parts(job: str, *args: Any) -> AsyncIterator[Any]:
+    """Run `JOBS[job](*args)` in a child process and yield what it sends as it comes (each
+    item of a generator job; the result of a plain one).  Cancelling the consuming task kills
+    the child at once."""
     ctx = _context()
     ours, theirs = ctx.Pipe(duplex=False)
     proc = ctx.Process(target=_child, args=(theirs, job, args), daemon=True,
@@ -78,14 +86,30 @@ async def run(job: str, *args: Any) -> Any:
         proc.start()
     finally:
         theirs.close()  # the child's end is the child's: EOF here once it exits
-    answer = loop.run_in_executor(None, _receive, ours)
-    answer.add_done_callback(lambda _f: ours.close())  # only once nothing reads it
+    answer: asyncio.Future[tuple[str, Any]] | None = None
     try:
-        status, value = await asyncio.shield(answer)
+        while True:
+            answer = loop.run_in_executor(None, _receive, ours)
+            status, value = await asyncio.shield(answer)  # cancelled: the read goes on...
+            if status in ("part", "ok"):
+                yield value
+            if status != "part":
+                break
     finally:
         if proc.is_alive():
-            proc.kill()  # cancelled: the reader then sees EOF
+            proc.kill()  # ...until this kill ends it with EOF
+        if answer is None:
+            ours.close()
+        else:  # closed once nothing reads it
+            answer.add_done_callback(lambda _f: ours.close())
         loop.run_in_executor(None, _reap, proc)
-    if status == "ok":
-        return value
-    raise JobFailed(value if status == "error" else f"the {job} process died")
+    if status == "error":
+        raise JobFailed(value)
+    if status == "died":
+        raise JobFailed(f"the {job} process died")
+
+
+async def run(job: str, *args: Any) -> Any:
+    """The one result of a plain job (`parts` for a generator job)."""
+    results = [value async for value in parts(job, *args)]
+    return results[-1]

@@ -6,12 +6,13 @@ from __future__ import annotations
 import asyncio
 import signal
 import time
+from collections.abc import AsyncIterator
 
 import pytest
 
 from cra_lang.lsp import worker
 from cra_lang.lsp.checks import Checks
-from cra_lang.lsp.language import Analysis
+from cra_lang.lsp.language import Diagnosed, Index
 
 pytestmark = pytest.mark.asyncio
 
@@ -24,12 +25,12 @@ class Recorder:
         self.started: list[str] = []
         self.published: list[tuple[str, int | None, str]] = []
 
-    async def check(self, text: str, file: str) -> Analysis:
+    async def check(self, text: str, file: str) -> AsyncIterator[Diagnosed | Index]:
         self.started.append(text)
         await asyncio.sleep(self.seconds)
-        return Analysis([], None, {})
+        yield Diagnosed([], False, {})
 
-    def publish(self, uri: str, version: int | None, text: str, _a: Analysis) -> None:
+    def publish(self, uri: str, version: int | None, text: str, _p: Diagnosed | Index) -> None:
         self.published.append((uri, version, text))
 
 
@@ -77,11 +78,11 @@ async def test_a_closed_document_is_not_published():
 async def test_a_failing_checker_publishes_nothing_and_checks_go_on(caplog):
     calls = []
 
-    async def flaky(text: str, file: str) -> Analysis:
+    async def flaky(text: str, file: str) -> AsyncIterator[Diagnosed]:
         calls.append(text)
         if text == "bad":
             raise worker.JobFailed("boom")
-        return Analysis([], None, {})
+        yield Diagnosed([], False, {})
 
     published = []
     checks = Checks(flaky, lambda u, v, t, a: published.append(v), debounce=0.0)
@@ -92,10 +93,34 @@ async def test_a_failing_checker_publishes_nothing_and_checks_go_on(caplog):
     assert published == [2] and "checking a (version 1) failed" in caplog.text
 
 
+async def test_a_request_after_the_diagnostics_waits_for_the_index():
+    events: list[str] = []
+
+    async def two_parts(text: str, file: str) -> AsyncIterator[Diagnosed | Index]:
+        yield Diagnosed([], True, {})
+        await asyncio.sleep(0.2)  # the index is built and sent
+        yield Index({}, {}, {})
+
+    def publish(uri: str, version: int | None, text: str, part: Diagnosed | Index) -> None:
+        events.append(type(part).__name__)
+
+    checks = Checks(two_parts, publish, debounce=0.0)
+    checks.changed("a", 1, "a1", "a.cra")
+    while not events:
+        await asyncio.sleep(0.01)
+    await checks.indexed("a")  # as a hover right after the diagnostics does
+    events.append("request")
+    await checks.indexed("b")  # nothing on its way: at once
+    assert events == ["Diagnosed", "Index", "request"]
+
+
 async def test_a_job_runs_in_a_child_process():
-    got = await worker.run("analyse", "states s0 start s0 accept d\ns0 -> dd on true\n", "x.cra")
-    assert got.index is not None and set(got.index.symbols) == {"s0", "d"}
-    assert "unknown state 'dd'" in got.diagnostics[0].message
+    text = "states s0 start s0 accept d\ns0 -> dd on true\n"
+    diagnosed, idx = [part async for part in worker.parts("analyse", text, "x.cra")]
+    assert diagnosed.parsed and "unknown state 'dd'" in diagnosed.diagnostics[0].message
+    assert set(idx.symbols) == {"s0", "d"}
+    (broken,) = [part async for part in worker.parts("analyse", "states s0 ]", "x.cra")]
+    assert not broken.parsed and set(broken.scanned) == {"s0"}
     new, problem = await worker.run("format", "states s0 ]\n", "x.cra")
     assert new is None and "syntax error" in problem.message
 
@@ -125,4 +150,4 @@ async def test_a_cancelled_job_is_killed_at_once(monkeypatch):
 
 async def test_a_job_that_raises_says_why():
     with pytest.raises(worker.JobFailed, match="AttributeError"):
-        await worker.run("analyse", None, "x.cra")
+        await worker.run("format", None, "x.cra")
