@@ -99,13 +99,34 @@ def test_a_pattern_body_is_scoped_as_a_pattern():
     assert all(sc[0] == "meta.pattern.cra" for sc in after)
 
 
+def test_an_ltlf_formula_is_scoped_as_ltlf():
+    line = 'machine m = ltlf goal "F (f & X !g) U (a <-> WX b)" reward 1 and rounds'
+    (chars,) = _grammar().tokenize([line])
+    inner = {text: sc for text, sc in tokens(chars, line) if text.strip()}
+    assert inner["ltlf"] == ("meta.formula.ltlf.cra", "keyword.other.ltlf.cra")
+    assert inner["goal"][-1] == "keyword.other.ltlf.cra"
+    quotes = [sc[-1] for text, sc in tokens(chars, line) if text == '"']
+    assert quotes == ["punctuation.definition.string.begin.cra",
+                      "punctuation.definition.string.end.cra"]
+    assert {inner[op][-1] for op in ("F", "X", "U", "WX")} == {
+        "keyword.operator.temporal.ltlf.cra"}
+    assert {inner[op][-1] for op in ("&", "!", "<->")} == {"keyword.operator.logical.ltlf.cra"}
+    assert inner["f"] == ("meta.formula.ltlf.cra", "variable.other.cra")
+    after = line.index(" reward")
+    assert all("meta.formula.ltlf.cra" not in sc for sc in chars[after:])
+    assert inner["and"] == ("keyword.operator.logical.cra",) and inner["reward"] == (
+        "keyword.control.transition.cra",)
+
+
 def _corpus() -> list[str]:
     """Every line of every shipped spec, and lines that once were mis-scoped."""
     lines = [line for path in sorted((ROOT / "specs").rglob("*.cra"))
              for line in path.read_text(encoding="utf-8").split("\n")]
     return [*lines, "continuing success >= 2", "param N = 3 in 1..10",
             "pattern (a b){3} c^n | d* ignore e reward 1 # x", 'import "c.cra" as c',
-            "features agent[2] in [-1.5, 2e3]", "u0 -> u1 on a reward -dist(agent, t1) ^ 2"]
+            "features agent[2] in [-1.5, 2e3]", 'ltlf constraint "G (f -> X !e)" reward 2',
+            'ltlf "F a', 'machine m = ltlf goal "F a" and ltlf constraint "G !n"',
+            "u0 -> u1 on a reward -dist(agent, t1) ^ 2"]
 
 
 def _vscode_textmate() -> bool:
