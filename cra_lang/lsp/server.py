@@ -118,6 +118,7 @@ class Document:
     (None before one did) and the names completion offers."""
 
     index: language.Index | None = None
+    index_version: int | None = None
     symbols: dict[str, language.Symbol] = field(default_factory=dict)
 
 
@@ -165,8 +166,9 @@ class CraServer(LanguageServer):
         """Keep what a check found: publish its diagnostics (positions in `text`, the version
         that was checked), then take its index."""
         doc = self.documents.setdefault(uri, Document())
-        if isinstance(part, language.Index):
-            doc.index, doc.symbols = part, part.symbols
+        if isinstance(part, language.Index):  # an older check's may come after a newer one's
+            if doc.index_version is None or version is None or version >= doc.index_version:
+                doc.index, doc.index_version, doc.symbols = part, version, part.symbols
             return
         if not part.parsed and doc.index is None:  # never parsed: its declaration lines' names
             doc.symbols = part.scanned

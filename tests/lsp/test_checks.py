@@ -114,6 +114,25 @@ async def test_a_request_after_the_diagnostics_waits_for_the_index():
     assert events == ["Diagnosed", "Index", "request"]
 
 
+async def test_a_newer_version_lets_an_older_check_send_its_index():
+    published: list[tuple[int | None, str]] = []
+
+    async def two_parts(text: str, file: str) -> AsyncIterator[Diagnosed | Index]:
+        yield Diagnosed([], text == "parses", {})
+        if text == "parses":
+            await asyncio.sleep(0.2)  # the index is built and sent
+            yield Index({}, {}, {})
+
+    checks = Checks(two_parts, lambda u, v, t, p: published.append((v, type(p).__name__)),
+                    debounce=0.0)
+    checks.changed("a", 1, "parses", "a.cra")
+    while not published:
+        await asyncio.sleep(0.01)
+    checks.changed("a", 2, "broken", "a.cra")  # while version 1's index is on its way
+    await checks.settled()
+    assert published == [(1, "Diagnosed"), (2, "Diagnosed"), (1, "Index")]
+
+
 async def test_a_job_runs_in_a_child_process():
     text = "states s0 start s0 accept d\ns0 -> dd on true\n"
     diagnosed, idx = [part async for part in worker.parts("analyse", text, "x.cra")]
