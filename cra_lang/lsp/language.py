@@ -15,7 +15,7 @@ import itertools
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from cra_lang.lang import ir
 from cra_lang.lang.check import check
@@ -112,14 +112,29 @@ def format_document(text: str, file: str) -> tuple[str | None, Diagnostic | None
 # ---------------------------------------------------------------------------- names
 
 
-@dataclass(frozen=True)
-class Symbol:
-    """A declared name: what it is, where it is declared and a one-line description."""
+class Symbol(NamedTuple):
+    """A declared name: what it is, where it is declared and a one-line description.
+
+    A tuple of plain values rather than a dataclass holding a `Location`: the worker sends one
+    per declared name, and the server's loop is held while they are unpickled (20,000 of them:
+    0.06 s as tuples, 0.23 s as dataclasses)."""
 
     name: str
     kind: Kind
-    loc: Location
+    line: int
+    column: int
+    end_line: int | None
+    end_column: int | None
     detail: str
+
+    @classmethod
+    def at(cls, name: str, kind: Kind, loc: Location, detail: str) -> Symbol:
+        return cls(name, kind, loc.line, loc.column, loc.end_line, loc.end_column, detail)
+
+    @property
+    def loc(self) -> Location:
+        """Where the name is declared (in the document; no file name)."""
+        return Location("", self.line, self.column, self.end_line, self.end_column)
 
 
 def _state_detail(spec: ir.Spec, s: ir.StateDecl) -> str:
@@ -132,16 +147,17 @@ def symbols(spec: ir.Spec) -> dict[str, Symbol]:
     out: dict[str, Symbol] = {}
     excl = " (exclusive)" if spec.exclusive else ""
     for p in spec.propositions:
-        out.setdefault(p.name, Symbol(p.name, "proposition", p.loc, f"proposition{excl}"))
+        out.setdefault(p.name, Symbol.at(p.name, "proposition", p.loc, f"proposition{excl}"))
     for c in spec.counters:
-        out.setdefault(c.name, Symbol(c.name, "counter", c.loc, f"counter, starts at {c.initial}"))
+        out.setdefault(c.name, Symbol.at(c.name, "counter", c.loc,
+                                         f"counter, starts at {c.initial}"))
     for f in spec.features:
         shape = "" if f.dim is None else f"[{f.dim}]"
-        out.setdefault(f.name, Symbol(
+        out.setdefault(f.name, Symbol.at(
             f.name, "feature", f.loc,
             f"feature{shape} in [{format_number(f.low)}, {format_number(f.high)}]"))
     for s in spec.states:
-        out.setdefault(s.name, Symbol(s.name, "state", s.loc, _state_detail(spec, s)))
+        out.setdefault(s.name, Symbol.at(s.name, "state", s.loc, _state_detail(spec, s)))
     return out
 
 
@@ -164,7 +180,7 @@ def scan_symbols(text: str) -> dict[str, Symbol]:
             if prev.group() in (toks[0].group(), ",") and WORD.fullmatch(name) \
                     and name not in keywords():
                 loc = Location("", i, tok.start() + 1, i, tok.end() + 1)
-                out.setdefault(name, Symbol(name, kind, loc, kind))
+                out.setdefault(name, Symbol.at(name, kind, loc, kind))
     return out
 
 
@@ -195,8 +211,9 @@ def still_declared(text: str, sym: Symbol) -> bool:
 class Index:
     """What hover, definition and completion need of a spec that parsed: its names, each
     counter's uses and each state's rules as a hover prints them.  It is built where the spec
-    was checked (the server's worker process) and is a small fraction of the spec's size, so
-    the server never holds a spec, only this."""
+    was checked (the server's worker process) and is a small fraction of the spec's size
+    (20,000 states: 2.2 MB pickled, 0.04 s to unpickle, against 10 MB and 2.3 s for the spec),
+    so the server never holds a spec, only this."""
 
     symbols: dict[str, Symbol]
     uses: dict[str, str]
