@@ -64,7 +64,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-every", type=int, default=None, help="steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=None, help="greedy episodes per eval")
     p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
-                   help="environment constructor argument (int, float, or string)")
+                   help="environment constructor argument, typed: true/false, none, "
+                        "integers, floats, JSON lists/objects; a quoted value stays a string; "
+                        "checked against the constructor's defaults and annotations")
     p.add_argument("--labels", default=None, metavar="MODULE:FUNCTION",
                    help="train on any gymnasium ENV_ID, labelled by your function "
                         "labels(obs, action, next_obs, info) -> set of the spec's "
@@ -103,15 +105,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 # ------------------------------------------------------------------------ flags
-def _value(text: str) -> Any:
-    for conv in (int, float):
-        try:
-            return conv(text)
-        except ValueError:
-            pass
-    return text
-
-
 # Bounds on flags that would otherwise allocate without limit or overflow a seed.  Seeds derive
 # others as up to 10,000 + 100·seed + episode (rl/deep/evaluation.py), which must fit in 32 bits.
 MAX_SEEDS = 100_000
@@ -170,13 +163,23 @@ def _algos(flags: list[str]) -> list[str]:
 
 
 def _env_kwargs(items: list[str]) -> dict[str, Any]:
-    env_kwargs = {}
-    for item in items:
-        key, sep, val = item.partition("=")
-        if not sep or not key:
-            raise TrainError(f"--env-arg {item!r} is not KEY=VALUE")
-        env_kwargs[key] = _value(val)
-    return env_kwargs
+    """--env-arg values, typed (`envs/arguments.py`); checked per point in `_at_point`."""
+    from cra_lang.envs.arguments import EnvArgError, parse_items
+
+    try:
+        return parse_items(items)
+    except EnvArgError as err:
+        raise TrainError(str(err)) from None
+
+
+def _checked_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The values checked against `env_id`'s constructor: a mismatch is one line, exit 2."""
+    from cra_lang.envs.arguments import EnvArgError, check_env_kwargs
+
+    try:
+        return check_env_kwargs(env_id, env_kwargs)
+    except EnvArgError as err:
+        raise TrainError(str(err)) from None
 
 
 def _check_extras(algos: list[str], backend: str, tensorboard: bool = False) -> None:
@@ -437,6 +440,7 @@ def _at_point(config: Any, spec: Path, point: dict[str, int]) -> Any:
                 raise TrainError(f"--env-arg {key}={v}: the spec declares no parameter "
                                  f"'{m[1]}' (its parameters: {', '.join(values) or 'none'})")
             env_kwargs[key] = values[m[1]]
+    env_kwargs = _checked_env_kwargs(config.env_id, env_kwargs)
     return dataclasses.replace(config, params=point, env_kwargs=env_kwargs)
 
 

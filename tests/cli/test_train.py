@@ -66,9 +66,7 @@ def test_bad_flags_are_one_line_and_exit_2(tmp_path, capsys, extra, message):
 
 @pytest.mark.parametrize("arg, message", [
     ("observation=ego", "observation must be one of absolute, relative, got 'ego'"),
-    ("max_steps=abc", "max_steps must be a positive integer, got 'abc'"),
     ("max_steps=0", "max_steps must be a positive integer, got 0"),
-    ("speed=3", "unexpected keyword argument 'speed'"),
 ])
 def test_env_arguments_the_env_refuses_are_one_line(tmp_path, capsys, arg, message):
     """A value the env's constructor refuses is reported before any run, not mid-training."""
@@ -78,6 +76,21 @@ def test_env_arguments_the_env_refuses_are_one_line(tmp_path, capsys, arg, messa
     assert code == 1
     line = _one_line(capsys.readouterr().err)
     assert "environment 'PuckWorld-v0' rejected its arguments" in line and message in line
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("arg, message", [
+    ("max_steps=abc", "PuckWorld-v0 expects an integer for 'max_steps', got a string"),
+    ("speed=3", "PuckWorld-v0 takes no argument 'speed'"),
+])
+def test_env_arguments_the_constructor_rules_out_are_usage_errors(tmp_path, capsys, arg,
+                                                                   message):
+    """The constructor's annotations and names are read before anything is built: exit 2."""
+    code = main(["train", str(ROOT / "specs/puckworld/t1t2t3_dense.cra"), "--env",
+                 "PuckWorld-v0", "--env-arg", arg, "--algo", "dqn", "--steps", "50",
+                 "--quiet", "--out", str(tmp_path / "o")])
+    assert code == 2
+    assert message in _one_line(capsys.readouterr().err)
     assert not (tmp_path / "o").exists()
 
 

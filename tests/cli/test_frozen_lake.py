@@ -1,0 +1,54 @@
+"""The new user's task of issue 30, end to end: FrozenLake-v1, corner x3 then the goal, with
+a labelling module of the user's own (examples/frozen_lake, docs/first_task.md)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from cra_lang.cli.main import main
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "frozen_lake"
+
+
+@pytest.fixture()
+def lake(tmp_path, monkeypatch) -> Path:
+    """The example's files in a fresh working directory."""
+    for name in ("corners.cra", "lake_labels.py"):
+        shutil.copy(EXAMPLE / name, tmp_path / name)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def _train(*extra: str) -> int:
+    return main(["train", "corners.cra", "--env", "FrozenLake-v1", "--labels",
+                 "lake_labels:labels", "--algo", "cql", "--steps", "400", "--seeds", "1",
+                 "--eval-every", "200", "--eval-episodes", "1", "--quiet", "--workers", "1",
+                 "--out", "o", *extra])
+
+
+def _one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def test_is_slippery_false_written_the_natural_way_reaches_the_env_as_false(lake):
+    assert _train("--env-arg", "is_slippery=False") == 0
+    config = json.loads((lake / "o" / "config.json").read_text())
+    assert config["env_kwargs"]["env_kwargs"] == {"is_slippery": False}
+
+
+@pytest.mark.parametrize("arg, message", [
+    ("is_slippery=maybe", "FrozenLake-v1 expects true or false for 'is_slippery', got a "
+                          "string"),
+    ("is_slipery=false", "takes no argument 'is_slipery' (did you mean 'is_slippery'?)"),
+])
+def test_a_mismatched_env_arg_is_one_line_and_exit_2(lake, capsys, arg, message):
+    assert _train("--env-arg", arg) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert message in line and "Traceback" not in line
+    assert not (lake / "o").exists()
