@@ -208,6 +208,7 @@ class Plan:
     presets: list[Any] = field(default_factory=list)  # tabular first, then deep
     hypers: dict[str, dict[str, Any]] = field(default_factory=dict)
     families: dict[str, str] = field(default_factory=dict)
+    reasons: list[str] = field(default_factory=list)  # per preset: which, for whom, and why
 
 
 def _preset(name: str):
@@ -220,29 +221,52 @@ def _preset(name: str):
 
 
 def _plan(args: argparse.Namespace, algos: list[str], spec: Path,
-          params: dict[str, int] | None = None) -> Plan:
-    from cra_lang.rl.registry import DEEP, TABULAR, deep_variant, default_preset, get_algorithm
+          params: dict[str, int] | None = None, out: Path | None = None) -> Plan:
+    from cra_lang.rl.registry import DEEP, TABULAR, choose_preset, deep_variant, get_algorithm
 
     families = {a: get_algorithm(a).family for a in algos}
     plan = Plan(families=families)
     chosen = _preset(args.preset) if args.preset is not None else None
+    recorded = _recorded_presets(out) if chosen is None and args.resume and out else {}
     for family in (TABULAR, DEEP):
         members = [a for a in algos if families[a] == family]
         if not members:
             continue
         if chosen is not None and chosen.family == family:
-            preset = chosen
+            preset, why = chosen, "--preset"
         elif chosen is not None and (family == TABULAR or len(members) == len(algos)):
             raise TrainError(f"--preset {chosen.name} is a {chosen.family} preset, but "
                              f"{', '.join(members)} are {family} algorithms")
+        elif family in recorded:
+            preset = recorded[family]
+            why = f"the one {out / 'config.json'} records, kept by --resume"
         else:
             constant = family == DEEP and _constant_rewards(spec, params)
             continuous = family == DEEP and any(deep_variant(a).continuous for a in members)
-            preset = _preset(default_preset(family, args.env, constant, continuous))
+            choice = choose_preset(family, args.env, constant, continuous)
+            preset, why = _preset(choice.name), f"default: {choice.why}; --preset to choose"
         plan.presets.append(preset)
+        plan.reasons.append(f"preset {preset.name} for {', '.join(members)} ({why})")
         for a in members:  # JSON-shaped (tuples as lists) so resume compares like with like
             plan.hypers[a] = json.loads(json.dumps(preset.hyper(a).to_dict()))
     return plan
+
+
+def _recorded_presets(out: Path) -> dict[str, Any]:
+    """{family: preset} an existing experiment in `out` ran with (a sweep: its first point),
+    so that `--resume` without `--preset` continues it even where the default has changed."""
+    from cra_lang.rl.presets import PRESETS
+
+    found = [out / "config.json"] if (out / "config.json").is_file() else sorted(
+        out.glob("*/config.json"))
+    if not found:
+        return {}
+    try:
+        names = str(json.loads(found[0].read_text(encoding="utf-8")).get("preset", ""))
+    except (OSError, ValueError, AttributeError):
+        return {}  # an unreadable config is prepare_out's to report
+    presets = [PRESETS[n] for n in names.split("+") if n in PRESETS]
+    return {p.family: p for p in presets}
 
 
 def _constant_rewards(spec: Path, params: dict[str, int] | None = None) -> bool:
@@ -371,10 +395,39 @@ def _execute_one(config: Any, out: Path, args: argparse.Namespace,
               file=sys.stderr)
         return 130, {}
     _print_summaries(summaries)
+    _advise_on_failures(config, summaries, args)
     print(f"results in {out}")
     if tensorboard is not None:
         print(f"TensorBoard: tensorboard --logdir {tensorboard}")
     return 0, summaries
+
+
+def _advise_on_failures(config: Any, summaries: dict[str, Any],
+                        args: argparse.Namespace) -> None:
+    """One line per algorithm whose every seed ended at greedy success 0: what to check.
+
+    Most "it learns nothing" failures of a new task are a labelling mistake, a preset tuned
+    for another world, or too small a budget; nothing else at run time says which.
+    """
+    from cra_lang.rl.presets import PRESETS
+    from cra_lang.rl.registry import TABULAR, get_algorithm
+
+    sys.stdout.flush()  # the notes follow the summary lines they are about
+    presets = {PRESETS[n].family: n for n in config.preset.split("+") if n in PRESETS}
+    probe = " ".join(["cra probe", args.spec, "--env", args.env,
+                      *(["--labels", args.labels] if args.labels else []),
+                      *(f"--env-arg {a}" for a in args.env_arg)])
+    for algo, s in summaries.items():
+        if not s["runs"] or s["final_success"]["mean"] > 0:
+            continue
+        family = get_algorithm(algo).family
+        preset = presets.get(family, "?")
+        other = ("; try --preset reward-machines" if family == TABULAR
+                 and preset != "reward-machines" else "; cra train --help lists the others")
+        print(f"note: {algo}: every seed ({s['runs']}) ended at greedy success 0; check the "
+              f"labelling (`{probe}` shows whether the propositions the spec needs ever hold), "
+              f"the preset ({preset}{other}) and the budget (--steps {config.steps})",
+              file=sys.stderr)
 
 
 def _print_summaries(summaries: dict[str, Any]) -> None:
@@ -393,15 +446,17 @@ def run(args: argparse.Namespace) -> int:
         if not spec.is_file():
             raise TrainError(f"spec file {spec} not found", 1)
         _check_extras(algos, args.backend, args.tensorboard is not None)
+        out = Path(args.out or f"runs/{spec.stem}-{args.env}")
         points = _sweep_points(args, spec)
-        plan = _plan(args, algos, spec, points[0])
+        plan = _plan(args, algos, spec, points[0], out)
         _apply_overrides(plan, args.overrides)
         config = _config(args, spec, algos, plan, _env_kwargs(args.env_arg))
         configs = [_labelled(_at_point(config, spec, point), args, spec, point)
                    for point in points]
     except TrainError as err:
         return _error(str(err), err.code)
-    out = Path(args.out or f"runs/{spec.stem}-{args.env}")
+    for line in plan.reasons:
+        print(line)
     if not any(len(v) > 1 for _, v in args.params):
         return _execute(configs[0], out, args)
     return _execute_sweep(configs, points, out, args)

@@ -130,28 +130,67 @@ def get_algorithm(name: str) -> AlgorithmSpec:
     return spec
 
 
+THESIS_WORLDS = (("OfficeWorld", "thesis-officeworld"), ("LetterWorld", "thesis-letterworld"),
+                 ("PuckWorld", None))
+"""The thesis's worlds (cra_lang/envs), by the start of their id, and their tabular preset
+(PuckWorld is deep only: its deep presets are Tables A.3/A.4)."""
+
 DEFAULT_PRESET_RULE = {  # default_preset in words, for --help
-    TABULAR: "thesis-officeworld for Office envs, else thesis-letterworld",
+    TABULAR: "thesis-officeworld on OfficeWorld*, thesis-letterworld on LetterWorld*, "
+             "reward-machines on any other env",
     DEEP: "sb3-continuous for SAC/TD3; a4-dense when the spec's rewards use features, "
           "else a3-sparse",
 }
 
 
-def default_preset(family: str, env_id: str, constant_rewards: bool,
-                   continuous: bool = False) -> str:
-    """The preset a run uses when none is named (the one place this rule lives).
+@dataclass(frozen=True)
+class PresetChoice:
+    """The preset a run uses when none is named, and why, in words `cra train` prints."""
 
-    Tabular: Table A.2 for the Office environments, else Table A.1.  Deep: SB3's own SAC/TD3
-    defaults for continuous-action learners; else Table A.4 (dense) when the spec's rewards
-    read features, else Table A.3 (sparse).
+    name: str
+    why: str
+
+
+def _thesis_world(env_id: str) -> str | None:
+    """The prefix in THESIS_WORLDS that `env_id` starts with (a `module:` prefix ignored)."""
+    name = env_id.rpartition(":")[2]
+    return next((prefix for prefix, _ in THESIS_WORLDS if name.startswith(prefix)), None)
+
+
+def choose_preset(family: str, env_id: str, constant_rewards: bool,
+                  continuous: bool = False) -> PresetChoice:
+    """The preset a run uses when none is named, with its reason (the one place this rule
+    lives; `default_preset` and DEFAULT_PRESET_RULE say the same).
+
+    Tabular: the thesis's tables on the thesis's worlds (A.2 for OfficeWorld, A.1 for
+    LetterWorld).  Anywhere else the reward_machines values: A.1's learning rate 0.001 with ε
+    decaying over half the budget is tuned for LetterWorld, and on FrozenLake (corner x3 then
+    the goal, a 12-step task, 10 seeds) Q-learning under A.1 solved 3/10 in its 100,000 steps
+    while under reward-machines it solved 10/10 by 5,000 (docs/training.md, "Presets").
+    Deep: SB3's own SAC/TD3 defaults for continuous-action learners; else Table A.4 (dense)
+    when the spec's rewards read features, else Table A.3 (sparse).
     """
     if family == TABULAR:
-        return "thesis-officeworld" if "Office" in env_id else "thesis-letterworld"
+        world = _thesis_world(env_id)
+        name = dict(THESIS_WORLDS).get(world) if world else None
+        if name is not None:
+            return PresetChoice(name, f"the thesis's values for {world}")
+        return PresetChoice("reward-machines", f"{env_id} is not one of the thesis's worlds, "
+                            f"where its tables were tuned")
     if family == DEEP:
         if continuous:
-            return "sb3-continuous"
-        return "a3-sparse" if constant_rewards else "a4-dense"
+            return PresetChoice("sb3-continuous", "SB3's SAC/TD3 defaults for continuous "
+                                "actions")
+        if constant_rewards:
+            return PresetChoice("a3-sparse", "Table A.3: the spec's rewards are constants")
+        return PresetChoice("a4-dense", "Table A.4: the spec's rewards read features")
     raise ValueError(f"no preset for family {family!r}")
+
+
+def default_preset(family: str, env_id: str, constant_rewards: bool,
+                   continuous: bool = False) -> str:
+    """The name of `choose_preset`'s preset."""
+    return choose_preset(family, env_id, constant_rewards, continuous).name
 
 
 # ------------------------------------------------------------------------ optional extras

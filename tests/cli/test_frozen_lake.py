@@ -52,3 +52,38 @@ def test_a_mismatched_env_arg_is_one_line_and_exit_2(lake, capsys, arg, message)
     line = _one_line(capsys.readouterr().err)
     assert message in line and "Traceback" not in line
     assert not (lake / "o").exists()
+
+
+def test_train_says_which_preset_it_chose_and_why(lake, capsys):
+    assert _train() == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0] == (
+        "preset reward-machines for cql (default: FrozenLake-v1 is not one of the thesis's "
+        "worlds, where its tables were tuned; --preset to choose)")
+    assert json.loads((lake / "o" / "config.json").read_text())["preset"] == "reward-machines"
+
+
+def test_resume_keeps_the_preset_the_experiment_ran_with(lake, capsys):
+    """A default that changed since must not refuse, or silently switch, an experiment."""
+    assert _train("--preset", "thesis-letterworld") == 0
+    capsys.readouterr()
+    assert _train("--resume", "--seeds", "2") == 0
+    out = capsys.readouterr().out
+    assert out.startswith("preset thesis-letterworld for cql (the one o/config.json records, "
+                          "kept by --resume)")
+    assert json.loads((lake / "o" / "config.json").read_text())["seeds"] == 2
+
+
+def test_every_seed_at_success_0_says_what_to_check(lake, capsys):
+    # 400 steps with A.1's learning rate: Q-learning cannot have solved it
+    assert main(["train", "corners.cra", "--env", "FrozenLake-v1", "--labels",
+                 "lake_labels:labels", "--algo", "ql", "--preset", "thesis-letterworld",
+                 "--steps", "400", "--seeds", "2", "--eval-every", "200", "--eval-episodes",
+                 "1", "--quiet", "--workers", "1", "--out", "o", "--env-arg",
+                 "is_slippery=false"]) == 0
+    note = _one_line(capsys.readouterr().err)
+    assert note.startswith("note: ql: every seed (2) ended at greedy success 0; check the "
+                           "labelling (`cra probe corners.cra --env FrozenLake-v1 --labels "
+                           "lake_labels:labels --env-arg is_slippery=false`")
+    assert "the preset (thesis-letterworld; try --preset reward-machines)" in note
+    assert note.endswith("and the budget (--steps 400)")

@@ -52,6 +52,11 @@ def test_default_presets_exist_and_match_the_family():
     cases = [(TABULAR, "OfficeWorld-v0", True, "thesis-officeworld"),
              (TABULAR, "OfficeWorldMail-v0", False, "thesis-officeworld"),
              (TABULAR, "LetterWorld-v0", True, "thesis-letterworld"),
+             (TABULAR, "LetterWorldMarkov-v0", True, "thesis-letterworld"),
+             # an env the thesis did not tune for (issue 30: A.1 solved FrozenLake 3/10 in
+             # 100,000 steps, reward-machines 10/10 by 5,000)
+             (TABULAR, "FrozenLake-v1", True, "reward-machines"),
+             (TABULAR, "DoorCycles-Symbolic-v0", True, "reward-machines"),
              (DEEP, "PuckWorld-v0", True, "a3-sparse"),
              (DEEP, "PuckWorld-v0", False, "a4-dense")]
     for family, env, constant, expected in cases:
@@ -59,9 +64,16 @@ def test_default_presets_exist_and_match_the_family():
         assert name == expected and PRESETS[name].family == family
 
 
+def test_every_choice_says_why():
+    for family, env in ((TABULAR, "OfficeWorld-v0"), (TABULAR, "X-v0"), (DEEP, "X-v0")):
+        choice = registry.choose_preset(family, env, True)
+        assert choice.name == default_preset(family, env, True) and choice.why
+
+
 def test_the_default_rule_in_words_names_the_presets_it_returns():
     for family in (TABULAR, DEEP):
-        returned = {default_preset(family, env, c) for env in ("OfficeWorld-v0", "X-v0")
+        returned = {default_preset(family, env, c)
+                    for env in ("OfficeWorld-v0", "LetterWorld-v0", "X-v0")
                     for c in (True, False)}
         assert all(name in registry.DEFAULT_PRESET_RULE[family] for name in returned)
 
