@@ -25,12 +25,14 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 from cra_lang.envs.base import FeatureSpec, LabelledEnv, feature_array
+from cra_lang.lang.diagnostics import did_you_mean
 
 LabelFn = Callable[[Any, Any, Any, Mapping[str, Any]], Iterable[str]]
 """labels(obs, action, next_obs, info) -> the propositions true on that transition."""
@@ -74,12 +76,17 @@ def import_reference(ref: str) -> Any:
     try:
         module = importlib.import_module(module_name)
     except ImportError as err:
-        raise LabellingError(f"--labels {ref!r}: cannot import {module_name!r} ({err})") from None
+        hint = ""
+        if isinstance(err, ModuleNotFoundError) and err.name == module_name:
+            hint = did_you_mean(module_name, [p.stem for p in Path.cwd().glob("*.py")])
+        raise LabellingError(f"--labels {ref!r}: cannot import {module_name!r}{hint} "
+                             f"({err})") from None
     obj: Any = module
     for part in attr.split("."):
         if not hasattr(obj, part):
+            public = [n for n in dir(obj) if not n.startswith("_")]
             raise LabellingError(f"--labels {ref!r}: module {module_name!r} has no "
-                                 f"attribute {attr!r}")
+                                 f"attribute {attr!r}{did_you_mean(part, public)}")
         obj = getattr(obj, part)
     return obj
 

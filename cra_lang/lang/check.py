@@ -300,13 +300,16 @@ class _Checker:
             live.append(t)
             if overlap != FALSE and bdd.conj(m, earlier) != FALSE:
                 for t2, m2 in explicit[:i]:
-                    both = view.witness(bdd.conj(m, m2))
+                    common = bdd.conj(m, m2)
+                    both = view.witness(common)
                     if both is not None:
+                        notes = [("the other transition", t2.loc)]
+                        notes += self._exclusive_hint(view, common, both[0])
                         self.error(
                             f"non-deterministic: this transition and the one on line "
                             f"{t2.loc.line} can both fire from '{st.name}' on "
                             f"{view.describe(*both)}",
-                            t.loc, "nondeterministic", [("the other transition", t2.loc)])
+                            t.loc, "nondeterministic", notes)
             if overlap != FALSE:
                 earlier = bdd.disj(earlier, m)
             if t.updates:
@@ -327,6 +330,22 @@ class _Checker:
                 f"unmatched); add a transition or an 'otherwise' rule",
                 st.loc, "incomplete")
         return live
+
+    def _exclusive_hint(self, view: StateSpace, common: int, label: int
+                        ) -> list[tuple[str, Location]]:
+        """Two rules that overlap only where several propositions hold at once (`on corner`,
+        `on goal`) are usually meant for propositions that never do: say `exclusive`."""
+        spec = self.spec
+        if spec.exclusive or not spec.propositions:
+            return []
+        if view.bdd.conj(common, view.space.at_most_one()) != FALSE:
+            return []
+        held = [p for p in view.space.alphabet.propositions
+                if p in view.space.alphabet.label(label)]
+        names = ", ".join(p.name for p in spec.propositions)
+        return [(f"the rules overlap only when {' and '.join(held)} hold together; if they "
+                 f"never do, declare the propositions exclusive (`propositions {names} "
+                 f"exclusive`)", spec.propositions[0].loc)]
 
     def _summary(self, guarded: list[ir.Transition], has_default: bool, space: SymbolicSpace
                  ) -> tuple[StateSpace, list[int], int, int, bool]:

@@ -219,6 +219,14 @@ class SymbolicSpace:
             self._domains[m] = r
         return r
 
+    def at_most_one(self) -> int:
+        """Non-exclusive labels: the BDD of 'at most one proposition holds' (the labels an
+        `exclusive` declaration would leave), built bottom-up over the label levels."""
+        none = most_one = TRUE
+        for lv in range(self.label_levels - 1, -1, -1):
+            none, most_one = self.bdd.node(lv, none, FALSE), self.bdd.node(lv, most_one, none)
+        return most_one
+
     def counter_level(self, counter: str) -> int:
         return self.label_levels + len(self.counters) - 1 - self.counter_index[counter]
 

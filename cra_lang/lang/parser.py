@@ -152,10 +152,52 @@ def fast_tables(name: str = "cra.lark") -> lalr.Tables:
 
 
 def syntax_diagnostic(err: UnexpectedInput, file: str, parser: Lark) -> Diagnostic:
-    """Turn a Lark exception into one human diagnostic (the shared wording of `lark_errors`)."""
+    """Turn a Lark exception into one human diagnostic (the shared wording of `lark_errors`),
+    or, for a misspelled keyword at the start of a statement, the error on that word."""
     from cra_lang.lang import lark_errors
 
+    misspelled = _misspelled_keyword(err, file, parser)
+    if misspelled is not None:
+        return misspelled
     return lark_errors.syntax_diagnostic(err, file, parser, _HUMAN)
+
+
+def _misspelled_keyword(err: UnexpectedInput, file: str, parser: Lark) -> Diagnostic | None:
+    """`propositons corner, goal`: a statement that does not start with a keyword must be a
+    transition, so the grammar reads the misspelled word as a state and reports the *next*
+    word ("unexpected 'corner'; expected '->'").  When only `->` could follow and the word
+    before is a name close to a keyword that starts a statement, the error is on that name,
+    with a did-you-mean."""
+    from lark.exceptions import UnexpectedToken
+
+    from cra_lang.lang.diagnostics import did_you_mean
+
+    if not isinstance(err, UnexpectedToken) or err.state is None:
+        return None
+    arrow = [t.name for t in parser.terminals
+             if t.pattern.type == "str" and t.pattern.value == "->"]
+    stack = getattr(err.state, "value_stack", None) or []
+    name = stack[-1] if stack else None
+    if set(err.expected) != set(arrow) or getattr(name, "type", None) != "NAME":
+        return None
+    hint = did_you_mean(str(name), _statement_keywords(parser))
+    if not hint:
+        return None
+    end = name.end_column if name.end_column is not None else name.column + len(str(name))
+    where = Location(file, name.line, name.column, name.end_line or name.line, end)
+    return Diagnostic("error", f"syntax error: unknown keyword '{name}'{hint}", where,
+                      code="syntax")
+
+
+@functools.cache
+def _statement_keywords(parser: Lark) -> tuple[str, ...]:
+    """The keywords a statement may start with (the start state's word terminals), and
+    `exclusive`, which ends one (a misspelling of it is read as a new statement)."""
+    table = parser.parser.parser.parser.parse_table
+    first = set(table.states[table.start_states["start"]]) | {"EXCLUSIVE"}
+    return tuple(sorted(t.pattern.value for t in parser.terminals
+                        if t.name in first and t.pattern.type == "str"
+                        and t.pattern.value.isalpha()))
 
 
 MAX_DIGITS = 40

@@ -87,3 +87,13 @@ def test_every_seed_at_success_0_says_what_to_check(lake, capsys):
                            "lake_labels:labels --env-arg is_slippery=false`")
     assert "the preset (thesis-letterworld; try --preset reward-machines)" in note
     assert note.endswith("and the budget (--steps 400)")
+
+
+@pytest.mark.parametrize("ref, message", [
+    ("lake_labels:label", "module 'lake_labels' has no attribute 'label' (did you mean "
+                          "'labels'?)"),
+    ("lake_label:labels", "cannot import 'lake_label' (did you mean 'lake_labels'?)"),
+])
+def test_a_wrong_labels_name_gets_a_did_you_mean(lake, capsys, ref, message):
+    assert _train("--labels", ref) == 2
+    assert message in _one_line(capsys.readouterr().err)

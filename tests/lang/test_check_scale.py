@@ -90,11 +90,21 @@ class BruteForce(check_mod._Checker):
                     both = m & m2
                     if both.any():
                         lab, pat = np.argwhere(both)[0]
+                        notes = [("the other transition", t2.loc)]
+                        # the exclusive hint, densely: no overlapping label has <= 1 proposition
+                        if not spec.exclusive and n and not both[labels.sum(1) <= 1].any():
+                            held = [p for p, on in zip(self.props, labels[lab], strict=True)
+                                    if on]
+                            names = ", ".join(p.name for p in spec.propositions)
+                            notes.append((f"the rules overlap only when {' and '.join(held)} "
+                                          f"hold together; if they never do, declare the "
+                                          f"propositions exclusive (`propositions {names} "
+                                          f"exclusive`)", spec.propositions[0].loc))
                         self.error(
                             f"non-deterministic: this transition and the one on line "
                             f"{t2.loc.line} can both fire from '{s.name}' on "
                             f"{space.describe(int(lab), int(pat))}",
-                            t.loc, "nondeterministic", [("the other transition", t2.loc)])
+                            t.loc, "nondeterministic", notes)
                 covered |= m
                 self._dense_decrement(t, m, zb, cidx)
             if default is not None:
