@@ -6,10 +6,14 @@ transition into a *rejecting* terminal (the thesis's footnote: "transitions resu
 failure"; its W literally lists all transitions into F, which would also trap success) goes
 instead to one non-terminal trap state, with the transition's own reward and no counter update
 (δ'_c = 0); the trap loops forever on every label with the constant penalty p.  The rejecting
-states stay declared (F' = F) but become unreachable.
+states stay in the machine (F' = F, so state indices do not move) but become unreachable; the
+exported spec (`trap_state_spec`) leaves them out, since declaring a state nothing reaches is
+what `cra check` warns about.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -60,3 +64,37 @@ def trap_state_machine(m: Machine, penalty: float = DEFAULT_PENALTY,
         continuing=m.continuing,
         success_return=m.success_return,
     )
+
+
+def trap_state_spec(m: Machine, penalty: float = DEFAULT_PENALTY) -> str:
+    """The trap-state CRA of `m` as `.cra` text that checks without a warning `m`'s own spec
+    does not have: the rejecting states nothing reaches any more, and the trap itself when
+    nothing in `m` fails, are not declared (the header says which)."""
+    from cra_lang.emit.spec import EXPORT, machine_to_ir
+    from cra_lang.lang.printer import format_spec
+
+    t = trap_state_machine(m, penalty)
+    trap = t.states[-1]
+    spec = machine_to_ir(t)
+    succ: dict[str, set[str]] = {}
+    for tr in spec.transitions:
+        succ.setdefault(tr.source, set()).add(tr.target)
+    reached, stack = {spec.start}, [spec.start]
+    while stack:
+        for v in succ.get(stack.pop(), ()):
+            if v not in reached:
+                reached.add(v)
+                stack.append(v)
+    dropped = [s.name for s in spec.states if s.name not in reached
+               and (s.kind == "reject" or s.name == trap)]
+    spec = replace(spec, states=tuple(s for s in spec.states if s.name not in dropped),
+                   transitions=tuple(tr for tr in spec.transitions if tr.source not in dropped))
+    header = f"Trap-state CRA of '{m.name}' (Bester 2024, Definition 4), penalty {penalty:g} " \
+             f"per step in the trap."
+    failing = [n for n in dropped if n != trap]
+    if failing:
+        header += (f"\nIts rejecting state(s) {', '.join(failing)} are left out: every "
+                   f"transition into them goes to the trap.")
+    if trap in dropped:
+        header += f"\nNothing in '{m.name}' fails, so the trap state is left out too."
+    return format_spec(spec, header, layout=EXPORT)

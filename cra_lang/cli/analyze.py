@@ -159,17 +159,14 @@ def _export_rm(rm, path: str) -> None:
 
 
 def _export_trap(m, path: str, penalty: float | None) -> None:
-    from cra_lang.analysis.trap_state import DEFAULT_PENALTY, trap_state_machine
+    from cra_lang.analysis.trap_state import DEFAULT_PENALTY, trap_state_machine, trap_state_spec
     from cra_lang.emit.dot import machine_to_dot
-    from cra_lang.emit.spec import machine_to_spec
 
     p = DEFAULT_PENALTY if penalty is None else penalty
-    t = trap_state_machine(m, p)
     if path.endswith(".cra"):
-        text = machine_to_spec(t, f"Trap-state CRA of '{m.name}' (Bester 2024, Definition 4), "
-                                  f"penalty {p:g} per step in the trap.")
+        text = trap_state_spec(m, p)
     elif path.endswith(".dot"):
-        text = machine_to_dot(t)
+        text = machine_to_dot(trap_state_machine(m, p))
     else:
         raise ValueError(f"--trap-state {path!r}: use a .cra or .dot file name")
     _write(path, text)

@@ -15,7 +15,17 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-IDENTITY_EXCLUDE = ("versions", "created", "device", "numerics")  # where and how it ran
+IDENTITY_EXCLUDE = ("versions", "created", "device", "numerics",  # where and how it ran
+                    "env_name")  # derived from env_id and env_kwargs
+LABELLED_ID = "LabelledGym-v0"
+"""`cra_lang.envs.labelling.ENV_ID` (not imported: that imports gymnasium; a test checks)."""
+
+
+def env_name(env_id: str, env_kwargs: dict[str, Any]) -> str:
+    """The environment as the user named it: `--env` around which `--labels` built the
+    LabelledGym-v0 that `env_id` records, else `env_id` itself."""
+    ground = env_kwargs.get("env") if env_id == LABELLED_ID else None
+    return ground if isinstance(ground, str) else env_id
 EXTENDABLE = ("algos", "seeds", "hypers")  # what --resume may grow in an existing directory
 
 
@@ -57,17 +67,24 @@ class ExperimentConfig:
     # "native".  Not part of the identity, as the device is not: each curve records what ran.
     numerics: str = "invariant"
 
+    @property
+    def env_name(self) -> str:
+        """The environment as the user named it (`env_name`): FrozenLake-v1, not the
+        LabelledGym-v0 that `--labels` wraps around it."""
+        return env_name(self.env_id, self.env_kwargs)
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         if not self.params:
             del d["params"]
         d["algos"] = list(self.algos)
         d["spec_sha256"] = hashlib.sha256(self.spec_text.encode()).hexdigest()
+        d["env_name"] = self.env_name  # for people and plots; derived, so not identity
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ExperimentConfig:
-        d = {k: v for k, v in d.items() if k != "spec_sha256"}
+        d = {k: v for k, v in d.items() if k not in ("spec_sha256", "env_name")}
         d["algos"] = tuple(d["algos"])
         return cls(**d)
 

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cra_lang.experiments.config import env_name
+
 
 class PlotError(ValueError):
     pass
@@ -74,7 +76,8 @@ def curve_figure(config: dict, curves: dict[str, list[dict]], metric: str = "suc
         ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2, linewidth=0)
     ax.set_xlabel("environment steps")
     ax.set_ylabel({"success": "greedy success rate"}.get(metric, metric))
-    ax.set_title(title or f"{Path(config['spec_path']).stem} in {config['env_id']} "
+    where = config.get("env_name") or env_name(config["env_id"], config.get("env_kwargs", {}))
+    ax.set_title(title or f"{Path(config['spec_path']).stem} in {where} "
                           f"({config['preset']})")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, title=BAND_TEXT, title_fontsize=7)

@@ -77,7 +77,7 @@ def validate(config: ExperimentConfig) -> None:
     _check_propositions(config, env, task)
     _probe_labelling(env)
     if tabular and not hasattr(env.observation_space, "n"):
-        raise ExperimentError(f"{config.env_id} has a continuous observation space; the "
+        raise ExperimentError(f"{config.env_name} has a continuous observation space; the "
                               f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
                               f"use a deep algorithm ({', '.join(names(DEEP))})")
     _check_deep_hypers(config, deep)
@@ -185,7 +185,7 @@ def _check_propositions(config: ExperimentConfig, env: Any, task: Any) -> None:
     if missing:
         raise ExperimentError(
             f"spec {config.spec_path} uses proposition(s) {', '.join(missing)} that "
-            f"{config.env_id} never reports (it reports: {', '.join(sorted(env_props))})")
+            f"{config.env_name} never reports (it reports: {', '.join(sorted(env_props))})")
 
 
 PROBE_STEPS = 200
@@ -213,7 +213,7 @@ def _check_action_space(config: ExperimentConfig, deep: list[str], env: Any) -> 
     if wrong:
         kind = "discrete" if discrete else "continuous"
         fit = [n for n in names(DEEP) if deep_variant(n).continuous != discrete]
-        raise ExperimentError(f"{config.env_id} has {kind} actions ({env.action_space}); "
+        raise ExperimentError(f"{config.env_name} has {kind} actions ({env.action_space}); "
                               f"{', '.join(wrong)} cannot act in it (use {', '.join(fit)})")
 
 

@@ -97,3 +97,31 @@ def test_every_seed_at_success_0_says_what_to_check(lake, capsys):
 def test_a_wrong_labels_name_gets_a_did_you_mean(lake, capsys, ref, message):
     assert _train("--labels", ref) == 2
     assert message in _one_line(capsys.readouterr().err)
+
+
+def test_config_and_plot_title_name_the_users_env(lake):
+    from cra_lang.envs.labelling import ENV_ID
+    from cra_lang.experiments.config import LABELLED_ID, ExperimentConfig
+    from cra_lang.experiments.plots import curve_figure, load_curves
+
+    assert LABELLED_ID == ENV_ID
+    assert _train() == 0
+    raw = json.loads((lake / "o" / "config.json").read_text())
+    assert raw["env_name"] == "FrozenLake-v1" and raw["env_id"] == "LabelledGym-v0"
+    config, curves = load_curves(lake / "o")
+    assert curve_figure(config, curves).axes[0].get_title() == \
+        "corners in FrozenLake-v1 (reward-machines)"
+    # env_name is derived: an older config.json without it keeps its identity
+    del raw["env_name"]
+    assert ExperimentConfig.from_dict(raw).identity() == \
+        ExperimentConfig.from_dict(json.loads((lake / "o" / "config.json").read_text())
+                                   ).identity()
+
+
+def test_the_trap_state_spec_checks_without_a_warning(lake, capsys):
+    assert main(["analyze", "corners.cra", "--horizon", "20", "--trap-state", "trap.cra"]) == 0
+    capsys.readouterr()
+    assert main(["check", "trap.cra"]) == 0
+    captured = capsys.readouterr()
+    assert "warning" not in captured.err + captured.out
+    assert "rejecting state(s) fail are left out" in (lake / "trap.cra").read_text()

@@ -8,8 +8,10 @@ import pytest
 
 import cra_lang
 from cra_lang.analysis.equivalence import compare
-from cra_lang.analysis.trap_state import trap_state_machine
+from cra_lang.analysis.trap_state import trap_state_machine, trap_state_spec
 from cra_lang.emit.spec import machine_to_ir, machine_to_spec
+from cra_lang.lang.check import check
+from cra_lang.lang.parser import parse
 
 ROOT = Path(__file__).resolve().parents[2]
 SPECS = sorted((ROOT / "specs").rglob("*.cra"))
@@ -31,9 +33,20 @@ def test_export_text() -> None:
 
 @pytest.mark.parametrize("path", SPECS, ids=lambda p: p.stem)
 def test_trap_state_export_reloads_to_the_same_machine(path: Path) -> None:
-    """Same states (regrouped by kind in the text), same rewards and terminations."""
-    t = trap_state_machine(cra_lang.load_machine(path), -2.5)
-    again = cra_lang.load_machine(machine_to_spec(t))
-    kinds = dict(zip(t.states, t.kinds, strict=True))
+    """Same states (regrouped by kind in the text; the rejecting states nothing reaches are
+    left out), same rewards and terminations, and the text checks without a warning."""
+    m = cra_lang.load_machine(path)
+    t = trap_state_machine(m, -2.5)
+    text = trap_state_spec(m, -2.5)
+    again = cra_lang.load_machine(text)
+    kinds = {s: k for s, k in zip(t.states, t.kinds, strict=True) if s in again.states}
     assert dict(zip(again.states, again.kinds, strict=True)) == kinds
+    left_out = {s for s, k in zip(t.states, t.kinds, strict=True) if k == "reject"}
+    assert set(t.states) - set(again.states) <= left_out | {t.states[-1]}  # and the trap
     assert compare(t, again, 12).difference is None
+    assert [d.message for d in check(parse(text))] == []
+
+
+def test_the_plain_export_keeps_every_state() -> None:
+    t = trap_state_machine(cra_lang.load_machine(ROOT / "specs/letterworld/anbcn.cra"))
+    assert set(cra_lang.load_machine(machine_to_spec(t)).states) == set(t.states)
