@@ -76,6 +76,8 @@ def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local
     if tensorboard is not None and (msg := missing_extra(None, "tensorboard", "--tensorboard")):
         raise ExperimentError(msg)
     validate(config)
+    n_workers = max(1, workers or os.cpu_count() or 1)
+    models = memory_models(config, n_workers)  # refuses what cannot fit, before any file
     if backend == "ray":
         ray_preflight(ray_address)
     merged = prepare_out(config, out, resume)
@@ -89,8 +91,7 @@ def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local
                                   f"({err.strerror or err})") from None
         on_done = _tensorboard_logger(out, tensorboard)
     if todo:
-        n_workers = max(1, workers or os.cpu_count() or 1)
-        units = plan_units(config, todo, n_workers)
+        units = plan_units(config, todo, n_workers, models)
         cfg = config.to_dict()
         if backend == "local":
             run_local(cfg, out, units, workers, show_progress, config.steps, on_done)
@@ -119,8 +120,9 @@ def _tensorboard_logger(out: Path, logdir: Path) -> Callable[[Unit], None]:
 
 
 def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
-               workers: int) -> list[Unit]:
-    """Group the pending (algo, seed) runs into units: lockstep chunks or single seeds."""
+               workers: int, models: dict[str, Any] | None = None) -> list[Unit]:
+    """Group the pending (algo, seed) runs into units: lockstep chunks or single seeds
+    (`models`: `memory_models`' figures, when the caller has them)."""
     constant = load_task(config.spec_text, config.spec_path, config.params).is_constant
     by_algo: dict[str, list[int]] = {}
     for a, s in todo:
@@ -131,7 +133,8 @@ def plan_units(config: ExperimentConfig, todo: list[tuple[str, int]],
             _refuse_lockstep_only(config, algo)
             units += [Unit(algo, (s,), False) for s in seeds]
             continue
-        size = chunk_size(config, algo, -(-len(seeds) // workers), workers)
+        size = chunk_size(config, algo, -(-len(seeds) // workers), workers,
+                          (models or {}).get(algo))
         budget = worker_budget(workers)
         units += [Unit(algo, tuple(seeds[i:i + size]), True, budget)
                   for i in range(0, len(seeds), size)]
@@ -154,7 +157,51 @@ def worker_budget(workers: int) -> int:
     return int(_physical_memory() * MEMORY_SHARE / max(workers, 1))
 
 
-def chunk_size(config: ExperimentConfig, algo: str, wanted: int, workers: int) -> int:
+def memory_models(config: ExperimentConfig, workers: int) -> dict[str, Any]:
+    """{algo: its lockstep memory model} for the tabular algorithms the engine runs here;
+    ExperimentError, before anything is written, when the exact model says that not even one
+    seed fits a worker's share (CRM's emulating RM is enumerated before the first step)."""
+    from cra_lang.rl.tabular.lockstep import lockstep_variant, memory_model
+
+    constant = load_task(config.spec_text, config.spec_path, config.params).is_constant
+    models = {}
+    for algo in config.algos:
+        variant = lockstep_variant(algo)  # exact: the flat learners on the emulating RM
+        if variant is None or not variant.emulating or variant.hierarchical or \
+                not uses_lockstep(config, algo, constant):
+            continue
+        model = models[algo] = memory_model(config, algo)  # compiles the learning machine
+        budget = worker_budget(workers)
+        if model.exact and model.fixed + model.per_seed > budget:
+            raise ExperimentError(_one_seed_too_big(config, algo, model, workers))
+    return models
+
+
+def _one_seed_too_big(config: ExperimentConfig, algo: str, model: Any, workers: int) -> str:
+    """What works when one seed's exact tables exceed a worker's share: fewer workers (when
+    some number of them fits), float32 tables, a shorter emulating-RM horizon."""
+    from cra_lang.rl.tabular.lockstep_tables import memory_text
+
+    need, budget = model.fixed + model.per_seed, worker_budget(workers)
+    fixes = []
+    fitting = [w for w in range(workers - 1, 0, -1) if need <= worker_budget(w)]
+    if fitting:
+        fixes.append(f"--workers {fitting[0]} (a {memory_text(worker_budget(fitting[0]))} "
+                     f"share)")
+    if config.hypers.get(algo, {}).get("q_dtype", "float64") == "float64" and \
+            model.fixed + model.per_seed // 2 <= budget:
+        fixes.append("--set q_dtype=float32 (half the memory)")
+    fixes.append(f"a smaller emulating RM with --set rm_horizon=N, N < {model.horizon} "
+                 f"(scripts/experiments/officeworld_mail.sh uses 60 on OfficeWorldMail)")
+    return (f"{algo}: one seed's Q tables need {memory_text(need)} "
+            f"({model.configurations - 1:,} configurations of the emulating reward machine at "
+            f"horizon {model.horizon}), over "
+            f"the {memory_text(budget)} memory share of each of {workers} worker(s); run "
+            f"with " + ", or ".join(fixes))
+
+
+def chunk_size(config: ExperimentConfig, algo: str, wanted: int, workers: int,
+               model: Any = None) -> int:
     """`wanted` seeds per chunk, fewer when the engine's exact memory bound would not fit.
 
     A loose bound (configurations of a counting machine that grow as they are met) does not
@@ -167,7 +214,8 @@ def chunk_size(config: ExperimentConfig, algo: str, wanted: int, workers: int) -
     budget = worker_budget(workers)
     if get_algorithm(algo).family == DEEP:
         return _deep_chunk(config, algo, wanted, budget)
-    model = memory_model(config, algo)  # compiles the learning machine: once per algorithm
+    if model is None:
+        model = memory_model(config, algo)  # compiles the learning machine: once per algorithm
     need = model.fixed + wanted * model.per_seed
     if need <= budget or not model.exact:
         return wanted

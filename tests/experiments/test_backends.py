@@ -58,6 +58,34 @@ def test_a_loose_memory_bound_keeps_the_chunk_and_the_engine_checks_growth():
         run_unit(config, tiny, None)
 
 
+def test_one_crm_seed_over_the_share_is_refused_before_anything_with_what_works(
+        tmp_path, monkeypatch):
+    """Issue 30, item 7: the emulating RM's size is known before the first step, so a seed
+    that cannot fit stops there, offering fewer workers, float32 and rm_horizon -- not "more
+    --workers" (which shrinks the share as fast as the chunk)."""
+    from cra_lang.experiments import backends
+    from cra_lang.rl.tabular.lockstep import memory_model
+    from cra_lang.rl.tabular.lockstep_tables import memory_text
+
+    config = letterworld(("crm",), seeds=2)
+    model = memory_model(config, "crm")
+    one = model.fixed + model.per_seed
+    # a machine on which one seed fits one worker's share, not each of two workers' shares
+    monkeypatch.setattr(backends, "_physical_memory", lambda: int(one / backends.MEMORY_SHARE
+                                                                  * 1.98))
+    with pytest.raises(ExperimentError) as err:
+        run_experiment(config, tmp_path / "o", workers=2, show_progress=False)
+    msg = str(err.value)
+    assert msg.startswith(f"crm: one seed's Q tables need {memory_text(one)} "
+                          f"({model.configurations - 1:,} configurations of the emulating "
+                          f"reward machine at horizon {model.horizon}), over the")
+    assert "each of 2 worker(s); run with --workers 1 (a " in msg
+    assert "--set q_dtype=float32" in msg and "--set rm_horizon=N, N < " in msg
+    assert "more --workers" not in msg
+    assert not (tmp_path / "o").exists()  # nothing written
+    assert backends.memory_models(config, 1)["crm"] == model  # one worker: it fits
+
+
 def test_float32_q_is_refused_where_the_process_engine_would_ignore_it():
     config = letterworld(("cql",), seeds=2, engine="process")
     h = {"cql": {**config.hypers["cql"], "q_dtype": "float32"}}

@@ -367,8 +367,12 @@ def test_loose_bounds_are_checked_as_the_tables_grow():
     assert not memory_model(config("cql", 100), "cql").exact
     assert memory_model(config("crm", 100), "crm").exact  # the emulating RM is enumerated
     assert memory_model(config("cql", 100), "cql", configurations=40).exact
-    with pytest.raises(LockstepMemoryError, match=r"run at most \d+ seeds per worker"):
-        train_lockstep(config("cql", 200), "cql", [0, 1, 2, 3], memory_budget=10_000)
+    with pytest.raises(LockstepMemoryError, match=r"run at most \d+ seeds per worker "
+                                                  r"\(fewer --seeds per command"):
+        train_lockstep(config("cql", 200), "cql", [0, 1, 2, 3], memory_budget=50_000)
+    with pytest.raises(LockstepMemoryError, match=r"and one seed's alone need .* fewer "
+                                                  r"--workers .* --set rm_horizon=N"):
+        train_lockstep(config("cql", 200), "cql", [0], memory_budget=1_000)
     for algo in ("cql", "hcra"):  # a budget that fits changes nothing
         loose = train_lockstep(config(algo, 200, eval_every=100), algo, [0, 1],
                                memory_budget=2**30)

@@ -154,6 +154,8 @@ class MemoryModel:
     fixed: int
     per_seed: int
     exact: bool
+    configurations: int = 0  # the union index bound the figures count (+1, a spare row)
+    horizon: int | None = None  # the learning machine's horizon (rm_horizon for CRM)
 
 
 def memory_model(config: Any, algo: str, configurations: int | None = None) -> MemoryModel:
@@ -176,7 +178,8 @@ def memory_model(config: Any, algo: str, configurations: int | None = None) -> M
     tables = n_cfg * setup.machine.num_labels * 17 * 2
     return MemoryModel(int(tables + RANDOM_BLOCK * 32),
                        int(n_cfg * per_cfg_seed + lanes_per_seed * 64),
-                       bool(setup.fixed) or configurations is not None)
+                       bool(setup.fixed) or configurations is not None, int(n_cfg),
+                       setup.machine.horizon or setup.horizon)
 
 
 def memory_bytes(config: Any, algo: str, n_seeds: int, configurations: int | None = None) -> int:

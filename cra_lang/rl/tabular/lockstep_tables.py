@@ -295,6 +295,14 @@ class LockstepMemoryError(MemoryError):
     """A chunk's tables outgrew its memory share while training (the bound was not exact)."""
 
 
+def memory_text(nbytes: float) -> str:
+    """Bytes in the unit that reads best: 6.5 GiB, 820.0 MiB, 21.0 KiB."""
+    for unit, shift in (("GiB", 30), ("MiB", 20), ("KiB", 10)):
+        if nbytes >= 1 << shift:
+            return f"{nbytes / (1 << shift):.1f} {unit}"
+    return f"{int(nbytes)} B"
+
+
 def check_memory(nbytes: int, budget: int | None, n_seeds: int, what: str) -> None:
     """Refuse to allocate `nbytes` for `n_seeds` seeds' tables when over `budget` (None: no cap).
 
@@ -304,8 +312,15 @@ def check_memory(nbytes: int, budget: int | None, n_seeds: int, what: str) -> No
     """
     if budget is None or nbytes <= budget:
         return
-    fit = max(1, int(budget // max(nbytes // max(n_seeds, 1), 1)))
+    per_seed = max(nbytes // max(n_seeds, 1), 1)
+    fit = int(budget // per_seed)
+    grew = (f"the {what} of {n_seeds} seeds grew to {memory_text(nbytes)}, over the "
+            f"{memory_text(budget)} memory share of a worker")
+    if fit >= 1:  # more workers would not help: each one's share shrinks as its chunk does
+        raise LockstepMemoryError(f"{grew}; run at most {fit} seeds per worker (fewer --seeds "
+                                  f"per command, then --resume for the rest; or --set "
+                                  f"q_dtype=float32, half the memory)")
     raise LockstepMemoryError(
-        f"the {what} of {n_seeds} seeds grew to {nbytes / 2**30:.1f} GiB, over the "
-        f"{budget / 2**30:.1f} GiB memory share of a worker; run at most {fit} seeds per "
-        f"worker (more --workers, or fewer --seeds per command with --resume)")
+        f"{grew}, and one seed's alone need {memory_text(per_seed)}: fewer --workers (a "
+        f"worker's share is half the memory divided by the workers), --set q_dtype=float32 "
+        f"(half the memory), or for crm/hrm a smaller emulating RM with --set rm_horizon=N")
