@@ -17,7 +17,8 @@ from cra_lang.lang.diagnostics import CraError
 from cra_lang.lang.params import ParamUsageError
 
 COMMANDS = ("check", "compile", "simulate", "import_rm", "analyze", "report", "diff", "train",
-            "plot", "pack", "bench", "from_pattern", "from_ltlf", "fmt", "lsp", "view")
+            "plot", "pack", "bench", "from_pattern", "from_ltlf", "fmt", "lsp", "view",
+            "probe")
 """Subcommands, each a module `cra_lang.cli.<name>` with HELP, add_arguments(parser) and
 run(args) -> exit code.  Heavy imports stay inside `run`, so building the parser is cheap."""
 

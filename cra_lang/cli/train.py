@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cra_lang.cli.environment import add_env_flags
 from cra_lang.cli.params import add_param_argument
 
 HELP = "train agents on a spec in an environment and write learning curves"
@@ -63,14 +64,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="first seed (>= 0)")
     p.add_argument("--eval-every", type=int, default=None, help="steps between evaluations")
     p.add_argument("--eval-episodes", type=int, default=None, help="greedy episodes per eval")
-    p.add_argument("--env-arg", action="append", default=[], metavar="KEY=VALUE",
-                   help="environment constructor argument, typed: true/false, none, "
-                        "integers, floats, JSON lists/objects; a quoted value stays a string; "
-                        "checked against the constructor's defaults and annotations")
-    p.add_argument("--labels", default=None, metavar="MODULE:FUNCTION",
-                   help="train on any gymnasium ENV_ID, labelled by your function "
-                        "labels(obs, action, next_obs, info) -> set of the spec's "
-                        "propositions (imported by name; see docs/own_environment.md)")
+    add_env_flags(p)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                    help="override a hyperparameter of every algorithm that has it (e.g. "
                         "lr=0.1; typed and range-checked, 'none' where allowed)")
@@ -163,23 +157,22 @@ def _algos(flags: list[str]) -> list[str]:
 
 
 def _env_kwargs(items: list[str]) -> dict[str, Any]:
-    """--env-arg values, typed (`envs/arguments.py`); checked per point in `_at_point`."""
-    from cra_lang.envs.arguments import EnvArgError, parse_items
+    """--env-arg values, typed; checked per point in `_at_point`."""
+    from cra_lang.cli.environment import EnvFlagError, typed_env_kwargs
 
     try:
-        return parse_items(items)
-    except EnvArgError as err:
-        raise TrainError(str(err)) from None
+        return typed_env_kwargs(items)
+    except EnvFlagError as err:
+        raise TrainError(str(err), err.code) from None
 
 
 def _checked_env_kwargs(env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
-    """The values checked against `env_id`'s constructor: a mismatch is one line, exit 2."""
-    from cra_lang.envs.arguments import EnvArgError, check_env_kwargs
+    from cra_lang.cli.environment import EnvFlagError, checked_env_kwargs
 
     try:
-        return check_env_kwargs(env_id, env_kwargs)
-    except EnvArgError as err:
-        raise TrainError(str(err)) from None
+        return checked_env_kwargs(env_id, env_kwargs)
+    except EnvFlagError as err:
+        raise TrainError(str(err), err.code) from None
 
 
 def _check_extras(algos: list[str], backend: str, tensorboard: bool = False) -> None:
@@ -301,47 +294,18 @@ def _apply_overrides(plan: Plan, overrides: list[str]) -> None:
 # ------------------------------------------------------------------------ run
 def _labelled(config: Any, args: argparse.Namespace, spec: Path, point: dict[str, int]) -> Any:
     """The experiment of one point on LabelledGym-v0 around ``--env`` when --labels is given."""
-    if args.labels is None:
-        return config
-    env_id, env_kwargs = _labelled_env(args, spec, config.env_kwargs, point)
-    return dataclasses.replace(config, env_id=env_id, env_kwargs=env_kwargs)
-
-
-def _labelled_env(args: argparse.Namespace, spec: Path, env_kwargs: dict[str, Any],
-                  point: dict[str, int]) -> tuple[str, dict[str, Any]]:
-    """(env id, kwargs) of LabelledGym-v0 around ``--env`` with the --labels function.
-
-    The propositions (and `exclusive`) are the spec's unless the labelling module exports a
-    `Labelling` that declares its own; without a registered episode limit the spec's horizon
-    becomes one, since a product episode must end.
-    """
-    from cra_lang.envs.labelling import ENV_ID, Labelling, LabellingError, import_reference
+    from cra_lang.cli.environment import EnvFlagError, labelled_env
     from cra_lang.experiments.run import load_task
 
-    try:
-        obj = import_reference(args.labels)
-    except LabellingError as err:
-        raise TrainError(str(err)) from None
+    if args.labels is None:
+        return config
     task = load_task(spec.read_text(encoding="utf-8"), str(spec), point)
-    kwargs: dict[str, Any] = {"env": args.env, "labels": args.labels}
-    if not (isinstance(obj, Labelling) and obj.propositions):
-        kwargs.update(propositions=list(task.propositions),
-                      exclusive=bool(task.alphabet.exclusive))
-    if env_kwargs:
-        kwargs["env_kwargs"] = env_kwargs
-    if "max_episode_steps" not in env_kwargs and not _registered_limit(args.env):
-        if task.horizon is None:
-            raise TrainError(f"{args.env} has no episode limit and spec {spec} no horizon: "
-                             f"pass --env-arg max_episode_steps=N")
-        kwargs["max_steps"] = int(task.horizon)
-    return ENV_ID, kwargs
-
-
-def _registered_limit(env_id: str) -> int | None:
-    import gymnasium as gym
-
-    entry = gym.registry.get(env_id)
-    return None if entry is None else entry.max_episode_steps
+    try:
+        env_id, env_kwargs = labelled_env(args.env, args.labels, task, str(spec),
+                                          config.env_kwargs)
+    except EnvFlagError as err:
+        raise TrainError(str(err), err.code) from None
+    return dataclasses.replace(config, env_id=env_id, env_kwargs=env_kwargs)
 
 
 def _config(args: argparse.Namespace, spec: Path, algos: list[str], plan: Plan,
@@ -387,7 +351,8 @@ def _execute_one(config: Any, out: Path, args: argparse.Namespace,
     try:
         summaries = run_experiment(config, out, backend=args.backend, workers=args.workers,
                                    resume=args.resume, ray_address=args.ray_address,
-                                   show_progress=not args.quiet, tensorboard=tensorboard)
+                                   show_progress=not args.quiet, tensorboard=tensorboard,
+                                   on_probe=lambda report: _show_probe(report, args))
     except (ExperimentError, LabellingError) as err:
         return _error(str(err), 1), {}
     except KeyboardInterrupt:
@@ -402,6 +367,21 @@ def _execute_one(config: Any, out: Path, args: argparse.Namespace,
     return 0, summaries
 
 
+def _probe_command(args: argparse.Namespace) -> str:
+    """The `cra probe` command for this spec and environment."""
+    return " ".join(["cra probe", args.spec, "--env", args.env,
+                     *(["--labels", args.labels] if args.labels else []),
+                     *(f"--env-arg {a}" for a in args.env_arg)])
+
+
+def _show_probe(report: Any, args: argparse.Namespace) -> None:
+    """The probe's line (stdout) and its warning (stderr), before any run."""
+    summary, *warnings = report.brief(_probe_command(args))
+    print(summary, flush=True)
+    for line in warnings:
+        print(line, file=sys.stderr)
+
+
 def _advise_on_failures(config: Any, summaries: dict[str, Any],
                         args: argparse.Namespace) -> None:
     """One line per algorithm whose every seed ended at greedy success 0: what to check.
@@ -414,9 +394,7 @@ def _advise_on_failures(config: Any, summaries: dict[str, Any],
 
     sys.stdout.flush()  # the notes follow the summary lines they are about
     presets = {PRESETS[n].family: n for n in config.preset.split("+") if n in PRESETS}
-    probe = " ".join(["cra probe", args.spec, "--env", args.env,
-                      *(["--labels", args.labels] if args.labels else []),
-                      *(f"--env-arg {a}" for a in args.env_arg)])
+    probe = _probe_command(args)
     for algo, s in summaries.items():
         if not s["runs"] or s["final_success"]["mean"] > 0:
             continue

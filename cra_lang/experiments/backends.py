@@ -64,8 +64,12 @@ class Unit:
 def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local",
                    workers: int | None = None, resume: bool = False,
                    ray_address: str | None = None, show_progress: bool = True,
-                   tensorboard: Path | None = None) -> dict:
+                   tensorboard: Path | None = None,
+                   on_probe: Callable[[Any], None] | None = None) -> dict:
     """Run every unfinished (algo, seed); returns the summaries.  Raises KeyboardInterrupt.
+
+    `on_probe` receives the labelling probe `validate` ran (`rl.probe.ProbeReport`), before
+    any run starts.
 
     With `tensorboard` (a log directory) each unit's runs get their TensorBoard events as soon
     as their curves are saved, and the directory's finished runs that have none get them at
@@ -75,7 +79,9 @@ def run_experiment(config: ExperimentConfig, out: Path, *, backend: str = "local
         raise ExperimentError(f"unknown backend {backend!r} ({', '.join(BACKENDS)})")
     if tensorboard is not None and (msg := missing_extra(None, "tensorboard", "--tensorboard")):
         raise ExperimentError(msg)
-    validate(config)
+    report = validate(config)
+    if on_probe is not None:
+        on_probe(report)
     n_workers = max(1, workers or os.cpu_count() or 1)
     models = memory_models(config, n_workers)  # refuses what cannot fit, before any file
     if backend == "ray":

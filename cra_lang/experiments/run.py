@@ -18,6 +18,7 @@ from cra_lang.analysis.emulating_rm import TooLarge
 from cra_lang.experiments.config import ExperimentConfig, ExperimentError
 from cra_lang.experiments.results import CURVE_SERIES, curve_path, read_curve
 from cra_lang.extras import missing_extra
+from cra_lang.rl.probe import ProbeReport
 from cra_lang.rl.registry import (
     DEEP,
     TABULAR,
@@ -61,8 +62,10 @@ def load_task(spec_text: str, spec_path: str, params: dict[str, int] | None = No
 
 
 # ------------------------------------------------------------------------ validation
-def validate(config: ExperimentConfig) -> None:
-    """Check everything that can be checked before any run starts (ExperimentError)."""
+def validate(config: ExperimentConfig) -> ProbeReport:
+    """Check everything that can be checked before any run starts (ExperimentError); the
+    short labelling probe it runs on the way (`rl/probe.py`) is returned for the caller to
+    show."""
     if config.steps <= 0 or config.seeds <= 0:
         raise ExperimentError("--steps and --seeds must be positive")
     if config.eval_every <= 0 or config.eval_episodes <= 0:
@@ -75,7 +78,7 @@ def validate(config: ExperimentConfig) -> None:
     if deep and (msg := missing_extra(None, "deep", ", ".join(deep))):
         raise ExperimentError(msg)
     _check_propositions(config, env, task)
-    _probe_labelling(env)
+    report = _probe(config, env, task)
     if tabular and not hasattr(env.observation_space, "n"):
         raise ExperimentError(f"{config.env_name} has a continuous observation space; the "
                               f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
@@ -84,6 +87,7 @@ def validate(config: ExperimentConfig) -> None:
     _check_action_space(config, deep, env)
     _check_tabular_builds(config, [specs[a] for a in tabular], env, task)
     _check_engine(config, task)
+    return report
 
 
 ENGINES = ("auto", "lockstep", "process")
@@ -189,19 +193,22 @@ def _check_propositions(config: ExperimentConfig, env: Any, task: Any) -> None:
 
 
 PROBE_STEPS = 200
-"""Random transitions a user's labelling function runs before any seed starts."""
+"""Random steps of the probe before any seed starts: a faulty labelling function fails there,
+in one line, and the propositions that held are counted (`rl/probe.py`)."""
+PROBE_MAX_STEPS = 2_000
+"""Steps the probe goes on to while a proposition the task needs has not held (~30 ms on
+OfficeWorldMail, the slowest shipped world to probe)."""
 
 
-def _probe_labelling(env: Any) -> None:
-    """A faulty labelling function fails here, in one line, not in the middle of a study."""
-    from cra_lang.envs.labelling import LabelledGym, LabellingError
+def _probe(config: ExperimentConfig, env: Any, task: Any) -> ProbeReport:
+    """The short probe: a faulty labelling fails here, not in the middle of a study."""
+    from cra_lang.envs.labelling import LabellingError
+    from cra_lang.rl.probe import probe
 
-    if isinstance(env, LabelledGym):
-        try:
-            env.probe(PROBE_STEPS)
-        except LabellingError as err:
-            raise ExperimentError(f"{err} (while probing {PROBE_STEPS} random steps "
-                                  f"before training)") from None
+    try:
+        return probe(env, task, PROBE_STEPS, name=config.env_name, until_held=PROBE_MAX_STEPS)
+    except (LabellingError, ValueError) as err:  # ValueError: a label the alphabet refuses
+        raise ExperimentError(f"{err} (while probing random steps before training)") from None
 
 
 def _check_action_space(config: ExperimentConfig, deep: list[str], env: Any) -> None:

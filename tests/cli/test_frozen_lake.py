@@ -125,3 +125,65 @@ def test_the_trap_state_spec_checks_without_a_warning(lake, capsys):
     captured = capsys.readouterr()
     assert "warning" not in captured.err + captured.out
     assert "rejecting state(s) fail are left out" in (lake / "trap.cra").read_text()
+
+
+NEVER_A_CORNER = '''
+def labels(obs, action, next_obs, info):
+    """A labelling mistake: cell 16 does not exist on the 4x4 lake."""
+    return {16: {"corner"}, 15: {"goal"}}.get(int(next_obs), set())
+'''
+
+
+def test_probe_reports_what_held_and_what_the_task_needs(lake, capsys):
+    assert main(["probe", "corners.cra", "--env", "FrozenLake-v1", "--labels",
+                 "lake_labels:labels", "--env-arg", "is_slippery=false", "--steps", "3000"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("FrozenLake-v1: 3,000 random steps, ")
+    assert out[2].split()[0] == "corner" and out[2].split()[-1] == "yes"
+    assert out[-1] == "every proposition the task needs (corner, goal) held at least once"
+    assert main(["probe", "corners.cra", "--env", "FrozenLake-v1", "--labels",
+                 "lake_labels:labels", "--steps", "500", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["steps"] == 500 and report["needed"] == ["corner", "goal"]
+    assert set(report["reached"]) == {"touring", "done", "fail"}
+    assert sum(report["held"].values()) > 0 and report["never_held"] == []
+
+
+def test_probe_finds_the_labelling_mistake(lake, capsys):
+    (lake / "bad_lake.py").write_text(NEVER_A_CORNER)
+    assert main(["probe", "corners.cra", "--env", "FrozenLake-v1", "--labels",
+                 "bad_lake:labels", "--steps", "2000"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[-1].startswith("never held: corner; no accepting state is "
+                                           "reachable without it: check the labelling")
+    # and cra train says so before its first seed, on the short probe
+    assert _train("--labels", "bad_lake:labels") == 0
+    captured = capsys.readouterr()
+    probe_line = [ln for ln in captured.out.splitlines() if ln.startswith("probe: ")]
+    assert probe_line and "corner held on 0" in probe_line[0]
+    assert "warning: corner never held in 2,000 random steps, and the task cannot be " \
+           "completed without it" in captured.err
+    assert "(cra probe corners.cra --env FrozenLake-v1 --labels bad_lake:labels --steps " \
+           "20000 looks longer)" in captured.err
+
+
+@pytest.mark.parametrize("extra, code, message", [
+    (["--steps", "0"], 2, "--steps must be in 1..10,000,000"),
+    (["--env-arg", "is_slippery=maybe"], 2, "expects true or false for 'is_slippery'"),
+    (["--labels", "lake_labels:nope"], 2, "has no attribute 'nope'"),
+    (["--env", "NoSuchEnv-v0"], 1, "cannot make environment 'NoSuchEnv-v0'"),
+])
+def test_probe_errors_are_one_line(lake, capsys, extra, code, message):
+    args = ["probe", "corners.cra", "--env", "FrozenLake-v1", "--labels", "lake_labels:labels"]
+    assert main([*args, *extra]) == code
+    line = _one_line(capsys.readouterr().err)
+    assert message in line and "Traceback" not in line
+
+
+def test_probe_on_a_shipped_world_needs_no_labels(capsys):
+    spec = str(EXAMPLE.parents[1] / "specs" / "letterworld" / "anbcn.cra")
+    assert main(["probe", spec, "--env", "LetterWorld-v0", "--steps", "400"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("LetterWorld-v0: 400 random steps")
+    assert main(["probe", spec, "--env", "FrozenLake-v1"]) == 1
+    assert "FrozenLake-v1 reports no labels; pass --labels" in capsys.readouterr().err
