@@ -47,7 +47,9 @@ def lap_labels(obs: Any, action: Any, next_obs: Any, info: dict[str, Any]) -> se
 
 
 def _ctrl(info: dict[str, Any]) -> float:
-    return float(np.clip(info.get("reward_ctrl", 0.0), CTRL_MIN, 0.0))
+    # clipped as a Python float: MuJoCo's float32 reward_ctrl clipped in float32 rounds -0.6 to
+    # -0.6000000238, outside the declared range (a LabellingError mid-run)
+    return float(np.clip(float(info.get("reward_ctrl", 0.0)), CTRL_MIN, 0.0))
 
 
 def lap_features(obs: Any, action: Any, next_obs: Any, info: dict[str, Any]
@@ -55,7 +57,7 @@ def lap_features(obs: Any, action: Any, next_obs: Any, info: dict[str, Any]
     """``vx`` (clipped x velocity) and ``ctrl`` of s'; 0 at reset (no step yet)."""
     if action is None:
         return {"vx": 0.0, "ctrl": 0.0}
-    vx = float(np.clip(info["x_velocity"], -VX_MAX, VX_MAX))
+    vx = float(np.clip(float(info["x_velocity"]), -VX_MAX, VX_MAX))
     return {"vx": vx, "ctrl": _ctrl(info)}
 
 

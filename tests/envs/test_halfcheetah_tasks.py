@@ -39,6 +39,17 @@ def test_features_are_clipped_into_their_declared_ranges() -> None:
     assert hc.lap_features(None, None, None, {}) == {"vx": 0.0, "ctrl": 0.0}  # at reset
 
 
+def test_float32_info_is_clipped_into_the_declared_range_exactly() -> None:
+    """MuJoCo reports float32; clipped in float32, -0.7 became -0.6000000238 < -0.6 and the
+    run stopped with a LabellingError (found by running docs/own_environment.md)."""
+    import numpy as np
+
+    info = {"reward_ctrl": np.float32(-0.7), "x_velocity": np.float32(-25.0)}
+    assert hc.rm_features(None, np.zeros(6), None, info) == {"ctrl": hc.CTRL_MIN}
+    assert hc.lap_features(None, np.zeros(6), None, info) == {"vx": -hc.VX_MAX,
+                                                              "ctrl": hc.CTRL_MIN}
+
+
 def test_every_spec_checks_and_declares_what_its_labelling_gives() -> None:
     for name, labelling in [("laps", hc.laps), ("rm_t1", hc.rm), ("rm_t1_ctrl", hc.rm)]:
         machine = cra_lang.load_machine(SPECS / f"{name}.cra")
