@@ -202,11 +202,12 @@ OfficeWorldMail, the slowest shipped world to probe)."""
 
 def _probe(config: ExperimentConfig, env: Any, task: Any) -> ProbeReport:
     """The short probe: a faulty labelling fails here, not in the middle of a study."""
-    from cra_lang.envs.labelling import LabellingError
+    from cra_lang.envs.labelling import LabelledGym, LabellingError
     from cra_lang.rl.probe import probe
 
     try:
-        return probe(env, task, PROBE_STEPS, name=config.env_name, until_held=PROBE_MAX_STEPS)
+        report = probe(env, task, PROBE_STEPS, name=config.env_name, until_held=PROBE_MAX_STEPS)
+        return replace(report, users_labelling=isinstance(env, LabelledGym))
     except (LabellingError, ValueError) as err:  # ValueError: a label the alphabet refuses
         raise ExperimentError(f"{err} (while probing random steps before training)") from None
 

@@ -37,6 +37,7 @@ class ProbeReport:
     needed: tuple[str, ...]  # propositions no accepting state is reachable without
     successes: int = 0  # episodes the task machine judged a success
     extra: dict[str, int] = field(default_factory=dict)  # reported, but not in the spec
+    users_labelling: bool = True  # False for a shipped world's own labels: `brief` warns less
 
     @property
     def never_held(self) -> tuple[str, ...]:
@@ -44,14 +45,15 @@ class ProbeReport:
         return tuple(p for p in self.needed if not self.held.get(p))
 
     def brief(self, probe_command: str | None = None) -> list[str]:
-        """`cra train`'s lines: one summary line, and a warning when a needed proposition
-        never held (with the command that looks longer)."""
+        """`cra train`'s lines: one summary line, and, for a user's labelling function, a
+        warning when a needed proposition never held (with the command that looks longer;
+        a shipped world's labels are tested, and random walks rarely finish its tasks)."""
         held = ", ".join(f"{p} {'held ' if i == 0 else ''}on {n:,}"
                          for i, (p, n) in enumerate(self.held.items()))
         states = ", ".join(s for s, n in self.reached.items() if n)
         lines = [f"probe: {self.steps:,} random steps of {self.env} before training: "
                  f"{held or 'no propositions'}; states reached: {states}"]
-        if self.never_held:
+        if self.never_held and self.users_labelling:
             look = f" ({probe_command} --steps 20000 looks longer)" if probe_command else ""
             lines.append(f"warning: {', '.join(self.never_held)} never held in "
                          f"{self.steps:,} random steps, and the task cannot be completed "

@@ -187,3 +187,13 @@ def test_probe_on_a_shipped_world_needs_no_labels(capsys):
     assert out.startswith("LetterWorld-v0: 400 random steps")
     assert main(["probe", spec, "--env", "FrozenLake-v1"]) == 1
     assert "FrozenLake-v1 reports no labels; pass --labels" in capsys.readouterr().err
+
+
+def test_a_shipped_worlds_labels_get_the_probe_line_but_no_warning(capsys):
+    """A random walk rarely touches PuckWorld's T1, which says nothing about its labels."""
+    from cra_lang.rl.probe import ProbeReport
+
+    report = ProbeReport("PuckWorld-v0", 200, 3, {"T1": 0}, {"u0": 3}, ("T1",),
+                         users_labelling=False)
+    assert len(report.brief("cra probe x")) == 1
+    assert len(ProbeReport("X", 200, 3, {"T1": 0}, {"u0": 3}, ("T1",)).brief()) == 2
