@@ -46,6 +46,11 @@ def _page_blocks(page: Path) -> list[Block]:
     return blocks(page, str(page.relative_to(ROOT)))
 
 
+# pages whose quick blocks still take >= 10 s on two loaded cores: their whole test is slow, so
+# `pytest -m "not slow"` stays the quick loop (the full suite runs them)
+SLOW_PAGES = {"docs/own_environment.md", "docs/first_task.md", "docs/language.md"}
+
+
 def _cases() -> list:
     cases = []
     for page in PAGES:
@@ -54,7 +59,8 @@ def _cases() -> list:
             found = _page_blocks(page)
         except PageError:  # reported by test_every_fence_says_what_it_holds
             found = []
-        cases.append(pytest.param(page, False, id=rel))
+        cases.append(pytest.param(page, False, id=rel,
+                                  marks=[pytest.mark.slow] if rel in SLOW_PAGES else []))
         if any(b.slow and b.executed for b in found):
             cases.append(pytest.param(page, True, id=f"{rel}[slow]", marks=pytest.mark.slow))
     return cases
