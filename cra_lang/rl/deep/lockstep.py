@@ -162,7 +162,8 @@ def build(config: Any, algo: str, seeds: Sequence[int], device: torch.device) ->
     from cra_lang.rl.deep.env import Products
     # before the run's first torch operation: MKL and ATen read their settings lazily
     numerics.ensure(getattr(config, "numerics", None))
-    task = compile_spec(load(config.spec_text, file=config.spec_path))
+    task = compile_spec(load(config.spec_text, file=config.spec_path,
+                             params=getattr(config, "params", None)))
     products = Products.of(config.env_id, task, config.env_kwargs)
     hyper = replace(DeepHyper(**config.hypers[algo]), eval_every=config.eval_every,
                     eval_episodes=config.eval_episodes)

@@ -56,7 +56,8 @@ def buffer_bytes_per_seed(config: Any, algo: str) -> int:
     from cra_lang.api import load
     from cra_lang.envs.vector_box import ground_dim
 
-    machine = compile_spec(load(config.spec_text, file=config.spec_path))
+    machine = compile_spec(load(config.spec_text, file=config.spec_path,
+                                params=getattr(config, "params", None)))
     a = deep_variant(algo)
     hyper = DeepHyper(**config.hypers[algo])
     rows = rows_per_step(algo, machine, config.env_id, config.env_kwargs)

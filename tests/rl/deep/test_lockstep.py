@@ -135,3 +135,22 @@ def test_supports_the_discrete_deep_algorithms_on_puckworld() -> None:
     assert not supports("sac", "PuckWorld-v0")
     assert not supports("cql", "PuckWorld-v0")
     assert not supports("cdqn", "OfficeWorld-v0")
+
+
+def test_the_specs_parameters_reach_the_trainer() -> None:
+    """`--param N=1` trains on N = 1 (the barrier study of issue 29 found runs that silently
+    trained on the spec's default N = 10): the machine and the memory plan read the params."""
+    from cra_lang.rl.deep.memory import buffer_bytes_per_seed
+
+    spec = "specs/puckworld/t1t2t3_dense_n.cra"
+    cfg = config("cdqn", spec, 60, learning_starts=40)
+    cfg.params = {"N": 1}
+    one = build(cfg, "cdqn", [0], torch.device("cpu"))
+    cfg.params = {}
+    ten = build(cfg, "cdqn", [0], torch.device("cpu"))
+    assert one.machine.initial()[1] == (1, 1, 1) and ten.machine.initial()[1] == (10, 10, 10)
+    assert one.gen.n < ten.gen.n  # fewer reachable configurations to learn from
+    cfg.params = {"N": 1}
+    small = buffer_bytes_per_seed(cfg, "cdqn")
+    cfg.params = {}
+    assert small < buffer_bytes_per_seed(cfg, "cdqn")
