@@ -84,6 +84,7 @@ def validate(config: ExperimentConfig) -> ProbeReport:
                               f"tabular algorithms ({', '.join(tabular)}) need a Discrete one; "
                               f"use a deep algorithm ({', '.join(names(DEEP))})")
     _check_deep_hypers(config, deep)
+    _check_levers(config, deep, task)
     _check_action_space(config, deep, env)
     _check_tabular_builds(config, [specs[a] for a in tabular], env, task)
     _check_engine(config, task)
@@ -233,6 +234,17 @@ def _check_deep_hypers(config: ExperimentConfig, deep: list[str]) -> None:
             DeepHyper(**config.hypers[algo])
         except (TypeError, ValueError) as err:
             raise ExperimentError(f"{algo}: bad deep hyperparameters: {err}") from None
+
+
+def _check_levers(config: ExperimentConfig, deep: list[str], task: Any) -> None:
+    """Action repeat and n-step returns need a learner that has them (`segments`)."""
+    from cra_lang.rl.deep.segments import lever_refusal
+    from cra_lang.rl.presets import DeepHyper
+
+    for algo in deep:
+        refusal = lever_refusal(deep_variant(algo), DeepHyper(**config.hypers[algo]))
+        if refusal is not None:
+            raise ExperimentError(f"{algo}: {refusal}")
 
 
 def _check_tabular_builds(config: ExperimentConfig, specs: list[AlgorithmSpec], env: Any,

@@ -136,6 +136,9 @@ TABULAR_SCHEMA: dict[str, Param] = _schema(
               "curves differ from float64's; the process engine always uses float64)"),
 )
 
+# The largest action repeat k and n-step n: a decision's window holds n × k labels per seed
+MAX_SEGMENT = 100
+
 # The most greedy episodes one evaluation runs (`--eval-episodes` and `eval_episodes`): its
 # arrays are allocated up front, so an absurd count would exhaust memory.
 MAX_EVAL_EPISODES = 100_000
@@ -173,6 +176,24 @@ DEEP_SCHEMA: dict[str, Param] = _schema(
           doc="1 = Double DQN targets (the online network picks the next action, the target "
               "network values it); 0 = SB3 DQN's max over the target network (the DQN-family "
               "algorithms in the deep lockstep trainer only)"),
+    Param("action_repeat", "int", 1, MAX_SEGMENT,
+          doc="k: the agent decides every k env steps and holds its action, the machine steps "
+              "on every env step, and one replay row covers the k-step segment (summed "
+              "discounted reward, bootstrap discount γ^m); train_freq counts decisions, the "
+              "other intervals env steps (docs/deep.md, \"Action repeat and n-step returns\")"),
+    Param("n_step", "int", 1, MAX_SEGMENT,
+          doc="n: a row's return runs over the next n decisions of its source configuration "
+              "through the real trajectory's labels, bootstrapped with γ^(env steps) unless "
+              "terminal (real and counterfactual rows; off-policy, as n-step DQN)"),
+    Param("counter_encoding", "choice", choices=("scaled", "onehot", "thermometer"),
+          doc="how counters reach the network: scaled = counter / its largest reachable "
+              "magnitude (Appendix C); onehot / thermometer = one column per value of each "
+              "counter's reachable range (bounded counters only)"),
+    Param("ppo_rollout", "int", 2, doc="PPO: env steps per rollout (SB3's n_steps)"),
+    Param("ppo_epochs", "int", 1, doc="PPO: optimisation epochs per rollout (SB3's n_epochs)"),
+    _unit("gae_lambda", "PPO: GAE λ"),
+    Param("clip_range", "float", 0.0, low_open=True, doc="PPO: policy clipping range ε"),
+    Param("ent_coef", "float", 0.0, doc="PPO: entropy coefficient"),
 )
 
 
@@ -254,6 +275,17 @@ class DeepHyper:
     # configuration's rows only; docs/deep.md, "c-SAC's actor on real rows")
     actor_rows: str = "all"
     double_q: int = 0  # 1: Double DQN targets (deep lockstep trainer, DQN family)
+    # the learner levers of issue 29 (docs/deep.md, "Action repeat and n-step returns"):
+    # k env steps per decision, n decisions per return, and the counters' input columns
+    action_repeat: int = 1
+    n_step: int = 1
+    counter_encoding: str = "scaled"  # "scaled", "onehot" or "thermometer"
+    # PPO only (SB3's defaults): rollout length, epochs per rollout, GAE λ, clip ε, entropy
+    ppo_rollout: int = 2048
+    ppo_epochs: int = 10
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -261,6 +293,26 @@ class DeepHyper:
 
     def to_dict(self) -> dict[str, Any]:
         return _identity_dict(self, _LATER_DEEP_FIELDS)
+
+    @property
+    def segments(self) -> bool:
+        """Whether a replay row spans more than one env step (action repeat or n-step)."""
+        return self.action_repeat > 1 or self.n_step > 1
+
+    def ppo_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for `stable_baselines3.PPO` (on-policy: no buffer, no ε)."""
+        return {
+            "learning_rate": self.learning_rate,
+            "n_steps": self.ppo_rollout,
+            "batch_size": self.batch_size,
+            "n_epochs": self.ppo_epochs,
+            "gamma": self.gamma,
+            "gae_lambda": self.gae_lambda,
+            "clip_range": self.clip_range,
+            "ent_coef": self.ent_coef,
+            "policy_kwargs": {"net_arch": list(self.net_arch)},
+            **self.extra,
+        }
 
     def continuous_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for SB3's SAC and TD3: the off-policy core, no ε, no hard target.
@@ -301,7 +353,14 @@ class DeepHyper:
 
 
 _LATER_DEEP_FIELDS: dict[str, Any] = {"obs_normalize": "off", "actor_rows": "all",
-                                      "double_q": 0}
+                                      "double_q": 0, "action_repeat": 1, "n_step": 1,
+                                      "counter_encoding": "scaled", "ppo_rollout": 2048,
+                                      "ppo_epochs": 10, "gae_lambda": 0.95, "clip_range": 0.2,
+                                      "ent_coef": 0.0}
+"""Deep fields added after experiments were written: left out of config.json at these values."""
+
+LEVERS: dict[str, Any] = {"action_repeat": 1, "n_step": 1}
+"""The segment levers and their off values: a run with both off is the one-step trainer."""
 
 Hyper = TabularHyper | DeepHyper
 

@@ -9,6 +9,12 @@ timeouts and the learners (DQN, SAC, TD3) are SB3's own, untouched.
 Rows are stored flat: the number of counterfactuals per env step varies (growing configuration
 sets, terminal configurations skipped), so the SB3 ``(buffer_size, n_envs)`` layout is replaced
 by ``(buffer_size, 1)`` and ``n_envs`` only says how many transitions `add` receives.
+
+With action repeat or n-step returns the generator is a `segments.SpanGenerator`: `add` gets
+one decision, the rows it returns are those of decision d − n + 1 (none before the n-th), each
+with its own bootstrap discount γ^m, which `discounts=True` stores and `sample` hands to SB3's
+DQN as `ReplayBufferSamples.discounts` (its TD target reads them in place of γ).  Their
+`done` is the row's terminal flag (never a timeout: a span cut by a time limit bootstraps).
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ class CounterfactualReplayBuffer(ReplayBuffer):
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
         generator: Generator | None = None,
+        discounts: bool = False,
     ) -> None:
         if optimize_memory_usage:
             raise ValueError("the counterfactual buffer stores next_obs per row; "
@@ -60,6 +67,8 @@ class CounterfactualReplayBuffer(ReplayBuffer):
         self.generator = generator
         self.rows_added = 0  # total rows ever written (the reward-flux denominator of Fig 4.10)
         self.reward_added = 0.0  # total reward ever written (Section 4.6.2, "reward flux")
+        # per-row bootstrap discounts (rows spanning several env steps), else SB3's γ
+        self.discounts = np.zeros((self.buffer_size, 1), np.float32) if discounts else None
 
     # ------------------------------------------------------------------ insertion
     def experience(self, obs: np.ndarray, next_obs: np.ndarray, action: np.ndarray,
@@ -74,6 +83,8 @@ class CounterfactualReplayBuffer(ReplayBuffer):
         next_obs = np.asarray(next_obs).reshape(n, *self.obs_shape)
         action = np.asarray(action).reshape(n, self.action_dim)
         truncated = np.array([bool(i.get("TimeLimit.truncated", False)) for i in infos])
+        if getattr(self.generator, "spans", False):
+            return self._span_rows(obs, next_obs, action, done, infos)
         if self.generator is None:
             done_b = np.asarray(done, dtype=bool).reshape(n)
             parts = [(obs, next_obs, action, np.asarray(reward, dtype=np.float32).reshape(n),
@@ -95,13 +106,36 @@ class CounterfactualReplayBuffer(ReplayBuffer):
             return parts[0]
         return tuple(np.concatenate(col) for col in zip(*parts, strict=True))
 
+    def _span_rows(self, obs: np.ndarray, next_obs: np.ndarray, action: np.ndarray,
+                   done: np.ndarray, infos: list[dict[str, Any]]) -> tuple[np.ndarray, ...]:
+        """Every env's rows of decision d − n + 1 (`segments.SpanGenerator`), with discounts."""
+        done = np.asarray(done, dtype=bool).reshape(len(infos))
+        parts = []
+        for i, info in enumerate(infos):
+            out = self.generator.decision(obs[i], action[i], next_obs[i], bool(done[i]), info)
+            if out is None:
+                continue
+            x, a, r, x_next, term, disc = out
+            m = x.shape[0]
+            term = np.asarray(term, dtype=bool).reshape(m)
+            parts.append((x.reshape(m, *self.obs_shape), x_next.reshape(m, *self.obs_shape),
+                          np.asarray(a).reshape(m, self.action_dim),
+                          np.asarray(r, dtype=np.float32).reshape(m), term,
+                          np.zeros(m, dtype=bool), np.asarray(disc, np.float32).reshape(m)))
+        if not parts:
+            empty = np.zeros((0, *self.obs_shape), np.float32)
+            return (empty, empty, np.zeros((0, self.action_dim)), np.zeros(0, np.float32),
+                    np.zeros(0, bool), np.zeros(0, bool), np.zeros(0, np.float32))
+        return tuple(np.concatenate(col) for col in zip(*parts, strict=True))
+
     def add(self, obs: np.ndarray, next_obs: np.ndarray, action: np.ndarray,
             reward: np.ndarray, done: np.ndarray, infos: list[dict[str, Any]]) -> None:
         """Write every env's counterfactual rows in one slice assignment (ring wrap-around)."""
         self.extend_rows(*self.experience(obs, next_obs, action, reward, done, infos))
 
     def extend_rows(self, obs: np.ndarray, next_obs: np.ndarray, action: np.ndarray,
-                    reward: np.ndarray, done: np.ndarray, timeout: np.ndarray) -> None:
+                    reward: np.ndarray, done: np.ndarray, timeout: np.ndarray,
+                    discount: np.ndarray | None = None) -> None:
         """Append rows; when more rows arrive than fit, the newest `buffer_size` are kept."""
         m = obs.shape[0]
         if m == 0:
@@ -112,6 +146,7 @@ class CounterfactualReplayBuffer(ReplayBuffer):
         if m > self.buffer_size:
             obs, next_obs, action, reward, done, timeout = (
                 a[-self.buffer_size:] for a in (obs, next_obs, action, reward, done, timeout))
+            discount = None if discount is None else discount[-self.buffer_size:]
             m = self.buffer_size
         start, end = self.pos, self.pos + m
         first = min(end, self.buffer_size) - start  # rows before the ring wraps
@@ -119,6 +154,10 @@ class CounterfactualReplayBuffer(ReplayBuffer):
                 (self.actions, action), (self.rewards, reward), (self.dones, done)]
         if self.handle_timeout_termination:
             cols.append((self.timeouts, timeout))
+        if self.discounts is not None:
+            if discount is None:
+                raise ValueError("this buffer stores per-row discounts; the rows have none")
+            cols.append((self.discounts, discount))
         for dst, src in cols:  # at most two contiguous slice writes per column
             dst[start:start + first, 0] = src[:first]
             if first < m:
@@ -126,6 +165,19 @@ class CounterfactualReplayBuffer(ReplayBuffer):
         if end >= self.buffer_size:
             self.full = True
         self.pos = end % self.buffer_size
+
+    def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> Any:
+        """SB3's samples, with the rows' own discounts when they span several env steps."""
+        data = super()._get_samples(batch_inds, env)
+        if self.discounts is None:
+            return data
+        return data._replace(discounts=self.to_torch(self.discounts[batch_inds, 0][:, None]))
+
+    def stored_discounts(self) -> np.ndarray:
+        """The stored rows' discounts, oldest first (as `stored`)."""
+        n = self.size()
+        order = (np.arange(n) + (self.pos if self.full else 0)) % self.buffer_size
+        return self.discounts[order, 0]
 
     def stored(self) -> tuple[np.ndarray, ...]:
         """Everything held, oldest first: (obs, next_obs, action, reward, done, timeout)."""

@@ -88,8 +88,11 @@ def greedy_eval(agent: DeepLockstep, episodes: int) -> dict[str, np.ndarray]:
     prog = np.zeros(k * episodes)
     live = np.ones(k * episodes, dtype=bool)
     policy = agent.greedy_policy(episodes)
+    repeat, i = agent.decisions.repeat, 0
     while live.any():
-        actions = policy(obs, u, c)
+        if i % repeat == 0:  # action repeat: the greedy policy decides every k env steps too
+            actions = policy(obs, u, c)
+        i += 1
         obs, masks, ground_term, trunc = env.step(actions)
         feats = env.features() if agent.features else None
         nu, nc, r, term = m.step_batch(u, c, agent.gen.label_of(masks), feats)
@@ -127,6 +130,9 @@ def run(agent: DeepLockstep, eval_every: int, episodes: int,
 
     start = time.perf_counter()
     evaluate(0)
+    if agent.window is not None:  # action repeat or n-step returns
+        run_decisions(agent, evaluate)
+        return evals, time.perf_counter() - start, eval_s
     obs = env.reset(seeds=agent.seeds)
     u0, c0 = m.initial()
     u = np.full(k, u0, dtype=np.int64)
@@ -151,6 +157,56 @@ def run(agent: DeepLockstep, eval_every: int, episodes: int,
         if t % eval_every == 0 or t == agent.steps:
             evaluate(t)
     return evals, time.perf_counter() - start, eval_s
+
+
+def run_decisions(agent: DeepLockstep, evaluate: Callable[[int], None]) -> None:
+    """`run`'s loop with action repeat or n-step returns (`segments`: the semantics).
+
+    Every lane decides at the start of a decision and holds its action for k env steps; the
+    machine steps on each.  A lane whose episode ends m < k steps in stays in its final state
+    (stepped, but nothing of it is read) until the decision ends, when it is reset and its next
+    episode starts with the next decision.  After each decision the lanes emit the rows of
+    decision d − n + 1 (`DeepLockstep.store_span`), then `after_step(d)` runs the schedule on
+    the decision clock and greedy evaluations fall every ⌈eval_every / k⌉ decisions, recorded
+    at k · d env steps.
+    """
+    m, env, win, dec = agent.machine, agent.env, agent.window, agent.decisions
+    k = len(agent.seeds)
+    obs = env.reset(seeds=agent.seeds)
+    u0, c0 = m.initial()
+    u = np.full(k, u0, dtype=np.int64)
+    c = np.tile(np.asarray(c0, dtype=np.int64), (k, 1))
+    for d in range(1, dec.total + 1):
+        actions = agent.act(obs, u, c, d)
+        win.open(obs, actions, u, c)
+        live = np.ones(k, dtype=bool)
+        ended = np.zeros(k, dtype=bool)
+        ground_end = np.zeros(k, dtype=bool)
+        last = obs.copy()  # each lane's ground observation at its segment's end
+        for i in range(dec.repeat):
+            nxt, masks, ground_term, trunc = env.step(actions)
+            feats = env.features() if agent.features else None
+            labels = agent.gen.label_of(masks)
+            win.record(i, labels, feats, live)
+            nu, nc, _, term = m.step_batch(u, c, labels, feats, with_rewards=False)
+            term = term | ground_term  # CRAEnv's terminated
+            u, c = np.where(live, nu, u), np.where(live[:, None], nc, c)
+            last[live] = nxt[live]
+            over = live & (term | trunc)
+            ground_end |= over & ground_term
+            ended |= over
+            live &= ~over
+            if not live.any():
+                break
+        win.close(last, ended, ground_end)
+        agent.store_span()
+        obs = last
+        if ended.any():  # every lane not reset is at its segment's end already
+            obs = env.reset(mask=ended)
+            u[ended], c[ended] = u0, np.asarray(c0, dtype=np.int64)
+        agent.after_step(d)
+        if d % dec.eval_every == 0 or d == dec.total:
+            evaluate(dec.env_steps(d))
 
 
 def build(config: Any, algo: str, seeds: Sequence[int], device: torch.device) -> DeepLockstep:
@@ -199,6 +255,7 @@ def train_deep_lockstep(config: Any, algo: str, seeds: Sequence[int],
     device = resolve_device(getattr(config, "device", "cpu"))
     agent = build(config, algo, seeds, device)
     evals, wall, eval_s = run(agent, config.eval_every, config.eval_episodes, progress)
+    clock = agent.decisions.env_steps(agent.decisions.total)  # = steps unless action repeat
     facts = {"engine": "lockstep", "device": str(device), "batch": len(seeds),
              "updates": agent.updates, "rows_per_step": agent.gen.n,
              "numerics": numerics.ensure(getattr(config, "numerics", None)).describe()}
@@ -208,7 +265,7 @@ def train_deep_lockstep(config: Any, algo: str, seeds: Sequence[int],
              "returns": [float(e["return"][i]) for _, e in evals],
              "success": [float(e["success"][i]) for _, e in evals],
              "progress": [float(e["progress"][i]) for _, e in evals],
-             "wall_s": wall, "env_steps_per_s": config.steps / max(wall - eval_s, 1e-9),
+             "wall_s": wall, "env_steps_per_s": clock / max(wall - eval_s, 1e-9),
              "facts": facts} for i, seed in enumerate(seeds)]
 
 

@@ -20,6 +20,7 @@ from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.normalize import scaled_batches
 from cra_lang.rl.deep.replay import StackedReplay
 from cra_lang.rl.deep.rows import BatchedRows
+from cra_lang.rl.deep.segments import Decisions, SpanRows, SpanWindow, lever_refusal
 from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.registry import DeepAlgo
@@ -105,9 +106,14 @@ class DeepLockstep:
                steps: int, env_id: str, env_kwargs: dict[str, Any],
                device: torch.device) -> int:
         """What every lockstep agent holds first: the run's settings and K envs (`box_lanes`)."""
+        refusal = lever_refusal(algo, hyper)
+        if refusal is not None:
+            raise ValueError(refusal)
         self.algo, self.machine, self.hyper, self.steps = algo, machine, hyper, steps
         self.seeds = [int(s) for s in seeds]
         self.env_id, self.env_kwargs = env_id, dict(env_kwargs)
+        # the decision clock (action repeat k: k env steps per decision; k = 1: env steps)
+        self.decisions = Decisions.of(hyper, steps)
         self.env = box_lanes(env_id, env_kwargs, len(self.seeds))
         self._eval_envs: dict[int, Any] = {}
         self.device, self.eps, self.updates = device, 1.0, 0
@@ -120,12 +126,18 @@ class DeepLockstep:
     def _buffers(self, gen: Any, k: int, scale: float, **replay: Any) -> None:
         """The row generator, the run's plan and the K stacked buffers it sizes (`replay`:
         StackedReplay's optional arguments, e.g. an encoder or float actions)."""
-        m = self.machine
+        m, h = self.machine, self.hyper
         self.gen = gen
-        self.plan = plan(self.algo, m, self.hyper, self.steps, gen.n)
+        # one replay slot per decision (per env step unless action repeat)
+        self.plan = plan(self.algo, m, h, self.decisions.total, gen.n)
         self.features = not m.is_constant
         self.replay = StackedReplay(k, self.plan.buffer_rows // gen.n, gen.n, self.env.obs_dim,
-                                    m.num_states, m.num_counters, scale, self.device, **replay)
+                                    m.num_states, m.num_counters, scale, self.device,
+                                    discounts=h.segments, **replay)
+        # rows spanning several env steps (`segments`): the last n decisions and their rows
+        self.window = SpanWindow(k, h.n_step, h.action_repeat, self.env.obs_dim,
+                                 m.num_counters) if h.segments else None
+        self.spans = SpanRows(gen, h.gamma) if h.segments else None
 
     def env_factory(self, n: int) -> Any:
         """`n` evaluation lanes (scaled as the training lanes are), made once per size: every
@@ -142,11 +154,12 @@ class DeepLockstep:
                         torch.as_tensor(c, device=self.device))
 
     def act(self, obs: np.ndarray, u: np.ndarray, c: np.ndarray, t: int) -> np.ndarray:
-        """SB3's action choice per seed: random before learning_starts, then ε-greedy."""
+        """SB3's action choice per seed at decision t: random before learning_starts, then
+        ε-greedy."""
         draw = self.streams.exploration()
         rand = np.minimum((draw[:, 1] * self.env.n_actions).astype(np.int64),
                           self.env.n_actions - 1)
-        if t <= self.hyper.learning_starts:
+        if t <= self.decisions.learning_starts:
             return rand
         greedy = self.q.greedy(self.encode(obs[:, None], u[:, None], c[:, None, :]))
         greedy = greedy[:, 0].cpu().numpy()
@@ -161,6 +174,12 @@ class DeepLockstep:
         if ground_term.any():
             rows.terminal = rows.terminal | ground_term[:, None]
         self.replay.add(obs, actions, nxt, rows)
+
+    def store_span(self) -> None:
+        """After a decision (`segments`): the rows of decision d − n + 1, once there is one."""
+        span = self.window.oldest()
+        if span is not None:
+            self.replay.add(span.ground, span.action, span.next_ground, self.spans(span))
 
     def advance(self, nxt: np.ndarray, nu: np.ndarray, nc: np.ndarray, reward: np.ndarray,
                 term: np.ndarray, trunc: np.ndarray) -> None:
@@ -186,17 +205,20 @@ class DeepLockstep:
     def train(self) -> None:
         """`gradient_steps` SB3 gradient steps for every seed on its own sampled batches."""
         size = self.replay.size()
+        spans = self.replay.discounts
         for _ in range(self.plan.gradient_steps):
-            self.q.update(*self.replay.sample(self.streams.indices(size)))
+            batch = self.replay.sample(self.streams.indices(size), with_discount=spans)
+            self.q.update(*batch[:5], discount=batch[5] if spans else None)
             self.updates += 1
 
     def after_step(self, t: int) -> None:
-        """SB3's `_on_step` and train-frequency check after env step t."""
-        h = self.hyper
-        if t % max(h.target_update_interval, 1) == 0:
+        """SB3's `_on_step` and train-frequency check after decision t (env step t unless
+        action repeat; `segments.Decisions` converts the intervals)."""
+        d = self.decisions
+        if t % d.target_update_interval == 0:
             self.q.sync_target()
-        self.eps = epsilon(h, t, self.steps)
-        if t % h.train_freq == 0 and t > h.learning_starts and self.replay.size() > 0:
+        self.eps = epsilon(self.hyper, t, d.total)
+        if t % d.train_freq == 0 and t > d.learning_starts and self.replay.size() > 0:
             self.train()
 
 

@@ -13,6 +13,10 @@ sampled uniformly from everything stored, as SB3's `ReplayBuffer.sample`.
 
 `done` is the machine-terminal flag only: SB3 stores done = terminal or truncated with
 timeout = truncated and not terminal and trains on done * (1 - timeout), which is terminal.
+
+With action repeat or n-step returns (`segments`) a row spans several env steps and carries
+its own bootstrap discount γ^m: `discounts=True` keeps it as a fourth reward column, and
+`sample(with_discount=True)` returns it.  One slot is then one decision, not one env step.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ def encode_product(ground: torch.Tensor, u: torch.Tensor, c: torch.Tensor, eye: 
 FIELDS = {"ground": ("grounds", 0), "next_ground": ("grounds", 1), "action": ("action", None),
           "src_u": ("ids", 0), "dst_u": ("ids", 1), "src_c": ("counters", 0),
           "dst_c": ("counters", 1), "reward": ("rd", 0), "done": ("rd", 1),
-          "real": ("rd", 2)}
+          "real": ("rd", 2), "discount": ("rd", 3)}
 
 
 class StackedReplay:
@@ -53,13 +57,14 @@ class StackedReplay:
     flat `index_select`s (one per column).  `encoder` replaces the product encoding of
     (ground, src_u / dst_u, src_c / dst_c), e.g. with the option network's inputs, where the
     "state" columns hold option ids.  `action_dim` > 0 stores float actions (K, cap, A) (SAC's
-    actions, scaled to [-1, 1]) instead of one discrete action per step.
+    actions, scaled to [-1, 1]) instead of one discrete action per step.  `discounts` stores
+    each row's bootstrap discount (`rows.Rows.discount`, rows spanning several env steps).
     """
 
     def __init__(self, k: int, capacity: int, n: int, ground_dim: int, n_states: int,
                  n_counters: int, scale: float, device: torch.device | str = "cpu",
                  host_arrays: bool | None = None, encoder: Encoder | None = None,
-                 action_dim: int = 0):
+                 action_dim: int = 0, discounts: bool = False):
         self.k, self.cap, self.n = k, max(1, int(capacity)), n
         self.n_states, self.n_counters, self.scale = n_states, n_counters, float(scale)
         self.device = torch.device(device)
@@ -75,7 +80,8 @@ class StackedReplay:
                 ("action", step, np.int64),
                 ("ids", (*row, 2), np.int64),  # source, successor state (or option) ids
                 ("counters", (*row, 2, n_counters), np.int16),  # source, successor counters
-                ("rd", (*row, 3), np.float32)):  # reward, done, real (rows.Rows.real)
+                # reward, done, real (rows.Rows.real)[, discount (rows.Rows.discount)]
+                ("rd", (*row, 4 if discounts else 3), np.float32)):
             if self.cpu:
                 self.host[name] = np.zeros(shape, dtype=dt)
                 self.cols[name] = torch.from_numpy(self.host[name])
@@ -84,6 +90,7 @@ class StackedReplay:
                                               device=self.device)
         self.eye = torch.eye(n_states, dtype=torch.float32, device=self.device)
         self.encoder = encoder
+        self.discounts = discounts
         self.step_base = torch.arange(k, device=self.device)[:, None] * self.cap
         self.row_base = self.step_base * n
         self.pos, self.steps = 0, 0
@@ -102,6 +109,10 @@ class StackedReplay:
                   "src_u": rows.src_u, "dst_u": rows.dst_u, "src_c": rows.src_c,
                   "dst_c": rows.dst_c, "reward": rows.reward, "done": rows.terminal,
                   "real": 1.0 if rows.real is None else rows.real}
+        if self.discounts:
+            if rows.discount is None:
+                raise ValueError("this replay stores per-row discounts; the rows have none")
+            values["discount"] = rows.discount
         for name, v in values.items():
             col, j = FIELDS[name]
             at = (slice(None), p) if j is None else (
@@ -124,11 +135,11 @@ class StackedReplay:
             return self.encoder(ground, u, c)
         return encode_product(ground, u, c, self.eye, self.scale)
 
-    def sample(self, index: torch.Tensor | np.ndarray, with_real: bool = False
-               ) -> tuple[torch.Tensor, ...]:
+    def sample(self, index: torch.Tensor | np.ndarray, with_real: bool = False,
+               with_discount: bool = False) -> tuple[torch.Tensor, ...]:
         """(obs, action, reward, next_obs, done) of rows `index` (K, B) in [0, size()), and
         with `with_real` the rows' real flags (1.0 where the source was the env's own
-        configuration) after them.
+        configuration) after them; with `with_discount` the rows' bootstrap discounts last.
 
         A numpy `index` has its flat row and step positions computed in numpy (cheaper than
         torch's per-op cost on these small arrays).
@@ -156,9 +167,12 @@ class StackedReplay:
         g, ids, cnt, rd = per_step("grounds"), per_row("ids"), per_row("counters"), per_row("rd")
         both = self.encode(g, ids, cnt)  # (K, B, 2, D): observation and next observation
         obs, nxt = both[:, :, 0].contiguous(), both[:, :, 1].contiguous()
+        out = (obs, per_step("action"), rd[..., 0], nxt, rd[..., 1])
         if with_real:
-            return obs, per_step("action"), rd[..., 0], nxt, rd[..., 1], rd[..., 2]
-        return obs, per_step("action"), rd[..., 0], nxt, rd[..., 1]
+            out += (rd[..., 2],)
+        if with_discount:
+            out += (rd[..., 3],)
+        return out
 
 
 __all__ = ["Encoder", "StackedReplay", "encode_product"]

@@ -32,7 +32,8 @@ class Rows:
     """One env step's rows of every env: sources, successors, rewards, terminal (K, N, ...).
 
     `real` (K, N) marks the rows whose source is the env's own configuration (None: not
-    tracked, read as every row real)."""
+    tracked, read as every row real).  `discount` (K, N) is each row's bootstrap discount
+    γ^m when a row spans m env steps (`segments`); None: one env step, the learner's γ."""
 
     src_u: np.ndarray
     src_c: np.ndarray
@@ -41,6 +42,7 @@ class Rows:
     reward: np.ndarray
     terminal: np.ndarray
     real: np.ndarray | None = None
+    discount: np.ndarray | None = None
 
 
 class BatchedRows:

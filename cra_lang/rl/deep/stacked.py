@@ -142,16 +142,19 @@ class StackedQ:
         return self.q_values(x).argmax(dim=2)
 
     # -- one gradient step --------------------------------------------------------------------
-    def td_target(self, reward: Tensor, next_obs: Tensor, done: Tensor) -> Tensor:
+    def td_target(self, reward: Tensor, next_obs: Tensor, done: Tensor,
+                  discount: Tensor | None = None) -> Tensor:
         """r + (1 - done) γ max_a' Q_target(s', a'), per seed and row (K, B); with `double_q`
-        r + (1 - done) γ Q_target(s', argmax_a' Q(s', a'))."""
+        r + (1 - done) γ Q_target(s', argmax_a' Q(s', a')).  `discount` (K, B) replaces γ by
+        each row's own γ^m (rows spanning m env steps: action repeat, n-step returns)."""
         q_target = self.forward(self.w_target, next_obs)
         if self.cfg.double_q:
             best = self.forward(self.w, next_obs).argmax(dim=2, keepdim=True)
             next_q = q_target.gather(2, best).squeeze(2)
         else:
             next_q = q_target.amax(dim=2)
-        return reward + (1.0 - done) * self.cfg.gamma * next_q
+        gamma = self.cfg.gamma if discount is None else discount
+        return reward + (1.0 - done) * gamma * next_q
 
     def backward(self, keep: list[Tensor], dq: Tensor) -> None:
         """Gradients of every layer into `self.grad` from dLoss/dQ (K, B, A)."""
@@ -166,13 +169,15 @@ class StackedQ:
                 g = torch.ops.aten.threshold_backward(torch.bmm(g, w.transpose(1, 2)), x, 0.0)
 
     def update(self, obs: Tensor, action: Tensor, reward: Tensor, next_obs: Tensor,
-               done: Tensor, active: Tensor | None = None) -> None:
+               done: Tensor, active: Tensor | None = None,
+               discount: Tensor | None = None) -> None:
         """One SB3 `DQN.train` gradient step for every seed; batches are (K, B, ...).
 
         `active` (K,) bool: only those seeds step (the others' batches are ignored), each with
-        its own Adam step count; None: every seed steps, on the shared count.
+        its own Adam step count; None: every seed steps, on the shared count.  `discount`
+        (K, B): the rows' bootstrap discounts (`td_target`).
         """
-        target = self.td_target(reward, next_obs, done)
+        target = self.td_target(reward, next_obs, done, discount)
         keep: list[Tensor] = []
         q = self.forward(self.w, obs, keep)
         idx = action.unsqueeze(2)

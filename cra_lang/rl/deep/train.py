@@ -21,6 +21,7 @@ from cra_lang.rl.deep.dqn import build_dqn
 from cra_lang.rl.deep.env import make_product
 from cra_lang.rl.deep.evaluation import Evaluate, eval_callback, greedy_evaluator
 from cra_lang.rl.deep.hierarchical import build_hierarchical
+from cra_lang.rl.deep.segments import Decisions, lever_refusal
 from cra_lang.rl.presets import DeepHyper, deep_hyper
 from cra_lang.rl.product import as_machine
 from cra_lang.rl.registry import DeepAlgo, deep_variant
@@ -63,18 +64,26 @@ def build(algo: DeepAlgo, machine: Machine, env_id: str, preset: DeepHyper, seed
           steps: int, n_envs: int, env_kwargs: dict[str, Any] | None
           ) -> tuple[Any, Evaluate, list]:
     """(SB3 model, greedy evaluator, extra callbacks) of one variant."""
+    refusal = lever_refusal(algo, preset)
+    if refusal is not None:
+        raise ValueError(refusal)
     if algo.hierarchical:
         return build_hierarchical(algo, machine, env_id, preset, seed, steps, env_kwargs)
     builder = build_continuous if algo.continuous else build_dqn
     model, gen_env = builder(algo, machine, env_id, preset, seed, steps, n_envs, env_kwargs)
     eval_env = make_product(env_id, machine, env_kwargs=env_kwargs,
                             scale=gen_env.counter_scale, obs_normalize=preset.obs_normalize)
-    return model, greedy_evaluator(model, eval_env, preset.eval_episodes, seed), []
+    return model, greedy_evaluator(model, eval_env, preset.eval_episodes, seed,
+                                   preset.action_repeat), []
 
 
-def learn(model, evaluate: Evaluate, callbacks: list, steps: int, every: int
+def learn(model, evaluate: Evaluate, callbacks: list, steps: int, every: int, clock: int = 1
           ) -> tuple[Record, float, float]:
-    """SB3's `learn` with greedy evaluations: (record, wall seconds, evaluation seconds)."""
+    """SB3's `learn` with greedy evaluations: (record, wall seconds, evaluation seconds).
+
+    `steps` and `every` count SB3's steps (decisions with action repeat); the record counts
+    env steps, `clock` of them per SB3 step.
+    """
     from stable_baselines3.common.callbacks import CallbackList
 
     eval_s = [0.0]
@@ -87,10 +96,11 @@ def learn(model, evaluate: Evaluate, callbacks: list, steps: int, every: int
 
     record: Record = [(0, *evaluate())]
     t0 = time.perf_counter()
-    model.learn(steps, callback=CallbackList([*callbacks, eval_callback(timed, every, record)]))
+    model.learn(steps, callback=CallbackList([*callbacks,
+                                              eval_callback(timed, every, record, clock)]))
     wall = time.perf_counter() - t0
-    if record[-1][0] < model.num_timesteps:
-        record.append((model.num_timesteps, *evaluate()))
+    if record[-1][0] < model.num_timesteps * clock:
+        record.append((model.num_timesteps * clock, *evaluate()))
     return record, wall, eval_s[0]
 
 
@@ -125,9 +135,11 @@ def train_deep(algo: str, spec: str | Path | Machine, env_id: str, steps: int, s
         out.mkdir(parents=True, exist_ok=True)
     model, evaluate, callbacks = build(a, machine, env_id, p, seed, steps, n_envs, env_kwargs)
     model.set_logger(configure_logger(out))
-    record, wall, eval_s = learn(model, evaluate, callbacks, steps, p.eval_every)
+    dec = Decisions.of(p, steps)  # k = 1: SB3's steps are env steps
+    record, wall, eval_s = learn(model, evaluate, callbacks, dec.total, dec.eval_every,
+                                 dec.repeat)
     curve = Curve(*(tuple(r[i] for r in record) for i in range(4)), wall,
-                  model.num_timesteps / max(wall - eval_s, 1e-9))
+                  model.num_timesteps * dec.repeat / max(wall - eval_s, 1e-9))
     if out is not None:
         write_curve(out, record, curve, {"algo": a.name, "env": env_id, "machine": machine.name,
                                          "seed": seed, "steps": steps, "preset": asdict(p)})
