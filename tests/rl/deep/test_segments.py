@@ -370,3 +370,60 @@ def test_decisions_convert_env_steps() -> None:
     one = Decisions.of(deep_hyper("a4-dense"), 30_000)
     assert (one.total, one.learning_starts, one.target_update_interval, one.eval_every) == (
         30_000, 1000, 10_000, 5000)
+
+
+# ------------------------------------------------------------------------ through `cra train`
+def _train(tmp_path: Any, algo: str, *sets: str, env: str | None = None, engine: str = "auto",
+           steps: int = 1602, name: str = "run") -> tuple[int, Any]:
+    from cra_lang.cli.main import main
+    from tests.rl.deep import toy
+
+    spec = tmp_path / "press3.cra"
+    spec.write_text(toy.SPEC)
+    args = ["train", str(spec), "--env", env or toy.ENV_ID, "--algo", algo, "--preset", "smoke",
+            "--steps", str(steps), "--seeds", "1", "--eval-every", "402", "--eval-episodes", "5",
+            "--workers", "1", "--engine", engine, "--quiet", "--out", str(tmp_path / name)]
+    for s in sets:
+        args += ["--set", s]
+    return main(args), tmp_path / name
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["lockstep", "process"])
+def test_cra_train_learns_the_counting_task_with_action_repeat_and_n_step(
+        tmp_path: Any, engine: str, capsys: pytest.CaptureFixture) -> None:
+    """k = 3 (the press-three task needs A three times, so k must divide 3) and n = 2, CDQN,
+    in both trainers: learnt, and recorded in config.json (left out at their defaults)."""
+    import json
+
+    code, out = _train(tmp_path, "cdqn", "action_repeat=3", "n_step=2", engine=engine)
+    assert code == 0, capsys.readouterr().err
+    curve = json.loads((out / "cdqn" / "seed_0.json").read_text())
+    assert curve["steps"] == [0, 402, 804, 1206, 1608] or curve["steps"][-1] >= 1602
+    assert curve["final_success"] >= 0.8
+    hyper = json.loads((out / "config.json").read_text())["hypers"]["cdqn"]
+    assert (hyper["action_repeat"], hyper["n_step"]) == (3, 2)
+    code, out = _train(tmp_path, "cdqn", engine=engine, steps=30, name="plain")
+    assert code == 0
+    hyper = json.loads((out / "config.json").read_text())["hypers"]["cdqn"]
+    assert "action_repeat" not in hyper and "n_step" not in hyper
+
+
+@pytest.mark.parametrize("algo,sets,env,code,message", [
+    ("hcra-dqn", ("action_repeat=2",), None, 1,
+     "error: hcra-dqn: action_repeat and n_step are for dqn, crm-dqn, cdqn and their +rs "
+     "variants: hcra-dqn's option layer learns from per-env-step rows"),
+    ("hrm-dqn", ("n_step=3",), None, 1, "error: hrm-dqn: action_repeat and n_step are for"),
+    ("c-sac", ("n_step=2",), "PressToyContinuous-v0", 1,
+     "error: c-sac: action_repeat and n_step are for dqn, crm-dqn, cdqn and their +rs "
+     "variants (not implemented for SAC)"),
+    ("cdqn", ("action_repeat=0",), None, 2,
+     "error: --set action_repeat='0': must be an integer in [1, 100]"),
+    ("cdqn", ("n_step=x",), None, 2, "error: --set n_step='x': must be an integer in [1, 100]"),
+])
+def test_levers_are_refused_in_one_line(tmp_path: Any, capsys: pytest.CaptureFixture,
+                                        algo: str, sets: tuple, env: str | None, code: int,
+                                        message: str) -> None:
+    got, _ = _train(tmp_path, algo, *sets, env=env, steps=20)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert got == code and len(err) == 1 and err[0].startswith(message), err
