@@ -237,14 +237,21 @@ def _check_deep_hypers(config: ExperimentConfig, deep: list[str]) -> None:
 
 
 def _check_levers(config: ExperimentConfig, deep: list[str], task: Any) -> None:
-    """Action repeat and n-step returns need a learner that has them (`segments`)."""
+    """Action repeat and n-step returns need a learner that has them (`segments`); one-hot
+    and thermometer counters need bounded ones (`cra_lang.rl.encoding`)."""
     from cra_lang.rl.deep.segments import lever_refusal
+    from cra_lang.rl.encoding import UnboundedCounters, counter_code
     from cra_lang.rl.presets import DeepHyper
 
     for algo in deep:
-        refusal = lever_refusal(deep_variant(algo), DeepHyper(**config.hypers[algo]))
+        hyper = DeepHyper(**config.hypers[algo])
+        refusal = lever_refusal(deep_variant(algo), hyper)
         if refusal is not None:
             raise ExperimentError(f"{algo}: {refusal}")
+        try:
+            counter_code(task, hyper.counter_encoding)
+        except UnboundedCounters as err:
+            raise ExperimentError(f"{algo}: {err}") from None
 
 
 def _check_tabular_builds(config: ExperimentConfig, specs: list[AlgorithmSpec], env: Any,

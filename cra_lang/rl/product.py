@@ -95,6 +95,8 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """The AAMDP: ground env × machine configuration, rewarded and terminated by the machine.
 
     `counter_scale` divides counters in observations (e.g. by Γ) so networks see small numbers.
+    `counter_code` (`cra_lang.rl.encoding.CounterCode`) replaces the scaled counters by
+    one-hot or thermometer columns of bounded counters (`counter_scale` then unused).
     `dict_obs` returns {"ground", "state", "counters"} instead of one flat float32 vector.
     `configurations` chooses the set counterfactual experience ranges over: "seen" (the thesis
     footnote: configurations met so far, the default), "reachable" (all within the horizon) or
@@ -103,11 +105,13 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def __init__(self, env: gym.Env, machine: Machine | str | Path, *,
                  counter_scale: float | None = None, dict_obs: bool = False,
+                 counter_code: Any = None,
                  configurations: str | ConfigurationSet = "seen",
                  horizon: int | None = None) -> None:
         machine = as_machine(machine)
         gym.utils.RecordConstructorArgs.__init__(  # lets env_checker and env.spec rebuild it
             self, machine=machine, counter_scale=counter_scale, dict_obs=dict_obs,
+            counter_code=counter_code,
             configurations=configurations if isinstance(configurations, str) else "seen",
             horizon=horizon)
         super().__init__(env)
@@ -116,6 +120,7 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"counter_scale must be positive, got {counter_scale}")
         self.machine = machine
         self.counter_scale = counter_scale
+        self.counter_code = counter_code
         self.dict_obs = dict_obs
         self.configs = (configuration_set(machine, configurations, horizon)
                         if isinstance(configurations, str) else configurations)
@@ -140,9 +145,15 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         n_u, k = machine.num_states, machine.num_counters
         self._u_off = self._g_dim
         self._c_off = self._g_dim + n_u
-        self.obs_dim = self._c_off + k
-        bound = self._counter_bound(env, horizon)
-        c_space = spaces.Box(-bound, bound, shape=(k,), dtype=np.float32)
+        width = k if counter_code is None else counter_code.width
+        self.obs_dim = self._c_off + width
+        if counter_code is None:
+            bound = self._counter_bound(env, horizon)
+            c_low, c_high = np.full(k, -bound), np.full(k, bound)
+        else:  # one-hot / thermometer columns are 0 or 1
+            k, c_low, c_high = width, np.zeros(width), np.ones(width)
+        c_space = spaces.Box(c_low.astype(np.float32), c_high.astype(np.float32), shape=(k,),
+                             dtype=np.float32)
         if dict_obs:
             self.observation_space = spaces.Dict({
                 "ground": ground_space,
@@ -150,8 +161,8 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 "counters": c_space,
             })
         else:
-            low = np.concatenate([g_low, np.zeros(n_u), np.full(k, -bound)])
-            high = np.concatenate([g_high, np.ones(n_u), np.full(k, bound)])
+            low = np.concatenate([g_low, np.zeros(n_u), c_low])
+            high = np.concatenate([g_high, np.ones(n_u), c_high])
             self.observation_space = spaces.Box(low.astype(np.float32),
                                                 high.astype(np.float32), dtype=np.float32)
         self.action_space = env.action_space
@@ -187,6 +198,8 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return info.get("features") if self.features_needed else None
 
     def _scaled(self, counters) -> np.ndarray:
+        if self.counter_code is not None:
+            return self.counter_code.encode(np.asarray(counters, dtype=np.int64))
         c = np.asarray(counters, dtype=np.float32)
         return c / np.float32(self.counter_scale) if self.counter_scale else c
 
@@ -200,7 +213,9 @@ class CRAEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         else:
             out[:self._g_dim] = np.asarray(ground_obs, dtype=np.float32).ravel()
         out[self._u_off + self.state] = 1.0
-        if self.counters:
+        if self.counters and self.counter_code is not None:
+            out[self._c_off:] = self._scaled(self.counters)
+        elif self.counters:
             out[self._c_off:] = self.counters
             if self.counter_scale:
                 out[self._c_off:] /= self.counter_scale

@@ -61,7 +61,8 @@ def build_continuous(algo: DeepAlgo, machine: Machine, env_id: str, preset: Deep
                      seed: int, total_steps: int, n_envs: int = 1,
                      env_kwargs: dict[str, Any] | None = None) -> tuple[Any, CRAEnv]:
     """(SB3 SAC or TD3, generator env) for a continuous-action algorithm."""
-    products = Products.of(env_id, machine, env_kwargs, preset.obs_normalize)
+    products = Products.of(env_id, machine, env_kwargs, preset.obs_normalize,
+                           preset.counter_encoding)
     gen_env = products.make()
     kw = continuous_kwargs(algo, preset, gen_env, total_steps, rows_per_step(algo, gen_env))
     venv = vec_env([lambda i=i: products.make(seed + 1000 * i) for i in range(n_envs)])

@@ -47,7 +47,8 @@ def build_dqn(algo: DeepAlgo, machine: Machine, env_id: str, preset: DeepHyper, 
     """(SB3 DQN, generator env) for a non-hierarchical algorithm."""
     from stable_baselines3 import DQN
 
-    products = Products.of(env_id, machine, env_kwargs, preset.obs_normalize)
+    products = Products.of(env_id, machine, env_kwargs, preset.obs_normalize,
+                           preset.counter_encoding)
     gen_env = products.make()
     if not preset.segments:
         venv = vec_env([lambda i=i: products.make(seed + 1000 * i) for i in range(n_envs)])

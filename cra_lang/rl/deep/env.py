@@ -17,6 +17,7 @@ import numpy as np
 from cra_lang.machine.counterfactual import ConfigurationSet, configuration_set
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.normalize import scaled_ground
+from cra_lang.rl.encoding import CounterCode, counter_code
 from cra_lang.rl.product import CRAEnv
 
 
@@ -28,17 +29,18 @@ def counter_scale(configs: ConfigurationSet) -> float:
 
 def make_product(env_id: str, machine: Machine, seed: int | None = None,
                  env_kwargs: dict[str, Any] | None = None, scale: float | None = None,
-                 obs_normalize: str = "off") -> CRAEnv:
+                 obs_normalize: str = "off", counter_encoding: str = "scaled") -> CRAEnv:
     """A product env of the registered ground env `env_id`, seeded when `seed` is given.
 
     `obs_normalize` scales the ground observation before the product encoding
-    (`normalize.scaled_ground`; "off": the ground env as it is).
+    (`normalize.scaled_ground`; "off": the ground env as it is); `counter_encoding` chooses
+    the counters' columns (`cra_lang.rl.encoding`; "scaled": counters / `scale`).
     """
     import cra_lang.envs  # noqa: F401 - registers the environments
 
     ground = scaled_ground(gym.make(env_id, **(env_kwargs or {})), obs_normalize)
     env = CRAEnv(ground, machine, configurations=configuration_set(machine, "reachable-or-seen"),
-                 counter_scale=scale)
+                 counter_scale=scale, counter_code=counter_code(machine, counter_encoding))
     if seed is not None:
         env.reset(seed=seed)
         env.action_space.seed(seed)
@@ -47,26 +49,29 @@ def make_product(env_id: str, machine: Machine, seed: int | None = None,
 
 @dataclass(frozen=True)
 class Products:
-    """How one run makes its product envs: same ground env, machine, counter scale and
-    ground-observation scaling (`DeepHyper.obs_normalize`)."""
+    """How one run makes its product envs: same ground env, machine, counter scale,
+    ground-observation scaling (`DeepHyper.obs_normalize`) and counter columns
+    (`DeepHyper.counter_encoding`)."""
 
     env_id: str
     machine: Machine
     env_kwargs: dict[str, Any] | None
     scale: float
     obs_normalize: str = "off"
+    counter_encoding: str = "scaled"
 
     @classmethod
     def of(cls, env_id: str, machine: Machine, env_kwargs: dict[str, Any] | None = None,
-           obs_normalize: str = "off") -> Products:
+           obs_normalize: str = "off", counter_encoding: str = "scaled") -> Products:
         """The scale comes from the configuration set of a probe env (Appendix C)."""
         probe = make_product(env_id, machine, env_kwargs=env_kwargs,
                              obs_normalize=obs_normalize)
-        return cls(env_id, machine, env_kwargs, counter_scale(probe.configs), obs_normalize)
+        return cls(env_id, machine, env_kwargs, counter_scale(probe.configs), obs_normalize,
+                   counter_encoding)
 
     def make(self, seed: int | None = None) -> CRAEnv:
         return make_product(self.env_id, self.machine, seed, self.env_kwargs, self.scale,
-                            self.obs_normalize)
+                            self.obs_normalize, self.counter_encoding)
 
 
 @dataclass(frozen=True)
@@ -76,18 +81,30 @@ class Decoder:
     n_states: int
     n_counters: int
     scale: float
+    code: CounterCode | None = None  # one-hot / thermometer counter columns
 
     @classmethod
     def of(cls, env: CRAEnv) -> Decoder:
-        return cls(env.machine.num_states, env.machine.num_counters, env.counter_scale or 1.0)
+        return cls(env.machine.num_states, env.machine.num_counters, env.counter_scale or 1.0,
+                   env.counter_code)
+
+    @property
+    def counter_width(self) -> int:
+        """Columns the counters take at the end of an observation."""
+        return self.n_counters if self.code is None else self.code.width
+
+    def counters(self, columns: np.ndarray) -> np.ndarray:
+        """Counter values (N, k) of their columns (N, width)."""
+        if self.code is not None:
+            return self.code.decode(columns)
+        return np.rint(columns.astype(np.float64) * self.scale).astype(np.int64)
 
     def __call__(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         obs = np.asarray(obs).reshape(-1, np.asarray(obs).shape[-1])
-        k, u = self.n_counters, self.n_states
-        end = obs.shape[1] - k
+        u = self.n_states
+        end = obs.shape[1] - self.counter_width
         states = np.argmax(obs[:, end - u:end], axis=1)
-        counters = np.rint(obs[:, end:].astype(np.float64) * self.scale).astype(np.int64)
-        return states, counters
+        return states, self.counters(obs[:, end:])
 
 
 def vec_env(factories: list[Callable[[], gym.Env]]):

@@ -84,8 +84,10 @@ class OptionEncoder:
         self.env, self.options = env, options
         self.u, self.k = env.machine.num_states, env.machine.num_counters
         self.scale = env.counter_scale or 1.0
-        self.g = env.obs_dim - self.u - self.k
-        self.dim = self.g + 2 * self.u + 2 * self.k
+        self.code = env.counter_code  # one-hot / thermometer counter columns, or None
+        self.width = self.k if self.code is None else self.code.width
+        self.g = env.obs_dim - self.u - self.width
+        self.dim = self.g + 2 * self.u + 2 * self.width
         self.space = spaces.Box(-np.inf, np.inf, shape=(self.dim,), dtype=np.float32)
 
     def __call__(self, ground: np.ndarray, opts: np.ndarray, counters: np.ndarray) -> np.ndarray:
@@ -95,8 +97,13 @@ class OptionEncoder:
         out[:, :self.g] = np.asarray(ground, dtype=np.float32).reshape(-1, self.g)
         out[np.arange(n), self.g + o.src_state[opts]] = 1.0
         out[np.arange(n), self.g + self.u + o.dst_state[opts]] = 1.0
-        base = self.g + 2 * self.u
-        out[:, base:base + self.k] = np.asarray(counters).reshape(n, self.k) / self.scale
+        base, w = self.g + 2 * self.u, self.width
+        counters = np.asarray(counters).reshape(n, self.k)
+        if self.code is not None:
+            out[:, base:base + w] = self.code.encode(counters)
+            out[:, base + w:] = self.code.encode(o.dst_counters[opts])
+            return out
+        out[:, base:base + self.k] = counters / self.scale
         out[:, base + self.k:] = o.dst_counters[opts] / self.scale
         return out
 
@@ -108,6 +115,7 @@ class OptionGenerator:
                  r_plus: float, r_minus: float):
         self.env, self.options, self.encode = env, options, encoder
         self.r_plus, self.r_minus = r_plus, r_minus
+        self.decode = Decoder.of(env)
 
     def __call__(self, obs, action, next_obs, info) -> Experience:
         env, o, enc = self.env, self.options, self.encode
@@ -117,8 +125,8 @@ class OptionGenerator:
             configs = env.configs
         else:
             base = enc.g + 2 * enc.u
-            real_c = np.rint(obs[base:base + enc.k].astype(np.float64) * enc.scale)
-            configs = StatesAt(env.machine, real_c.astype(np.int64))
+            real_c = self.decode.counters(np.asarray(obs)[None, base:base + enc.width])[0]
+            configs = StatesAt(env.machine, real_c)
         out = counterfactual_outcomes(env.machine, configs, label, feats)
         src = o.node_of(env, out.states, out.counters)
         nxt = o.node_of(env, out.next_states, out.next_counters)
@@ -257,7 +265,8 @@ def build_hierarchical(algo: DeepAlgo, machine: Machine, env_id: str, preset: De
     """(option-level SB3 DQN, greedy evaluator, callbacks that drive the high level)."""
     from stable_baselines3 import DQN
 
-    products = Products.of(env_id, machine, env_kwargs, preset.obs_normalize)
+    products = Products.of(env_id, machine, env_kwargs, preset.obs_normalize,
+                           preset.counter_encoding)
     gen_env = products.make()
     options = OptionSpace(gen_env, "configs" if algo.counterfactuals == "configs" else "states")
     enc = OptionEncoder(gen_env, options)

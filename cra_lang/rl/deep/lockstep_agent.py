@@ -18,10 +18,11 @@ import torch
 from cra_lang.envs.vector_box import box_lanes
 from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.normalize import scaled_batches
-from cra_lang.rl.deep.replay import StackedReplay
+from cra_lang.rl.deep.replay import CounterColumns, StackedReplay
 from cra_lang.rl.deep.rows import BatchedRows
 from cra_lang.rl.deep.segments import Decisions, SpanRows, SpanWindow, lever_refusal
 from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
+from cra_lang.rl.encoding import counter_code
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.registry import DeepAlgo
 
@@ -96,7 +97,7 @@ class DeepLockstep:
         self._buffers(BatchedRows(algo, machine, configs, self.env.propositions, hyper.gamma,
                                   hyper.omega), k, scale)
         g = self.env.obs_dim
-        sizes = (g + machine.num_states + machine.num_counters, *hyper.net_arch,
+        sizes = (g + machine.num_states + self.counter_width, *hyper.net_arch,
                  self.env.n_actions)
         self.q = StackedQ(Layout(sizes), init_params(Layout(sizes), self.seeds),
                           update_config(hyper), device)
@@ -117,6 +118,10 @@ class DeepLockstep:
         self.env = box_lanes(env_id, env_kwargs, len(self.seeds))
         self._eval_envs: dict[int, Any] = {}
         self.device, self.eps, self.updates = device, 1.0, 0
+        # how counters reach the networks (counter_encoding; None: counters / scale)
+        self.code = counter_code(machine, hyper.counter_encoding)
+        self.columns = None if self.code is None else CounterColumns(self.code, device)
+        self.counter_width = machine.num_counters if self.code is None else self.code.width
         # ground-observation scaling (obs_normalize; "off" leaves both as they are)
         self.env, self._make_lanes = scaled_batches(
             self.env, lambda n: box_lanes(env_id, env_kwargs, n), hyper.obs_normalize, env_id,
@@ -133,7 +138,7 @@ class DeepLockstep:
         self.features = not m.is_constant
         self.replay = StackedReplay(k, self.plan.buffer_rows // gen.n, gen.n, self.env.obs_dim,
                                     m.num_states, m.num_counters, scale, self.device,
-                                    discounts=h.segments, **replay)
+                                    discounts=h.segments, columns=self.columns, **replay)
         # rows spanning several env steps (`segments`): the last n decisions and their rows
         self.window = SpanWindow(k, h.n_step, h.action_repeat, self.env.obs_dim,
                                  m.num_counters) if h.segments else None

@@ -43,9 +43,10 @@ from cra_lang.rl.deep.lockstep_agent import (
     plan,
     update_config,
 )
-from cra_lang.rl.deep.replay import encode_product
+from cra_lang.rl.deep.replay import CounterColumns, encode_product
 from cra_lang.rl.deep.rows import BatchedRows, Rows
 from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
+from cra_lang.rl.encoding import CounterCode
 from cra_lang.rl.options import option_reward
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.product import CRAEnv
@@ -58,25 +59,33 @@ class OptionInputs:
     """Option-network inputs on the device, `hierarchical.OptionEncoder`'s layout.
 
     Called as a replay encoder: (ground, option ids, counters) -> (ground, one-hot source and
-    target state of the option, counters / scale, the option's target counters / scale).
+    target state of the option, counters / scale, the option's target counters / scale), or
+    with `code` both counter parts as its one-hot / thermometer columns.
     """
 
     def __init__(self, options: OptionSpace, n_states: int, n_counters: int, scale: float,
-                 device: torch.device):
+                 device: torch.device, code: CounterCode | None = None):
         n = len(options)
         onehot = np.zeros((max(n, 1), 2 * n_states), dtype=np.float32)
         onehot[np.arange(n), options.src_state] = 1.0
         onehot[np.arange(n), n_states + options.dst_state] = 1.0
         self.states = torch.as_tensor(onehot, device=device)
-        dst_c = np.zeros((max(n, 1), n_counters), dtype=np.float32)
-        dst_c[:n] = options.dst_counters / scale  # float64 division, as OptionEncoder's
+        width = n_counters if code is None else code.width
+        dst_c = np.zeros((max(n, 1), width), dtype=np.float32)
+        if code is None:
+            dst_c[:n] = options.dst_counters / scale  # float64 division, as OptionEncoder's
+        elif n:
+            dst_c[:n] = code.encode(options.dst_counters)
         self.dst_c = torch.as_tensor(dst_c, device=device)
+        self.columns = None if code is None else CounterColumns(code, device)
         self.scale, self.k = np.float32(scale), n_counters
-        self.dim = 2 * n_states + 2 * n_counters
+        self.dim = 2 * n_states + 2 * width
 
     def __call__(self, ground: torch.Tensor, opt: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
         parts = [ground, self.states[opt]]
-        if self.k:
+        if self.k and self.columns is not None:
+            parts += [self.columns(c), self.dst_c[opt]]
+        elif self.k:
             parts += [c.to(torch.float32) / self.scale, self.dst_c[opt]]
         return torch.cat(parts, dim=-1)
 
@@ -132,7 +141,7 @@ class SMDPReplay:
     """
 
     def __init__(self, k: int, capacity: int, ground_dim: int, n_states: int, n_counters: int,
-                 scale: float, device: torch.device):
+                 scale: float, device: torch.device, columns: CounterColumns | None = None):
         self.k, self.cap = k, max(1, int(capacity))
         self.cols = {name: np.zeros((k, self.cap, *shape), dtype=dt) for name, shape, dt in (
             ("ground", (ground_dim,), np.float32), ("u", (), np.int64),
@@ -143,6 +152,7 @@ class SMDPReplay:
         self.count = np.zeros(k, dtype=np.int64)
         self.eye = torch.eye(n_states, dtype=torch.float32, device=device)
         self.scale, self.device = float(scale), device
+        self.columns = columns  # counter_encoding's columns (None: counters / scale)
 
     def sizes(self) -> np.ndarray:
         return np.minimum(self.count, self.cap)
@@ -165,9 +175,10 @@ class SMDPReplay:
         def col(name: str) -> torch.Tensor:
             return torch.as_tensor(self.cols[name][lane, index], device=self.device)
 
-        obs = encode_product(col("ground"), col("u"), col("c"), self.eye, self.scale)
+        obs = encode_product(col("ground"), col("u"), col("c"), self.eye, self.scale,
+                             self.columns)
         nxt = encode_product(col("next_ground"), col("next_u"), col("next_c"), self.eye,
-                             self.scale)
+                             self.scale, self.columns)
         return obs, col("slot"), col("reward"), nxt, col("done")
 
 
@@ -181,7 +192,7 @@ class OptionLockstep(DeepLockstep):
         self.options = OptionSpace(gen_env, "configs" if algo.counterfactuals == "configs"
                                    else "states")
         g, ns, nk = self.env.obs_dim, machine.num_states, machine.num_counters
-        self.inputs = OptionInputs(self.options, ns, nk, scale, device)
+        self.inputs = OptionInputs(self.options, ns, nk, scale, device, self.code)
         self._buffers(OptionRows(algo, machine, gen_env, self.options, self.env.propositions,
                                  hyper), k, scale, encoder=self.inputs)
         cfg = update_config(hyper)
@@ -249,8 +260,8 @@ class HighLevel:
         # `build_hierarchical`'s high_kw: |U|-scaled batch, β, one row per SMDP transition
         self.plan = plan(agent.algo, m, h, agent.steps, 1)
         self.replay = SMDPReplay(k, self.plan.buffer_rows, g, m.num_states, m.num_counters,
-                                 scale, agent.device)
-        layout = Layout((g + m.num_states + m.num_counters, *h.net_arch, self.n_slots))
+                                 scale, agent.device, agent.columns)
+        layout = Layout((g + m.num_states + agent.counter_width, *h.net_arch, self.n_slots))
         self.q = StackedQ(layout, init_params(layout, agent.seeds, stream=HIGH_STREAM), cfg,
                           agent.device)
         self.streams = SeedStreams(agent.seeds, self.plan.batch, (HIGH_STREAM, HIGH_STREAM + 1))
@@ -267,7 +278,7 @@ class HighLevel:
         """Greedy slots of (K, n, ...) configurations."""
         a = self.agent
         x = encode_product(*(torch.as_tensor(v, device=a.device) for v in (obs, u, c)),
-                           self.replay.eye, self.replay.scale)
+                           self.replay.eye, self.replay.scale, self.replay.columns)
         return self.q.greedy(x).cpu().numpy()
 
     def choose(self, obs: np.ndarray, u: np.ndarray, c: np.ndarray, mask: np.ndarray) -> None:

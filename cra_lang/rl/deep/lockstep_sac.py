@@ -80,7 +80,7 @@ class SACLockstep(DeepLockstep):
         self._buffers(BatchedRows(algo, machine, configs, self.env.propositions, hyper.gamma,
                                   hyper.omega, mark_real=hyper.actor_rows == "real"), k,
                       scale, action_dim=a)
-        self.sac = StackedSAC(g + machine.num_states + machine.num_counters, a,
+        self.sac = StackedSAC(g + machine.num_states + self.counter_width, a,
                               hyper.net_arch, self.seeds,
                               SACConfig(hyper.gamma, hyper.learning_rate, hyper.tau), device)
         self.streams = SACStreams(self.seeds, self.plan.batch, a)

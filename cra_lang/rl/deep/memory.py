@@ -45,9 +45,11 @@ def option_rows_per_step(over: str, machine: Any) -> int:
     return max(1, int(src.size))
 
 
-def step_bytes(rows: int, ground_dim: int, n_counters: int) -> int:
-    """Bytes of one stored env step of one seed (`replay.StackedReplay`'s columns)."""
-    return 2 * 4 * ground_dim + 8 + rows * (2 * 8 + 2 * 2 * n_counters + 4 + 4)
+def step_bytes(rows: int, ground_dim: int, n_counters: int, discounts: bool = False) -> int:
+    """Bytes of one stored env step (a decision, with action repeat) of one seed
+    (`replay.StackedReplay`'s columns; `discounts`: rows spanning several env steps)."""
+    rd = 4 * (4 if discounts else 3)
+    return 2 * 4 * ground_dim + 8 + rows * (2 * 8 + 2 * 2 * n_counters + rd)
 
 
 def buffer_bytes_per_seed(config: Any, algo: str) -> int:
@@ -64,7 +66,7 @@ def buffer_bytes_per_seed(config: Any, algo: str) -> int:
     u = max(1, int((~machine.terminal).sum())) if a.scale else 1
     steps = min(config.steps, hyper.buffer_size * u // rows + 1)
     g = ground_dim(config.env_id, config.env_kwargs) or 1
-    total = steps * step_bytes(rows, g, machine.num_counters)
+    total = steps * step_bytes(rows, g, machine.num_counters, hyper.segments)
     if a.hierarchical:  # the policy over options' SMDP ring (`lockstep_options.SMDPReplay`)
         smdp = min(config.steps, hyper.buffer_size * u) + 1
         total += smdp * (2 * 4 * g + 2 * 8 * (1 + machine.num_counters) + 8 + 4 + 4)

@@ -27,16 +27,42 @@ import numpy as np
 import torch
 
 from cra_lang.rl.deep.rows import Rows
+from cra_lang.rl.encoding import CounterCode
 
 Encoder = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
 """(ground (..., G), row ids (...), counters (..., k)) -> network inputs (..., D)."""
 
 
+class CounterColumns:
+    """`cra_lang.rl.encoding.CounterCode` on the device: one-hot or thermometer columns.
+
+    One gather of the code's table (a row per counter value, nonzero only in its counter's
+    columns) and a sum over the counters: exactly `CounterCode.encode`'s float32 columns.
+    """
+
+    def __init__(self, code: CounterCode, device: torch.device | str = "cpu"):
+        rows, first = code.table()
+        self.rows = torch.as_tensor(rows, device=device)
+        self.low = torch.as_tensor(code.low, device=device)
+        self.high = torch.as_tensor(code.high, device=device)
+        self.first = torch.as_tensor(first, device=device)
+        self.width = code.width
+
+    def __call__(self, c: torch.Tensor) -> torch.Tensor:
+        """(..., width) float32 columns of counters (..., k), clipped to their range."""
+        c = c.to(torch.int64)
+        index = torch.minimum(torch.maximum(c, self.low), self.high) - self.low + self.first
+        return self.rows[index].sum(dim=-2)
+
+
 def encode_product(ground: torch.Tensor, u: torch.Tensor, c: torch.Tensor, eye: torch.Tensor,
-                   scale: float) -> torch.Tensor:
-    """Product observations (..., G + |U| + k): ground, one-hot state, counters / scale."""
+                   scale: float, columns: CounterColumns | None = None) -> torch.Tensor:
+    """Product observations (..., G + |U| + k): ground, one-hot state, counters / scale
+    (or the counters' one-hot / thermometer `columns`)."""
     parts = [ground, eye[u]]
-    if c.shape[-1]:
+    if columns is not None:
+        parts.append(columns(c))
+    elif c.shape[-1]:
         parts.append(c.to(torch.float32) / np.float32(scale))
     return torch.cat(parts, dim=-1)
 
@@ -57,14 +83,16 @@ class StackedReplay:
     flat `index_select`s (one per column).  `encoder` replaces the product encoding of
     (ground, src_u / dst_u, src_c / dst_c), e.g. with the option network's inputs, where the
     "state" columns hold option ids.  `action_dim` > 0 stores float actions (K, cap, A) (SAC's
-    actions, scaled to [-1, 1]) instead of one discrete action per step.  `discounts` stores
+    actions, scaled to [-1, 1]) instead of one discrete action per step.  `columns` encodes
+    the counters as one-hot / thermometer columns instead of counters / scale.  `discounts` stores
     each row's bootstrap discount (`rows.Rows.discount`, rows spanning several env steps).
     """
 
     def __init__(self, k: int, capacity: int, n: int, ground_dim: int, n_states: int,
                  n_counters: int, scale: float, device: torch.device | str = "cpu",
                  host_arrays: bool | None = None, encoder: Encoder | None = None,
-                 action_dim: int = 0, discounts: bool = False):
+                 action_dim: int = 0, discounts: bool = False,
+                 columns: CounterColumns | None = None):
         self.k, self.cap, self.n = k, max(1, int(capacity)), n
         self.n_states, self.n_counters, self.scale = n_states, n_counters, float(scale)
         self.device = torch.device(device)
@@ -90,6 +118,7 @@ class StackedReplay:
                                               device=self.device)
         self.eye = torch.eye(n_states, dtype=torch.float32, device=self.device)
         self.encoder = encoder
+        self.columns = columns  # the counters' one-hot / thermometer columns (None: scaled)
         self.discounts = discounts
         self.step_base = torch.arange(k, device=self.device)[:, None] * self.cap
         self.row_base = self.step_base * n
@@ -133,7 +162,7 @@ class StackedReplay:
         """Network inputs (K, B, D): product observations unless an `encoder` was given."""
         if self.encoder is not None:
             return self.encoder(ground, u, c)
-        return encode_product(ground, u, c, self.eye, self.scale)
+        return encode_product(ground, u, c, self.eye, self.scale, self.columns)
 
     def sample(self, index: torch.Tensor | np.ndarray, with_real: bool = False,
                with_discount: bool = False) -> tuple[torch.Tensor, ...]:
@@ -175,4 +204,4 @@ class StackedReplay:
         return out
 
 
-__all__ = ["Encoder", "StackedReplay", "encode_product"]
+__all__ = ["CounterColumns", "Encoder", "StackedReplay", "encode_product"]

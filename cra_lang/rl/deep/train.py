@@ -72,7 +72,8 @@ def build(algo: DeepAlgo, machine: Machine, env_id: str, preset: DeepHyper, seed
     builder = build_continuous if algo.continuous else build_dqn
     model, gen_env = builder(algo, machine, env_id, preset, seed, steps, n_envs, env_kwargs)
     eval_env = make_product(env_id, machine, env_kwargs=env_kwargs,
-                            scale=gen_env.counter_scale, obs_normalize=preset.obs_normalize)
+                            scale=gen_env.counter_scale, obs_normalize=preset.obs_normalize,
+                            counter_encoding=preset.counter_encoding)
     return model, greedy_evaluator(model, eval_env, preset.eval_episodes, seed,
                                    preset.action_repeat), []
 
