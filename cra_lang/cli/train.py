@@ -236,7 +236,8 @@ def _plan(args: argparse.Namespace, algos: list[str], spec: Path,
         else:
             constant = family == DEEP and _constant_rewards(spec, params)
             continuous = family == DEEP and any(deep_variant(a).continuous for a in members)
-            choice = choose_preset(family, args.env, constant, continuous)
+            ppo = family == DEEP and all(deep_variant(a).learner == "ppo" for a in members)
+            choice = choose_preset(family, args.env, constant, continuous, ppo)
             preset, why = _preset(choice.name), f"default: {choice.why}; --preset to choose"
         plan.presets.append(preset)
         plan.reasons.append(f"preset {preset.name} for {', '.join(members)} ({why})")
@@ -272,13 +273,21 @@ def _constant_rewards(spec: Path, params: dict[str, int] | None = None) -> bool:
 def _apply_overrides(plan: Plan, overrides: list[str]) -> None:
     """--set KEY=VALUE on every algorithm that has KEY, typed and ranged by the schema."""
     from cra_lang.lang.diagnostics import did_you_mean
-    from cra_lang.rl.presets import schema
+    from cra_lang.rl.presets import PPO_FIELDS, schema
+    from cra_lang.rl.registry import DEEP, deep_variant
+
+    def reads(algo: str, key: str) -> bool:  # PPO's fields are PPO's alone
+        ppo = plan.families[algo] == DEEP and deep_variant(algo).learner == "ppo"
+        return key not in PPO_FIELDS or ppo
 
     for item in overrides:
         key, sep, val = item.partition("=")
         # the schema, not the preset's dict: fields added later are left out of that at their
         # defaults (TabularHyper.to_dict)
         targets = [a for a in plan.hypers if key in schema(plan.families[a])]
+        if sep and targets and not any(reads(a, key) for a in targets):
+            raise TrainError(f"--set {item!r}: {key} is read by --algo ppo only")
+        targets = [a for a in targets if reads(a, key)]
         if not sep or not targets:
             known = sorted({k for a in plan.hypers for k in schema(plan.families[a])})
             raise TrainError(f"--set {item!r}: not KEY=VALUE with a known hyperparameter"

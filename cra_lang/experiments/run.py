@@ -136,6 +136,9 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
             why = ("the deep lockstep trainer runs the discrete-action deep algorithms on "
                    "labelled envs with a Box observation and Discrete actions, and SAC, "
                    "c-sac and crm-sac on ones with Box actions")
+            sb3_only = [a for a in refused if deep_variant(a).lockstep_actions is None]
+            if sb3_only:
+                why = f"{', '.join(sb3_only)} run on the SB3 path only"
         raise ExperimentError(f"--engine lockstep cannot run {', '.join(refused)} ({why}); "
                               f"use --engine process or auto")
 
@@ -145,7 +148,7 @@ def _check_engine(config: ExperimentConfig, task: Any) -> None:
 _LOCKSTEP_ONLY: dict[str, tuple[Any, Callable[[str], bool], str]] = {
     "actor_rows": ("all", lambda learner: learner == "sac",
                    "actor_rows=real is for sac, c-sac and crm-sac in the deep lockstep trainer"),
-    "double_q": (0, lambda learner: learner != "sac",
+    "double_q": (0, lambda learner: learner == "dqn",
                  "double_q=1 is for the DQN-family algorithms in the deep lockstep trainer"),
 }
 
@@ -218,10 +221,11 @@ def _check_action_space(config: ExperimentConfig, deep: list[str], env: Any) -> 
     from cra_lang.rl.registry import deep_variant
 
     discrete = hasattr(env.action_space, "n")
-    wrong = [a for a in deep if deep_variant(a).continuous == discrete]
+    space = "discrete" if discrete else "box"
+    wrong = [a for a in deep if space not in deep_variant(a).action_kinds]
     if wrong:
         kind = "discrete" if discrete else "continuous"
-        fit = [n for n in names(DEEP) if deep_variant(n).continuous != discrete]
+        fit = [n for n in names(DEEP) if space in deep_variant(n).action_kinds]
         raise ExperimentError(f"{config.env_name} has {kind} actions ({env.action_space}); "
                               f"{', '.join(wrong)} cannot act in it (use {', '.join(fit)})")
 

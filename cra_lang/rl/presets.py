@@ -197,6 +197,10 @@ DEEP_SCHEMA: dict[str, Param] = _schema(
 )
 
 
+PPO_FIELDS = ("ppo_rollout", "ppo_epochs", "gae_lambda", "clip_range", "ent_coef")
+"""Deep fields only PPO reads: `--set` changes them for `--algo ppo` alone."""
+
+
 def check_hyper(hyper: Any, schema: Mapping[str, Param]) -> None:
     """ValueError naming the first field of `hyper` outside its schema's type or range."""
     for name, param in schema.items():
@@ -433,6 +437,10 @@ SMOKE = DeepHyper("smoke", learning_starts=200, learning_rate=1e-3, exploration_
 SB3_CONTINUOUS = DeepHyper("sb3-continuous", learning_starts=100, learning_rate=3e-4,
                            batch_size=256, buffer_size=1_000_000, train_freq=1, tau=0.005,
                            net_arch=(256, 256), eval_every=5000, eval_episodes=5)
+# SB3's own PPO defaults (its documentation's argument defaults: lr 3e-4, n_steps 2048, batch 64,
+# 10 epochs, γ 0.99, GAE λ 0.95, clip 0.2, no entropy bonus, 64x64 policy and value MLPs)
+SB3_PPO = DeepHyper("sb3-ppo", learning_rate=3e-4, batch_size=64, gamma=0.99, net_arch=(64, 64),
+                    eval_every=5000, eval_episodes=5)
 
 
 def _deep(hyper: DeepHyper, description: str, steps: int = 100_000) -> Preset:
@@ -460,6 +468,8 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
     _deep(SMOKE, "tests only: tiny budgets, faster learning"),
     _deep(SB3_CONTINUOUS, "SB3's SAC/TD3 defaults (lr 3e-4, batch 256, tau 0.005, 256x256) "
           "for continuous actions"),
+    _deep(SB3_PPO, "SB3's PPO defaults (lr 3e-4, rollout 2048, batch 64, 10 epochs, GAE 0.95, "
+          "clip 0.2, 64x64) for --algo ppo"),
 )}
 
 
@@ -498,6 +508,6 @@ def deep_hyper(name: str, **overrides: Any) -> DeepHyper:
     return replace(hyper, **overrides) if overrides else hyper
 
 
-__all__ = ["DEEP_SCHEMA", "PRESETS", "TABULAR_SCHEMA", "DeepHyper", "Hyper", "Param", "Preset",
-           "TabularHyper", "UnknownPreset", "check_hyper", "deep_hyper", "get_preset", "schema",
-           "tunable"]
+__all__ = ["DEEP_SCHEMA", "LEVERS", "PPO_FIELDS", "PRESETS", "TABULAR_SCHEMA", "DeepHyper",
+           "Hyper", "Param", "Preset", "TabularHyper", "UnknownPreset", "check_hyper",
+           "deep_hyper", "get_preset", "schema", "tunable"]

@@ -38,8 +38,9 @@ Factory = Callable[["Machine", Any, TabularHyper, "np.random.Generator", int], A
 
 TABULAR, DEEP = "tabular", "deep"
 FAMILIES = (TABULAR, DEEP)
-LEARNERS = ("dqn", "sac", "td3")
-"""The SB3 learner under a deep algorithm: DQN for discrete actions, SAC/TD3 for Box ones."""
+LEARNERS = ("dqn", "sac", "td3", "ppo")
+"""The SB3 learner under a deep algorithm: DQN for discrete actions, SAC/TD3 for Box ones,
+PPO (on-policy, no counterfactuals) for either."""
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,8 @@ class DeepAlgo:
     reachable set: CDQN).  `scale` multiplies batch and buffer by the number of non-terminal
     machine states |U| (Algorithms 3, 4 line 1 and 15/20).  `beta` True uses the preset's β.
     `hierarchical`: HCRA-DQN/HRM-DQN's option layer (Algorithm 6).  `learner`: the SB3
-    agent — "dqn" (discrete actions) or "sac"/"td3" (continuous, Box actions).
+    agent — "dqn" (discrete actions), "sac"/"td3" (continuous, Box actions) or "ppo"
+    (either; on-policy, so `counterfactuals` is "none").
     """
 
     name: str
@@ -74,14 +76,19 @@ class DeepAlgo:
 
     @property
     def continuous(self) -> bool:
-        """Whether the learner acts in a Box action space (SAC, TD3)."""
-        return self.learner != "dqn"
+        """Whether the learner needs a Box action space (SAC, TD3)."""
+        return self.learner in ("sac", "td3")
+
+    @property
+    def action_kinds(self) -> tuple[str, ...]:
+        """The action spaces the learner acts in: "discrete" (Discrete), "box" (Box)."""
+        return {"dqn": ("discrete",), "ppo": ("discrete", "box")}.get(self.learner, ("box",))
 
     @property
     def lockstep_actions(self) -> str | None:
         """The action kind the deep lockstep trainer runs this on: "discrete" (the DQN family),
         "box" (SAC and its counterfactual variants), None (TD3: the SB3 path only)."""
-        return {"dqn": "discrete", "sac": "box"}.get(self.learner)
+        return {"dqn": "discrete", "sac": "box"}.get(self.learner)  # TD3, PPO: SB3 path only
 
 
 @dataclass(frozen=True)
@@ -138,8 +145,8 @@ THESIS_WORLDS = (("OfficeWorld", "thesis-officeworld"), ("LetterWorld", "thesis-
 DEFAULT_PRESET_RULE = {  # default_preset in words, for --help
     TABULAR: "thesis-officeworld on OfficeWorld*, thesis-letterworld on LetterWorld*, "
              "reward-machines on any other env",
-    DEEP: "sb3-continuous for SAC/TD3; a4-dense when the spec's rewards use features, "
-          "else a3-sparse",
+    DEEP: "sb3-continuous for SAC/TD3; sb3-ppo when every deep algorithm is ppo; a4-dense "
+          "when the spec's rewards use features, else a3-sparse",
 }
 
 
@@ -158,7 +165,7 @@ def _thesis_world(env_id: str) -> str | None:
 
 
 def choose_preset(family: str, env_id: str, constant_rewards: bool,
-                  continuous: bool = False) -> PresetChoice:
+                  continuous: bool = False, ppo: bool = False) -> PresetChoice:
     """The preset a run uses when none is named, with its reason (the one place this rule
     lives; `default_preset` and DEFAULT_PRESET_RULE say the same).
 
@@ -167,8 +174,9 @@ def choose_preset(family: str, env_id: str, constant_rewards: bool,
     decaying over half the budget is tuned for LetterWorld, and on FrozenLake (corner x3 then
     the goal, a 12-step task, 10 seeds) Q-learning under A.1 solved 3/10 in its 100,000 steps
     while under reward-machines it solved 10/10 by 5,000 (docs/training.md, "Presets").
-    Deep: SB3's own SAC/TD3 defaults for continuous-action learners; else Table A.4 (dense)
-    when the spec's rewards read features, else Table A.3 (sparse).
+    Deep: SB3's own SAC/TD3 defaults for continuous-action learners; SB3's PPO defaults when
+    PPO is the only deep algorithm (`ppo`); else Table A.4 (dense) when the spec's rewards read
+    features, else Table A.3 (sparse).
     """
     if family == TABULAR:
         world = _thesis_world(env_id)
@@ -181,6 +189,8 @@ def choose_preset(family: str, env_id: str, constant_rewards: bool,
         if continuous:
             return PresetChoice("sb3-continuous", "SB3's SAC/TD3 defaults for continuous "
                                 "actions")
+        if ppo:
+            return PresetChoice("sb3-ppo", "SB3's PPO defaults")
         if constant_rewards:
             return PresetChoice("a3-sparse", "Table A.3: the spec's rewards are constants")
         return PresetChoice("a4-dense", "Table A.4: the spec's rewards read features")
@@ -188,9 +198,9 @@ def choose_preset(family: str, env_id: str, constant_rewards: bool,
 
 
 def default_preset(family: str, env_id: str, constant_rewards: bool,
-                   continuous: bool = False) -> str:
+                   continuous: bool = False, ppo: bool = False) -> str:
     """The name of `choose_preset`'s preset."""
-    return choose_preset(family, env_id, constant_rewards, continuous).name
+    return choose_preset(family, env_id, constant_rewards, continuous, ppo).name
 
 
 # ------------------------------------------------------------------------ optional extras
@@ -282,5 +292,7 @@ for _spec in (
               learner=learner),
         _deep(f"crm-{learner}", f"CRM-{title}: counterfactuals over machine states (Algorithm "
               f"3's rows)", "states", False, False, learner=learner))),
+    _deep("ppo", "PPO on the product MDP (Stable-Baselines3, on-policy, no counterfactuals; an "
+          "outside reference)", "none", False, False, learner="ppo"),
 ):
     register(_spec)

@@ -1,7 +1,7 @@
 """`train_deep`: one deep run, from a variant name to a greedy-evaluation learning curve.
 
-Builds the model of the variant (`dqn.build_dqn`, `hierarchical.build_hierarchical` or, for
-SAC/TD3, `continuous.build_continuous`), runs
+Builds the model of the variant (`dqn.build_dqn`, `hierarchical.build_hierarchical`, for
+SAC/TD3 `continuous.build_continuous`, for PPO `ppo.build_ppo`), runs
 SB3's own `learn` with the evaluation callback, and writes curve.csv, curve.json and SB3's
 progress.csv when given a folder.
 """
@@ -21,6 +21,7 @@ from cra_lang.rl.deep.dqn import build_dqn
 from cra_lang.rl.deep.env import make_product
 from cra_lang.rl.deep.evaluation import Evaluate, eval_callback, greedy_evaluator
 from cra_lang.rl.deep.hierarchical import build_hierarchical
+from cra_lang.rl.deep.ppo import build_ppo
 from cra_lang.rl.deep.segments import Decisions, lever_refusal
 from cra_lang.rl.presets import DeepHyper, deep_hyper
 from cra_lang.rl.product import as_machine
@@ -69,7 +70,8 @@ def build(algo: DeepAlgo, machine: Machine, env_id: str, preset: DeepHyper, seed
         raise ValueError(refusal)
     if algo.hierarchical:
         return build_hierarchical(algo, machine, env_id, preset, seed, steps, env_kwargs)
-    builder = build_continuous if algo.continuous else build_dqn
+    builder = (build_ppo if algo.learner == "ppo" else build_continuous if algo.continuous
+               else build_dqn)
     model, gen_env = builder(algo, machine, env_id, preset, seed, steps, n_envs, env_kwargs)
     eval_env = make_product(env_id, machine, env_kwargs=env_kwargs,
                             scale=gen_env.counter_scale, obs_normalize=preset.obs_normalize,

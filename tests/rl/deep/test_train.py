@@ -22,7 +22,8 @@ def machine():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo", sorted(n for n in names(DEEP) if not deep_variant(n).continuous))
+@pytest.mark.parametrize("algo", sorted(n for n in names(DEEP)
+                                         if deep_variant(n).learner == "dqn"))
 def test_learns_the_counting_task(algo, machine, tmp_path):
     curve = train_deep(algo, machine, toy.ENV_ID, STEPS, 0, tmp_path, deep_hyper("smoke"))
     assert curve.steps[0] == 0 and curve.steps[-1] >= STEPS
