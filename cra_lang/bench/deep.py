@@ -9,6 +9,10 @@ work settings of both built models are compared before timing.  Timed, in interl
 (greedy evaluations excluded).  Reported: env steps/s of one seed and the aggregate over K
 seeds (K × steps / time), each as a ratio to pycrm's from the same rounds.
 
+`--levers` instead times our trainer alone under issue 29's learner levers: action repeat k = 1
+and 4, n-step returns n = 1 and 3 (CDQN as above, K seeds; env steps on the decision clock, k
+per decision), with the gradient steps each run took.
+
 `--kernels` instead times one gradient step of K networks four ways (our hand-written batched
 backward; autograd over the same stacked tensors; `torch.func` vmap over
 `stack_module_state`; K separate SB3-style modules), eager and under `torch.compile`.
@@ -32,24 +36,24 @@ HYPER = {"learning_rate": 1e-4, "learning_starts": 1000, "batch_size": 32, "trai
          "exploration_fraction": 0.1, "exploration_final_eps": 0.01, "net_arch": [64, 64]}
 
 
-def _config(steps: int, device: str) -> SimpleNamespace:
+def _config(steps: int, device: str, **levers: Any) -> SimpleNamespace:
     from pathlib import Path
 
     from cra_lang.rl.presets import deep_hyper
 
     path = spec_path(SPEC)
     h = deep_hyper("a3-sparse", **{k: tuple(v) if k == "net_arch" else v
-                                   for k, v in HYPER.items()}).to_dict()
+                                   for k, v in HYPER.items()}, **levers).to_dict()
     h["net_arch"] = list(h["net_arch"])
     return SimpleNamespace(spec_text=Path(path).read_text(encoding="utf-8"), spec_path=str(path),
                            env_id="PuckWorld-v0", env_kwargs={}, hypers={"cdqn": h},
                            steps=steps, eval_every=steps, eval_episodes=1, device=device)
 
 
-def build_ours(steps: int, seeds: list[int], device: str) -> Any:
+def build_ours(steps: int, seeds: list[int], device: str, **levers: Any) -> Any:
     from cra_lang.rl.deep.lockstep import build, resolve_device
 
-    return build(_config(steps, device), "cdqn", seeds, resolve_device(device))
+    return build(_config(steps, device, **levers), "cdqn", seeds, resolve_device(device))
 
 
 def our_work(agent: Any) -> dict[str, Any]:
@@ -86,6 +90,52 @@ def _ours_run(steps: int, k: int, device: str):
         _, wall, eval_s = train(agent, steps, 1)
         return (wall - eval_s) / steps
     return run
+
+
+def _levers_run(steps: int, k: int, device: str, updates: dict[str, int], name: str,
+                **levers: Any):
+    def run(round_: int) -> float:
+        from cra_lang.rl.deep.lockstep import run as train
+
+        agent = build_ours(steps, [100 * round_ + i for i in range(k)], device, **levers)
+        _, wall, eval_s = train(agent, steps, 1)
+        updates[name] = agent.updates
+        return (wall - eval_s) / agent.decisions.env_steps(agent.decisions.total)
+    return run
+
+
+LEVER_POINTS = {"k1_n1": {}, "k4_n1": {"action_repeat": 4}, "k1_n3": {"n_step": 3},
+                "k4_n3": {"action_repeat": 4, "n_step": 3}}
+
+
+def levers_cost(repeats: int = 3, steps: int = 3000, seeds: int = 1,
+                device: str = "cpu") -> dict[str, Any]:
+    """Env steps/s of our CDQN under action repeat and n-step returns (`--levers`)."""
+    if repeats < 1 or steps < 1 or seeds < 1:
+        raise BenchError("--repeats, --steps and --seeds must be >= 1")
+    import torch
+
+    torch.set_num_threads(1)
+    updates: dict[str, int] = {}
+    t = interleaved_runs({name: _levers_run(steps, seeds, device, updates, name, **lv)
+                          for name, lv in LEVER_POINTS.items()}, repeats)
+    base = t["k1_n1"].median
+    return {"benchmark": "deep-levers", "steps": steps, "repeats": repeats, "seeds": seeds,
+            "device": device,
+            "points": {n: {"levers": LEVER_POINTS[n], "env_steps_per_s": seeds * x.rate,
+                           "speedup": base / x.median, "gradient_steps": updates[n],
+                           "rounds": [seeds / v for v in x.samples]} for n, x in t.items()},
+            "environment": environment()}
+
+
+def format_levers(r: dict[str, Any]) -> str:
+    lines = [f"deep levers: our CDQN on PuckWorld, {r['seeds']} seed(s), {r['steps']} env "
+             f"steps per run, median of {r['repeats']} interleaved rounds, device {r['device']}"]
+    for name, p in r["points"].items():
+        lines.append(f"{name}: {p['env_steps_per_s']:.0f} env steps/s ({p['speedup']:.2f}x "
+                     f"k1_n1), {p['gradient_steps']} gradient steps; rounds "
+                     + ", ".join(f"{x:.0f}" for x in p["rounds"]))
+    return "\n".join(lines)
 
 
 def _pycrm_run(steps: int):
@@ -261,9 +311,16 @@ def main(argv: list[str] | None = None) -> int:
                     help="instead, cProfile one run of our trainer (--seeds, --steps)")
     ap.add_argument("--numerics", action="store_true",
                     help="instead, time our trainer under each numerics mode (CRA_NUMERICS)")
+    ap.add_argument("--levers", action="store_true",
+                    help="instead, time our trainer at action repeat 1/4 and n-step 1/3 "
+                         "(--seeds, --steps)")
     ap.add_argument("--json", action="store_true", help="print the full JSON result")
     args = ap.parse_args(argv)
     try:
+        if args.levers:
+            res = levers_cost(args.repeats, args.steps, args.seeds, args.device)
+            print(json.dumps(res, indent=2) if args.json else format_levers(res))
+            return 0
         if args.numerics:
             res = numerics_cost(args.repeats, args.steps, args.seeds, args.device)
             print(json.dumps(res, indent=2) if args.json else format_numerics(res))
@@ -285,4 +342,4 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-__all__ = ["main", "profile", "run_benchmark"]
+__all__ = ["levers_cost", "main", "profile", "run_benchmark"]

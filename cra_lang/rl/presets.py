@@ -180,7 +180,8 @@ DEEP_SCHEMA: dict[str, Param] = _schema(
           doc="k: the agent decides every k env steps and holds its action, the machine steps "
               "on every env step, and one replay row covers the k-step segment (summed "
               "discounted reward, bootstrap discount γ^m); train_freq counts decisions, the "
-              "other intervals env steps (docs/deep.md, \"Action repeat and n-step returns\")"),
+              "other intervals env steps (docs/deep.md, \"Action repeat, n-step returns and "
+              "counter encodings\")"),
     Param("n_step", "int", 1, MAX_SEGMENT,
           doc="n: a row's return runs over the next n decisions of its source configuration "
               "through the real trajectory's labels, bootstrapped with γ^(env steps) unless "
@@ -279,7 +280,8 @@ class DeepHyper:
     # configuration's rows only; docs/deep.md, "c-SAC's actor on real rows")
     actor_rows: str = "all"
     double_q: int = 0  # 1: Double DQN targets (deep lockstep trainer, DQN family)
-    # the learner levers of issue 29 (docs/deep.md, "Action repeat and n-step returns"):
+    # the learner levers of issue 29 (docs/deep.md, "Action repeat, n-step returns and counter
+    # encodings"):
     # k env steps per decision, n decisions per return, and the counters' input columns
     action_repeat: int = 1
     n_step: int = 1

@@ -8,11 +8,14 @@ One concept per module, imports in this order (no cycles):
     env           product envs of a run (Products, Decoder, the info-sharing vec env)
     generators    counterfactual experience: StatesAt/StateGenerator (CRM), Shaped (+RS)
     evaluation    greedy episodes and the evaluation callback
+    rows          BatchedRows: K envs' counterfactual rows in one batched machine step
+    segments      action repeat and n-step rows (Decisions, SpanWindow; the SB3 path's
+                  ActionRepeat and SpanGenerator): one definition for both trainers
     dqn           build_dqn: DQN, CRM-DQN, CDQN and their +RS variants
     hierarchical  build_hierarchical: HCRA-DQN and HRM-DQN (options from cra_lang.rl.options)
+    ppo           build_ppo: SB3's PPO on the product MDP (no counterfactuals)
     train         train_deep: a variant name to a learning curve
     memory        replay memory per seed of the lockstep trainer (no torch: chunk planning)
-    rows          BatchedRows: K envs' counterfactual rows in one batched machine step
     replay        StackedReplay: K per-seed replay buffers in one set of tensors
     stacked       StackedQ: K Q-networks, SB3's DQN gradient step for all of them at once
     lockstep_agent  DeepLockstep: one run's K envs, rows, buffers, networks, random streams

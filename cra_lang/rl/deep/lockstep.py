@@ -183,11 +183,11 @@ def run_decisions(agent: DeepLockstep, evaluate: Callable[[int], None]) -> None:
         ended = np.zeros(k, dtype=bool)
         ground_end = np.zeros(k, dtype=bool)
         last = obs.copy()  # each lane's ground observation at its segment's end
-        for i in range(dec.repeat):
+        for _ in range(dec.repeat):
             nxt, masks, ground_term, trunc = env.step(actions)
             feats = env.features() if agent.features else None
             labels = agent.gen.label_of(masks)
-            win.record(i, labels, feats, live)
+            win.record(labels, feats, live)
             nu, nc, _, term = m.step_batch(u, c, labels, feats, with_rewards=False)
             term = term | ground_term  # CRAEnv's terminated
             u, c = np.where(live, nu, u), np.where(live[:, None], nc, c)

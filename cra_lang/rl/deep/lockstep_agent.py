@@ -20,7 +20,7 @@ from cra_lang.machine.machine import Machine
 from cra_lang.rl.deep.normalize import scaled_batches
 from cra_lang.rl.deep.replay import CounterColumns, StackedReplay
 from cra_lang.rl.deep.rows import BatchedRows
-from cra_lang.rl.deep.segments import Decisions, SpanRows, SpanWindow, lever_refusal
+from cra_lang.rl.deep.segments import Decisions, SpanWindow, lever_refusal
 from cra_lang.rl.deep.stacked import Layout, StackedQ, UpdateConfig, init_params
 from cra_lang.rl.encoding import counter_code
 from cra_lang.rl.presets import DeepHyper
@@ -140,9 +140,8 @@ class DeepLockstep:
                                     m.num_states, m.num_counters, scale, self.device,
                                     discounts=h.segments, columns=self.columns, **replay)
         # rows spanning several env steps (`segments`): the last n decisions and their rows
-        self.window = SpanWindow(k, h.n_step, h.action_repeat, self.env.obs_dim,
-                                 m.num_counters) if h.segments else None
-        self.spans = SpanRows(gen, h.gamma) if h.segments else None
+        self.window = SpanWindow(gen, h.gamma, k, h.n_step,
+                                 self.env.obs_dim) if h.segments else None
 
     def env_factory(self, n: int) -> Any:
         """`n` evaluation lanes (scaled as the training lanes are), made once per size: every
@@ -184,7 +183,7 @@ class DeepLockstep:
         """After a decision (`segments`): the rows of decision d − n + 1, once there is one."""
         span = self.window.oldest()
         if span is not None:
-            self.replay.add(span.ground, span.action, span.next_ground, self.spans(span))
+            self.replay.add(span.ground, span.action, span.next_ground, span.rows)
 
     def advance(self, nxt: np.ndarray, nu: np.ndarray, nc: np.ndarray, reward: np.ndarray,
                 term: np.ndarray, trunc: np.ndarray) -> None:

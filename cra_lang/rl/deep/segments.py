@@ -110,142 +110,104 @@ class Decisions:
 # ------------------------------------------------------------------------ spans
 @dataclass(frozen=True)
 class Span:
-    """What the rows of one decision need, for K lanes: its start, its action, and the labels
-    (and features) of the env steps its row runs through (`valid` marks them per lane)."""
+    """The stored form of one decision's rows, for K lanes: its ground observations (at the
+    decision's start and at the span's end), its action, and the rows (with discounts)."""
 
-    ground: np.ndarray  # (K, G) ground observation at the decision's start
+    ground: np.ndarray  # (K, G)
     action: np.ndarray  # (K,) or (K, A)
-    u: np.ndarray  # (K,) the real configuration at the decision's start
-    c: np.ndarray  # (K, k)
-    labels: np.ndarray  # (K, L) machine label indices
-    valid: np.ndarray  # (K, L) the span's env steps (a prefix of each lane's row)
-    features: dict[str, np.ndarray] | None  # name -> (K, L, ...) float64
-    next_ground: np.ndarray  # (K, G) ground observation at the span's end
-    ground_term: np.ndarray  # (K,) the ground env terminated at the span's end
-
-
-class SpanRows:
-    """Every source configuration of a decision run through its span (see the module doc).
-
-    `gen` gives the sources (and the label table, the machine and the +RS potential); the run
-    is one `Machine.step_batch` over K × N configurations per env step of the span.
-    """
-
-    def __init__(self, gen: BatchedRows, gamma: float):
-        self.gen, self.gamma = gen, float(gamma)
-        self.n = gen.n
-
-    def __call__(self, span: Span) -> Rows:
-        gen, m = self.gen, self.gen.machine
-        su, sc = gen.sources(span.u, span.c)
-        kk, n = su.shape
-        nc = sc.shape[-1]
-        cu = su.reshape(-1).copy()
-        cc = sc.reshape(kk * n, nc).copy()
-        ret = np.zeros(kk * n)
-        disc = np.ones(kk * n)
-        alive = np.ones(kk * n, dtype=bool)
-        for i in range(span.labels.shape[1]):
-            valid = span.valid[:, i]
-            if not valid.any():  # valid steps are a prefix of every lane's span
-                break
-            feats = None if span.features is None else {
-                name: np.repeat(v[:, i], n, axis=0) for name, v in span.features.items()}
-            nu, ncc, r, term = m.step_batch(cu, cc, np.repeat(span.labels[:, i], n), feats)
-            if gen.phi is not None:
-                r = r + gen.phi.shaping(cu, cc, nu, ncc, self.gamma)
-            go = np.repeat(valid, n) & alive
-            ret += np.where(go, disc * r, 0.0)
-            disc = np.where(go, disc * self.gamma, disc)
-            cu = np.where(go, nu, cu)
-            cc = np.where(go[:, None], ncc, cc)
-            alive &= ~(go & term)
-        terminal = ~alive | np.repeat(np.asarray(span.ground_term, dtype=bool), n)
-        return Rows(su, sc, cu.reshape(kk, n), cc.reshape(kk, n, nc), ret.reshape(kk, n),
-                    terminal.reshape(kk, n), discount=disc.reshape(kk, n))
+    next_ground: np.ndarray  # (K, G)
+    rows: Rows
 
 
 class SpanWindow:
-    """The last n decisions of K lanes (a ring of n slots), and the span of the oldest.
+    """The open spans of K lanes' last n decisions, run forward one env step at a time.
 
-    Per decision: `open` (its start: ground observation, action, real configuration), one
-    `record` per env step of its segment (labels, features, which lanes were still in their
-    episode), `close` (the ground observation at its end, whether the episode ended in it and
-    whether the ground env terminated).  `oldest` is then the span of decision d − n + 1.
+    A ring of n slots, one per decision not yet stored.  `open` starts decision d in slot
+    d mod n: its ground observation and action, and its sources (`gen.sources` of the real
+    configuration) as the slot's running configurations.  `record` is one env step of the
+    decision's segment: every running slot's configurations take it together, one
+    `Machine.step_batch` over K × n × N (reward γⁱ-discounted into the slot's return until a
+    configuration terminates).  `close` ends the decision: the running slots' span end moves
+    to this observation, and a lane whose episode ended stops all its slots (a ground
+    termination makes their rows terminal).  `oldest` is then decision d − n + 1's `Span`.
     """
 
-    def __init__(self, lanes: int, n_step: int, repeat: int, ground_dim: int, n_counters: int,
-                 action_shape: tuple[int, ...] = (), action_dtype: Any = np.int64):
-        k, n = lanes, n_step
-        self.lanes, self.n, self.repeat = k, n, repeat
-        self.labels = np.zeros((k, n, repeat), dtype=np.int64)
-        self.valid = np.zeros((k, n, repeat), dtype=bool)
-        # name -> (K, n, k, ...) float64, allocated at the first step that has features
-        self.features: dict[str, np.ndarray] | None = None
+    def __init__(self, gen: BatchedRows, gamma: float, lanes: int, n_step: int,
+                 ground_dim: int, action_shape: tuple[int, ...] = (),
+                 action_dtype: Any = np.int64):
+        k, n, rows, nc = lanes, n_step, gen.n, gen.machine.num_counters
+        self.gen, self.gamma, self.lanes, self.n, self.rows = gen, float(gamma), k, n, rows
         self.ground = np.zeros((k, n, ground_dim), dtype=np.float32)
         self.next_ground = np.zeros((k, n, ground_dim), dtype=np.float32)
         self.action = np.zeros((k, n, *action_shape), dtype=action_dtype)
-        self.u = np.zeros((k, n), dtype=np.int64)
-        self.c = np.zeros((k, n, n_counters), dtype=np.int64)
-        self.ended = np.zeros((k, n), dtype=bool)
-        self.ground_term = np.zeros((k, n), dtype=bool)
+        self.src_u = np.zeros((k, n, rows), dtype=np.int64)
+        self.src_c = np.zeros((k, n, rows, nc), dtype=np.int64)
+        self.u = np.zeros((k * n * rows,), dtype=np.int64)  # running configurations, flat
+        self.c = np.zeros((k * n * rows, nc), dtype=np.int64)
+        self.ret = np.zeros(k * n * rows)
+        self.disc = np.ones(k * n * rows)
+        self.alive = np.ones(k * n * rows, dtype=bool)  # not yet terminal
+        self.running = np.zeros((k, n), dtype=bool)  # the slot's span still takes env steps
+        self.ground_end = np.zeros((k, n), dtype=bool)  # its span ended by a ground termination
         self.count = 0  # decisions opened
-        self._lane = np.arange(k)
 
-    @property
-    def slot(self) -> int:
-        return (self.count - 1) % self.n
+    def _flat(self, slot: int) -> np.ndarray:
+        """Flat indices of one slot's K × N rows."""
+        k, n, r = self.lanes, self.n, self.rows
+        return (np.arange(k)[:, None] * n * r + slot * r + np.arange(r)).reshape(-1)
 
     def open(self, ground: np.ndarray, action: np.ndarray, u: np.ndarray, c: np.ndarray
              ) -> None:
+        s = self.count % self.n
         self.count += 1
-        s = self.slot
-        self.ground[:, s] = ground
-        self.action[:, s] = action
-        self.u[:, s], self.c[:, s] = u, c
-        self.valid[:, s] = False
-        self.ended[:, s] = False
-        self.ground_term[:, s] = False
+        su, sc = self.gen.sources(u, c)
+        self.ground[:, s], self.action[:, s] = ground, action
+        self.src_u[:, s], self.src_c[:, s] = su, sc
+        at = self._flat(s)
+        self.u[at], self.c[at] = su.reshape(-1), sc.reshape(at.size, -1)
+        self.ret[at], self.disc[at], self.alive[at] = 0.0, 1.0, True
+        self.running[:, s], self.ground_end[:, s] = True, False
 
-    def record(self, i: int, labels: np.ndarray, features: dict[str, np.ndarray] | None,
+    def record(self, labels: np.ndarray, features: dict[str, np.ndarray] | None,
                live: np.ndarray) -> None:
-        """Env step i of the open decision's segment, for the lanes still in their episode."""
-        s = self.slot
-        self.labels[:, s, i] = labels
-        self.valid[:, s, i] = live
-        if features is None:
-            return
-        if self.features is None:
-            self.features = {name: np.zeros((self.lanes, self.n, self.repeat,
-                                             *np.shape(v)[1:])) for name, v in features.items()}
-        for name, v in features.items():
-            self.features[name][:, s, i] = v
+        """One env step of the open decision: `labels` (K,), `features` {name: (K, ...)},
+        `live` (K,) the lanes whose episode had not ended before this step."""
+        m, per_lane = self.gen.machine, self.n * self.rows
+        lab = np.repeat(labels, per_lane)
+        feats = None if features is None else {
+            name: np.repeat(v, per_lane, axis=0) for name, v in features.items()}
+        nu, nc, r, term = m.step_batch(self.u, self.c, lab, feats)
+        if self.gen.phi is not None:
+            r = r + self.gen.phi.shaping(self.u, self.c, nu, nc, self.gamma)
+        go = np.repeat(self.running & live[:, None], self.rows) & self.alive
+        self.ret += np.where(go, self.disc * r, 0.0)
+        self.disc = np.where(go, self.disc * self.gamma, self.disc)
+        self.u = np.where(go, nu, self.u)
+        self.c = np.where(go[:, None], nc, self.c)
+        self.alive &= ~(go & term)
 
     def close(self, next_ground: np.ndarray, ended: np.ndarray, ground_term: np.ndarray
               ) -> None:
-        s = self.slot
-        self.next_ground[:, s] = next_ground
-        self.ended[:, s] = ended
-        self.ground_term[:, s] = ground_term
+        """The decision's end: `next_ground` (K, G) each lane's observation at its segment's
+        end, `ended` (K,) its episode ended in the segment, `ground_term` (K,) by a ground
+        termination."""
+        run = self.running
+        self.next_ground[run] = np.broadcast_to(next_ground[:, None], self.next_ground.shape)[run]
+        self.ground_end |= run & np.asarray(ground_term, dtype=bool)[:, None]
+        self.running &= ~np.asarray(ended, dtype=bool)[:, None]
 
     def oldest(self) -> Span | None:
-        """The span of decision count − n + 1 (None while fewer than n decisions were made)."""
+        """Decision count − n + 1's rows (None while fewer than n decisions were made)."""
         if self.count < self.n:
             return None
-        order = (self.count - self.n + np.arange(self.n)) % self.n  # oldest first
-        ended = self.ended[:, order]
-        after_end = (np.cumsum(ended, axis=1) - ended) > 0  # decisions of the next episode
-        valid = self.valid[:, order] & ~after_end[:, :, None]
-        last = np.where(ended.any(axis=1), ended.argmax(axis=1), self.n - 1)
-        lane, first = self._lane, order[0]
-        last_slot = order[last]
-        feats = None if self.features is None else {
-            name: v[:, order].reshape(self.lanes, self.n * self.repeat, *v.shape[3:])
-            for name, v in self.features.items()}
-        return Span(self.ground[:, first], self.action[:, first], self.u[:, first],
-                    self.c[:, first], self.labels[:, order].reshape(self.lanes, -1),
-                    valid.reshape(self.lanes, -1), feats, self.next_ground[lane, last_slot],
-                    self.ground_term[lane, last_slot] & ended[lane, last])
+        s = self.count % self.n  # the slot the next decision reuses
+        at = self._flat(s)
+        k, r, nc = self.lanes, self.rows, self.c.shape[1]
+        terminal = ~self.alive[at] | np.repeat(self.ground_end[:, s], r)
+        rows = Rows(self.src_u[:, s], self.src_c[:, s], self.u[at].reshape(k, r),
+                    self.c[at].reshape(k, r, nc), self.ret[at].reshape(k, r),
+                    terminal.reshape(k, r), discount=self.disc[at].reshape(k, r))
+        return Span(self.ground[:, s], self.action[:, s], self.next_ground[:, s], rows)
 
 
 # ------------------------------------------------------------------------ the SB3 path
@@ -297,10 +259,9 @@ class SpanGenerator:
         self.env, self.decode = env, Decoder.of(env)
         self.g = env.obs_dim - env.machine_part(np.zeros(1, np.int64),
                                                 np.zeros((1, m.num_counters))).shape[1]
-        self.rows = SpanRows(BatchedRows(algo, m, env.configs,
-                                         tuple(env.unwrapped.propositions), hyper.gamma,
-                                         hyper.omega), hyper.gamma)
-        self.window = SpanWindow(1, hyper.n_step, hyper.action_repeat, self.g, m.num_counters,
+        gen = BatchedRows(algo, m, env.configs, tuple(env.unwrapped.propositions),
+                          hyper.gamma, hyper.omega)
+        self.window = SpanWindow(gen, hyper.gamma, 1, hyper.n_step, self.g,
                                  action_shape=np.shape(env.action_space.sample()),
                                  action_dtype=env.action_space.dtype or np.int64)
 
@@ -313,8 +274,8 @@ class SpanGenerator:
         labels = info.get("segment_labels", [info["label"]])
         feats = info.get("segment_features", [env.step_features(info)])
         live = np.ones(1, dtype=bool)
-        for i, (label, f) in enumerate(zip(labels, feats, strict=True)):
-            win.record(i, np.array([label]), None if f is None else
+        for label, f in zip(labels, feats, strict=True):
+            win.record(np.array([label]), None if f is None else
                        {k: np.asarray(v, dtype=np.float64)[None] for k, v in f.items()}, live)
         ground_end = bool(done) and bool(info.get("ground_terminated", False))
         win.close(np.asarray(next_obs)[None, :self.g], np.array([bool(done)]),
@@ -322,7 +283,7 @@ class SpanGenerator:
         span = win.oldest()
         if span is None:
             return None
-        rows = self.rows(span)
+        rows = span.rows
         n = rows.src_u.shape[1]
         ground = np.broadcast_to(span.ground, (n, self.g))
         nxt = np.broadcast_to(span.next_ground, (n, self.g))
@@ -332,5 +293,5 @@ class SpanGenerator:
         return (x, act, rows.reward[0], x_next, rows.terminal[0], rows.discount[0])
 
 
-__all__ = ["ActionRepeat", "Decisions", "Span", "SpanGenerator", "SpanRows", "SpanWindow",
+__all__ = ["ActionRepeat", "Decisions", "Span", "SpanGenerator", "SpanWindow",
            "decisions_for", "lever_refusal"]

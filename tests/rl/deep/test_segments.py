@@ -23,7 +23,7 @@ from cra_lang import load_machine
 from cra_lang.machine.counterfactual import ReachableConfigurations
 from cra_lang.rl.deep.lockstep import build, run
 from cra_lang.rl.deep.replay import StackedReplay
-from cra_lang.rl.deep.segments import Decisions, SpanRows, SpanWindow
+from cra_lang.rl.deep.segments import Decisions, SpanWindow
 from cra_lang.rl.labels import LabelReader
 from cra_lang.rl.presets import deep_hyper
 from tests.rl.deep.puck_config import DENSE, SPARSE, config
@@ -234,8 +234,7 @@ def test_forced_span_path_at_k1_n1_equals_the_one_step_trainer(algo: str, spec: 
     r, m = forced.replay, forced.machine
     forced.replay = StackedReplay(2, r.cap, r.n, forced.env.obs_dim, m.num_states,
                                   m.num_counters, r.scale, discounts=True)
-    forced.window = SpanWindow(2, 1, 1, forced.env.obs_dim, m.num_counters)
-    forced.spans = SpanRows(forced.gen, forced.hyper.gamma)
+    forced.window = SpanWindow(forced.gen, forced.hyper.gamma, 2, 1, forced.env.obs_dim)
     run(forced, cfg.eval_every, cfg.eval_episodes)
     assert one.updates > 0 and one.updates == forced.updates
     assert torch.equal(one.q.params, forced.q.params)
