@@ -60,10 +60,12 @@ class Recorder:
 
 
 def recorded_run(algo: str, spec: str, repeat: int, n_step: int, decisions: int,
-                 seeds: list[int], max_steps: int = 20) -> tuple[Any, Recorder, list]:
+                 seeds: list[int], max_steps: int = 20, cfg: Any = None
+                 ) -> tuple[Any, Recorder, list]:
     """A lockstep run with its env and replay writes recorded (no training: rows only)."""
-    cfg = config(algo, spec, repeat * decisions, max_steps=max_steps, action_repeat=repeat,
-                 n_step=n_step, gamma=GAMMA, learning_starts=10 ** 6)
+    if cfg is None:
+        cfg = config(algo, spec, repeat * decisions, max_steps=max_steps, action_repeat=repeat,
+                     n_step=n_step, gamma=GAMMA, learning_starts=10 ** 6)
     cfg.eval_every = 10 ** 6
     agent = build(cfg, algo, seeds, torch.device("cpu"))
     agent.env = rec = Recorder(agent.env)
@@ -87,7 +89,8 @@ def recorded_run(algo: str, spec: str, repeat: int, n_step: int, decisions: int,
     return agent, rec, adds
 
 
-def lane_decisions(machine: Any, rec: Recorder, lane: int, repeat: int) -> list[dict]:
+def lane_decisions(machine: Any, rec: Recorder, lane: int, repeat: int,
+                   props: tuple[str, ...] = PROPS) -> list[dict]:
     """Lane `lane`'s decisions, read off the raw env log: the ground observation at each
     decision's start, the (label, features) of the env steps its episode went on for, the
     observation at its end, and whether (and how) the episode ended in it."""
@@ -119,8 +122,7 @@ def lane_decisions(machine: Any, rec: Recorder, lane: int, repeat: int) -> list[
         assert len(pending["steps"]) < repeat
         if pending["ended"]:  # the lane waits for the decision's end
             continue
-        props = frozenset(p for i, p in enumerate(PROPS) if masks[lane] >> i & 1)
-        label = labels(props)
+        label = labels(frozenset(p for i, p in enumerate(props) if masks[lane] >> i & 1))
         pending["steps"].append((label, feats))
         u, c, _ = machine.step(u, c, label, feats)
         pending["next_ground"] = nxt[lane]
@@ -162,28 +164,21 @@ def sources_of(algo: str, machine: Any, u: int, c: tuple[int, ...]) -> list[tupl
     return [(u, c)]
 
 
-@pytest.mark.parametrize("algo,spec,repeat,n_step", [
-    ("cdqn", DENSE, 3, 2), ("crm-dqn", DENSE, 4, 1), ("dqn", SPARSE, 1, 3),
-    ("cdqn", SPARSE, 2, 3)])
-def test_span_rows_equal_running_the_machine_by_hand(algo: str, spec: str, repeat: int,
-                                                     n_step: int) -> None:
-    """Every row the lockstep trainer stores is its source run by hand through the recorded
-    labels and features of the decision's span (episodes ending inside segments included:
-    20-step episodes, PuckWorld's collisions)."""
-    machine = load_machine(spec)
-    decisions = 60 // repeat
-    _, rec, adds = recorded_run(algo, spec, repeat, n_step, decisions, [3, 8])
+def check_by_hand(algo: str, machine: Any, rec: Recorder, adds: list, repeat: int,
+                  n_step: int, decisions: int, props: tuple[str, ...] = PROPS) -> dict:
+    """`adds` (the stored row sets) against the by-hand rows of the recorded trajectory."""
     assert len(adds) == decisions - n_step + 1  # one row set per decision from the n-th on
-    ended_somewhere = False
-    for lane in range(2):
-        decs = lane_decisions(machine, rec, lane, repeat)
+    seen = {"ended": False, "ground_term": False}
+    for lane in range(adds[0][0].shape[0]):
+        decs = lane_decisions(machine, rec, lane, repeat, props)
         assert len(decs) == decisions
         u, c = machine.initial()
         for j, (ground, action, next_ground, rows) in enumerate(adds):
             span = decs[j:j + n_step]
             cut = next((i for i, d in enumerate(span) if d["ended"]), n_step - 1)
             span = span[:cut + 1]
-            ended_somewhere |= span[-1]["ended"]
+            seen["ended"] |= span[-1]["ended"]
+            seen["ground_term"] |= span[-1]["ground_term"]
             steps = [tuple(s) for d in span for s in d["steps"]]
             want = by_hand(machine, sources_of(algo, machine, u, c), steps,
                            span[-1]["ground_term"], GAMMA)
@@ -205,7 +200,39 @@ def test_span_rows_equal_running_the_machine_by_hand(algo: str, spec: str, repea
             else:
                 for label, feats in first["steps"]:
                     u, c, _ = machine.step(u, tuple(c), label, feats)
-    assert ended_somewhere
+    return seen
+
+
+@pytest.mark.parametrize("algo,spec,repeat,n_step", [
+    ("cdqn", DENSE, 3, 2), ("crm-dqn", DENSE, 4, 1), ("dqn", SPARSE, 1, 3),
+    ("cdqn", SPARSE, 2, 3)])
+def test_span_rows_equal_running_the_machine_by_hand(algo: str, spec: str, repeat: int,
+                                                     n_step: int) -> None:
+    """Every row the lockstep trainer stores is its source run by hand through the recorded
+    labels and features of the decision's span (episodes ending inside segments included:
+    20-step episodes, PuckWorld's collisions)."""
+    decisions = 60 // repeat
+    _, rec, adds = recorded_run(algo, spec, repeat, n_step, decisions, [3, 8])
+    seen = check_by_hand(algo, load_machine(spec), rec, adds, repeat, n_step, decisions)
+    assert seen["ended"]
+
+
+def test_ground_terminations_inside_spans_end_every_row(tmp_path: Any) -> None:
+    """A labelled CartPole that terminates every ~20 random steps (generic lanes): spans cut by
+    a ground termination make every row terminal, by hand as in the trainer."""
+    from tests.rl.deep.test_lockstep_generic import CART, CART_SPEC
+    from tests.rl.deep.test_lockstep_generic import config as generic
+
+    spec = tmp_path / "cart.cra"
+    spec.write_text(CART_SPEC)
+    repeat, n_step, decisions = 3, 2, 50
+    cfg = generic("cdqn", spec, CART_SPEC, CART, repeat * decisions)
+    cfg.hypers["cdqn"].update(action_repeat=repeat, n_step=n_step, gamma=GAMMA,
+                              learning_starts=10 ** 6)
+    agent, rec, adds = recorded_run("cdqn", "", repeat, n_step, decisions, [0, 1], cfg=cfg)
+    seen = check_by_hand("cdqn", agent.machine, rec, adds, repeat, n_step, decisions,
+                         tuple(agent.env.propositions))
+    assert seen["ground_term"]
 
 
 def test_shaped_spans_telescope() -> None:
