@@ -58,3 +58,35 @@ def test_real_flags_are_stored_and_sampled() -> None:
     assert len(buf.sample(index)) == 5
     real = buf.sample(index, with_real=True)[5]
     assert real.tolist() == [[0.0, 1.0, 0.0, 1.0, 1.0, 1.0]]
+
+
+@pytest.mark.parametrize("host", [True, False])
+def test_discounts_and_counter_columns_on_both_storages(host: bool) -> None:
+    """Rows spanning several env steps keep their discount (a fourth reward column), and the
+    one-hot / thermometer counter columns encode on the device path as on the host path."""
+    from cra_lang import load_machine
+    from cra_lang.rl.deep.replay import CounterColumns
+    from cra_lang.rl.encoding import CounterCode
+
+    code = CounterCode.of(load_machine("specs/puckworld/t1t2t3_sparse.cra"), "thermometer")
+    rng = np.random.default_rng(3)
+    buf = StackedReplay(2, 4, 3, 12, 5, 3, 10.0, "cpu", host_arrays=host, discounts=True,
+                        columns=CounterColumns(code))
+    steps = [_step(rng, 2, 3) for _ in range(3)]
+    for g, a, g2, rows in steps:
+        rows.discount = rng.random((2, 3))
+        buf.add(g, a, g2, rows)
+    index = np.array([[0, 4, 8], [2, 3, 7]])
+    obs, _, _, nxt, _, disc = buf.sample(index, with_discount=True)
+    for lane in range(2):
+        for b, i in enumerate(index[lane].tolist()):
+            slot, j = divmod(i, 3)
+            g, _, g2, rows = steps[slot]
+            assert disc[lane, b] == np.float32(rows.discount[lane, j])
+            want = np.concatenate([g[lane], np.eye(5)[rows.src_u[lane, j]],
+                                   code.encode(rows.src_c[lane, j])])
+            np.testing.assert_array_equal(obs[lane, b].numpy(), want.astype(np.float32))
+            np.testing.assert_array_equal(nxt[lane, b, -30:].numpy(),
+                                          code.encode(rows.dst_c[lane, j]))
+    with pytest.raises(ValueError, match="per-row discounts"):
+        buf.add(*_step(rng, 2, 3))
