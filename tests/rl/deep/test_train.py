@@ -37,4 +37,4 @@ def test_registry_parameters():
     assert deep_variant("cdqn").beta and not deep_variant("crm-dqn").beta
     assert deep_variant("cdqn+rs").shaping and deep_variant("hcra-dqn").hierarchical
     with pytest.raises(ValueError, match="unknown deep algorithm"):
-        deep_variant("ppo")
+        deep_variant("a2c")
