@@ -44,6 +44,7 @@ from cra_lang.rl.deep.lockstep_agent import (
     epsilon,
     plan,
 )
+from cra_lang.rl.deep.segments import decisions_for
 from cra_lang.rl.presets import DeepHyper
 from cra_lang.rl.registry import deep_variant
 
@@ -131,7 +132,7 @@ def run(agent: DeepLockstep, eval_every: int, episodes: int,
     start = time.perf_counter()
     evaluate(0)
     if agent.window is not None:  # action repeat or n-step returns
-        run_decisions(agent, evaluate)
+        run_decisions(agent, evaluate, eval_every)
         return evals, time.perf_counter() - start, eval_s
     obs = env.reset(seeds=agent.seeds)
     u0, c0 = m.initial()
@@ -159,7 +160,8 @@ def run(agent: DeepLockstep, eval_every: int, episodes: int,
     return evals, time.perf_counter() - start, eval_s
 
 
-def run_decisions(agent: DeepLockstep, evaluate: Callable[[int], None]) -> None:
+def run_decisions(agent: DeepLockstep, evaluate: Callable[[int], None],
+                  eval_every: int) -> None:
     """`run`'s loop with action repeat or n-step returns (`segments`: the semantics).
 
     Every lane decides at the start of a decision and holds its action for k env steps; the
@@ -172,6 +174,7 @@ def run_decisions(agent: DeepLockstep, evaluate: Callable[[int], None]) -> None:
     """
     m, env, win, dec = agent.machine, agent.env, agent.window, agent.decisions
     k = len(agent.seeds)
+    every = max(1, decisions_for(eval_every, dec.repeat))
     obs = env.reset(seeds=agent.seeds)
     u0, c0 = m.initial()
     u = np.full(k, u0, dtype=np.int64)
@@ -205,7 +208,7 @@ def run_decisions(agent: DeepLockstep, evaluate: Callable[[int], None]) -> None:
             obs = env.reset(mask=ended)
             u[ended], c[ended] = u0, np.asarray(c0, dtype=np.int64)
         agent.after_step(d)
-        if d % dec.eval_every == 0 or d == dec.total:
+        if d % every == 0 or d == dec.total:
             evaluate(dec.env_steps(d))
 
 
