@@ -30,7 +30,9 @@ Three arguments vary the task for the barrier study (issue 29; the defaults are 
 above, bit for bit): ``enemy_speed`` (default ENEMY_SPEED; 0 leaves the enemy where it starts),
 ``target_speed`` (a factor on TARGET_SPEEDS; 0 makes the targets static) and ``track_radius``
 (default TRACK_RADIUS: how near the agent must be for T_i to hold).  `Dynamics` checks them
-once for the single and the batched environment.
+once for the single and the batched environment.  ``target_velocity=True`` appends the
+targets' velocities to the observation (6 more columns, each within its target's speed): the
+targets' headings are otherwise hidden state, which the barrier study asks about.
 
 The dynamics are deterministic given the reset; all randomness comes from ``self.np_random``.
 """
@@ -111,24 +113,43 @@ def check_frame(frame: str) -> str:
     return frame
 
 
-def observation_bounds(frame: str) -> tuple[np.ndarray, np.ndarray]:
-    """The (low, high) float32 bounds of the 12-dimensional observation in `frame`."""
+def observation_bounds(frame: str, target_speeds: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """The (low, high) float32 bounds of the observation in `frame`: 12 columns, and with
+    `target_speeds` (the targets' velocities observed) 6 more, each within its target's speed."""
     lo = 0.0 if check_frame(frame) == "absolute" else -ARENA
-    low = np.array([0, 0, -MAX_SPEED, -MAX_SPEED] + [lo] * 8, dtype=np.float32)
-    high = np.array([ARENA, ARENA, MAX_SPEED, MAX_SPEED] + [ARENA] * 8, dtype=np.float32)
-    return low, high
+    low = [0, 0, -MAX_SPEED, -MAX_SPEED] + [lo] * 8
+    high = [ARENA, ARENA, MAX_SPEED, MAX_SPEED] + [ARENA] * 8
+    if target_speeds is not None:
+        for s in target_speeds:
+            low += [-float(s)] * 2
+            high += [float(s)] * 2
+    return np.array(low, dtype=np.float32), np.array(high, dtype=np.float32)
 
 
 def observe(agent: np.ndarray, vel: np.ndarray, enemy: np.ndarray, targets: np.ndarray,
-            frame: str) -> np.ndarray:
-    """The float32 observation of bodies with any leading batch shape (targets (..., 3, 2)).
+            frame: str, target_vel: np.ndarray | None = None) -> np.ndarray:
+    """The float32 observation of bodies with any leading batch shape (targets (..., 3, 2)),
+    the targets' velocities (..., 3, 2) appended when given.
 
     One function for the single and the batched env, so their observations agree bit for bit.
     """
     if frame == "relative":
         enemy, targets = enemy - agent, targets - agent[..., None, :]
-    flat = targets.reshape(*targets.shape[:-2], 6)
-    return np.concatenate([agent, vel, enemy, flat], axis=-1).astype(np.float32)
+    parts = [agent, vel, enemy, targets.reshape(*targets.shape[:-2], 6)]
+    if target_vel is not None:
+        parts.append(target_vel.reshape(*target_vel.shape[:-2], 6))
+    return np.concatenate(parts, axis=-1).astype(np.float32)
+
+
+def check_velocity_flag(target_velocity: Any, dynamics: Dynamics) -> bool:
+    """`target_velocity` as a bool (ValueError otherwise, or with static targets, whose
+    velocity columns would be constant zeros with empty bounds)."""
+    if not isinstance(target_velocity, bool | np.bool_):
+        raise ValueError(f"target_velocity must be true or false, got {target_velocity!r}")
+    if target_velocity and dynamics.target_speed == 0.0:
+        raise ValueError("target_velocity needs moving targets (target_speed > 0)")
+    return bool(target_velocity)
 
 
 class PuckWorld(LabelledEnv):
@@ -147,13 +168,16 @@ class PuckWorld(LabelledEnv):
 
     def __init__(self, max_steps: int = 1000, render_mode: str | None = None,
                  observation: str = "absolute", enemy_speed: float = ENEMY_SPEED,
-                 target_speed: float = 1.0, track_radius: float = TRACK_RADIUS) -> None:
+                 target_speed: float = 1.0, track_radius: float = TRACK_RADIUS,
+                 target_velocity: bool = False) -> None:
         if render_mode not in (None, "ansi"):
             raise ValueError(f"unsupported render_mode {render_mode!r}")
         self.max_steps = step_limit(max_steps)
         self.dynamics = Dynamics(enemy_speed, target_speed, track_radius)
+        self.target_velocity = check_velocity_flag(target_velocity, self.dynamics)
         self.render_mode = render_mode
-        low, high = observation_bounds(observation)
+        low, high = observation_bounds(
+            observation, self.dynamics.target_speeds if self.target_velocity else None)
         self.frame = observation
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Discrete(5)
@@ -205,7 +229,8 @@ class PuckWorld(LabelledEnv):
         }
 
     def _obs(self) -> np.ndarray:
-        return observe(self.agent, self.agent_vel, self.enemy, self.targets, self.frame)
+        return observe(self.agent, self.agent_vel, self.enemy, self.targets, self.frame,
+                       self.target_vel if self.target_velocity else None)
 
     # -- gymnasium API ------------------------------------------------------------------------
     def reset(

@@ -190,8 +190,8 @@ def ground_dim(env_id: str, env_kwargs: dict[str, Any] | None = None) -> int | N
     Probes are remembered per (id, repr of the kwargs): the experiments ask once per algorithm.
     """
     batched = BATCHED_BOX.get(env_id)
-    if batched is not None:
-        return int(batched.obs_dim)  # type: ignore[attr-defined]
+    if batched is not None:  # its width may depend on the arguments (one lane is cheap)
+        return int(batched(1, **dict(env_kwargs or {})).obs_dim)  # type: ignore[attr-defined]
     return _probed(env_id, env_kwargs)[0]
 
 

@@ -37,6 +37,7 @@ from cra_lang.envs.puckworld import (
     Dynamics,
     PuckWorld,
     check_frame,
+    check_velocity_flag,
     observe,
     planar_norm,
 )
@@ -54,16 +55,19 @@ class VectorPuckWorld:
 
     propositions: tuple[str, ...] = PuckWorld.propositions
     exclusive: bool = PuckWorld.exclusive
-    obs_dim = 12
+    obs_dim = 12  # 18 with target_velocity (set per instance)
     n_actions = 5
 
     def __init__(self, num_envs: int, max_steps: int = 1000,
                  observation: str = "absolute", enemy_speed: float = ENEMY_SPEED,
-                 target_speed: float = 1.0, track_radius: float = TRACK_RADIUS) -> None:
+                 target_speed: float = 1.0, track_radius: float = TRACK_RADIUS,
+                 target_velocity: bool = False) -> None:
         if num_envs < 1:
             raise ValueError("num_envs must be at least 1")
         self.frame = check_frame(observation)
         self.dynamics = Dynamics(enemy_speed, target_speed, track_radius)
+        self.target_velocity = check_velocity_flag(target_velocity, self.dynamics)
+        self.obs_dim = 18 if self.target_velocity else 12
         k = self.num_envs = int(num_envs)
         self.max_steps = step_limit(max_steps)
         self.agent = np.full((k, 2), 0.5)
@@ -149,7 +153,8 @@ class VectorPuckWorld:
     def observation(self) -> np.ndarray:
         """[ax, ay, avx, avy, ex, ey, t1x, t1y, t2x, t2y, t3x, t3y] per lane, float32 (enemy
         and targets relative to the agent in the "relative" frame)."""
-        return observe(self.agent, self.agent_vel, self.enemy, self.targets, self.frame)
+        return observe(self.agent, self.agent_vel, self.enemy, self.targets, self.frame,
+                       self.target_vel if self.target_velocity else None)
 
     def features(self) -> dict[str, np.ndarray]:
         """The reward features of the current state per lane (float64, (K, 2) each)."""

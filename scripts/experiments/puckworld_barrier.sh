@@ -3,7 +3,8 @@
 # search) on the dense PuckWorld task, varying ONE property of the task per cell: the enemy
 # (off / half speed), the targets (static / half speed), the tracking count N (1, 3; 10 is the
 # task), the tracking radius (x1.5), the failure on a target not yet due (off: the lenient
-# reading), and one target instead of three (the first phase alone).  3 seeds x 100,000 steps per
+# reading), one target instead of three (the first phase alone), and the observation: the
+# targets' velocities (hidden state otherwise) observed.  3 seeds x 100,000 steps per
 # cell, greedy evaluation every 5,000 steps over 10 episodes, deep lockstep trainer.
 # Usage: scripts/experiments/puckworld_barrier.sh [CELL...]   (default: every cell, in order)
 #   env: STEPS (100000), SEEDS (3), OUT (docs/results/puckworld/barrier), PY (.venv/bin/python)
@@ -26,8 +27,10 @@ declare -A CELLS=(
   [radius15]="t1t2t3_dense --env-arg track_radius=0.15"
   [lenient]="t1t2t3_dense_lenient"
   [one_target]="t1_dense"
+  [target_velocity]="t1t2t3_dense --env-arg target_velocity=true"
 )
-ORDER=(base lenient one_target enemy_off targets_static n1 n3 radius15 enemy_slow targets_slow)
+ORDER=(base lenient one_target enemy_off targets_static n1 n3 radius15 enemy_slow targets_slow
+       target_velocity)
 for cell in "${@:-${ORDER[@]}}"; do
   [ -n "${CELLS[$cell]+x}" ] || { echo "unknown cell $cell (one of: ${ORDER[*]})" >&2; exit 2; }
   read -r spec extra <<< "${CELLS[$cell]}"

@@ -4,7 +4,8 @@
 # returns n = 3, both, and the counter encodings (thermometer, one-hot); PPO (SB3, no
 # counterfactuals) as the outside reference.  3 seeds x 100,000 env steps per cell, greedy
 # evaluation every 5,000 env steps over 10 episodes, as the barrier study.
-# Usage: scripts/experiments/puckworld_levers.sh [CELL...]   (default: every cell, in order)
+# Usage: scripts/experiments/puckworld_levers.sh [CELL...]   (default: every round-1 cell, in
+#   order; round 2: STEPS=200000 OUT=docs/results/puckworld/levers2 ... puckworld_levers.sh k4_thermo ...)
 #   env: STEPS (100000), SEEDS (3), OUT (docs/results/puckworld/levers), PY (.venv/bin/python)
 # Table: python scripts/experiments/puckworld_search_table.py --markdown $OUT/*
 set -euo pipefail
@@ -18,13 +19,22 @@ mkdir -p "$OUT"
 declare -A CELLS=(  # algo preset extra-flags
   [k4]="cdqn puck-best --set action_repeat=4"
   [k4_gamma0.99]="cdqn puck-best --set action_repeat=4 --set gamma=0.99"
-  [n3]="cdqn puck-best --set n_step=3"
-  [k4_n3]="cdqn puck-best --set action_repeat=4 --set n_step=3"
+  [nstep3]="cdqn puck-best --set n_step=3"
+  [k4_nstep3]="cdqn puck-best --set action_repeat=4 --set n_step=3"
   [thermometer]="cdqn puck-best --set counter_encoding=thermometer"
   [onehot]="cdqn puck-best --set counter_encoding=onehot"
   [ppo]="ppo sb3-ppo --engine process"
+  # round 2, from the two levers that helped alone (k = 4 and the thermometer code)
+  [k4_thermo]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer"
+  [k4_thermo_tui1000]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer --set target_update_interval=1000"
+  [k4_thermo_double]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer --set double_q=1"
+  [k4_thermo_net256]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer --set net_arch=256,256"
+  [k4_thermo_lr3e-4]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer --set learning_rate=3e-4"
+  [k4_thermo_vel]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer --env-arg target_velocity=true"
 )
-ORDER=(k4 k4_n3 n3 k4_gamma0.99 thermometer onehot ppo)
+ORDER=(k4 k4_nstep3 nstep3 k4_gamma0.99 thermometer onehot ppo)
+ROUND2=(k4_thermo k4_thermo_tui1000 k4_thermo_double k4_thermo_net256 k4_thermo_lr3e-4
+        k4_thermo_vel)
 for cell in "${@:-${ORDER[@]}}"; do
   [ -n "${CELLS[$cell]+x}" ] || { echo "unknown cell $cell (one of: ${ORDER[*]})" >&2; exit 2; }
   read -r algo preset extra <<< "${CELLS[$cell]}"

@@ -104,7 +104,7 @@ def test_bad_actions_and_seeds_are_refused() -> None:
 
 @pytest.mark.parametrize("task", [{"enemy_speed": 0.0}, {"enemy_speed": 0.001},
                                   {"target_speed": 0.0}, {"target_speed": 0.5},
-                                  {"track_radius": 0.15}])
+                                  {"track_radius": 0.15}, {"target_velocity": True}])
 def test_task_variants_equal_the_single_env_step_by_step(task: dict) -> None:
     """The barrier study's arguments (issue 29) move the batch and the single env alike."""
     hits = _compare([0, 5, 8], steps=250, max_steps=100, rng=np.random.default_rng(1),
@@ -139,3 +139,22 @@ def test_the_defaults_are_the_task_and_bad_values_fail_when_made() -> None:
             VectorPuckWorld(2, **kwargs)
         with pytest.raises(ValueError, match=message):
             gym.make("PuckWorld-v0", **kwargs)
+
+
+def test_target_velocities_are_observed_when_asked() -> None:
+    from cra_lang.envs.vector_box import ground_dim
+
+    env = gym.make("PuckWorld-v0", target_velocity=True, target_speed=0.5)
+    obs, _ = env.reset(seed=3)
+    inner = env.unwrapped
+    assert obs.shape == (18,) and env.observation_space.shape == (18,)
+    np.testing.assert_array_equal(obs[12:], inner.target_vel.reshape(6).astype(np.float32))
+    assert env.observation_space.contains(obs)
+    np.testing.assert_allclose(env.observation_space.high[12:],
+                               np.repeat([0.002, 0.003, 0.004], 2), rtol=1e-6)
+    assert ground_dim("PuckWorld-v0", {"target_velocity": True}) == 18
+    assert ground_dim("PuckWorld-v0", {}) == 12
+    with pytest.raises(ValueError, match="target_velocity needs moving targets"):
+        VectorPuckWorld(2, target_velocity=True, target_speed=0.0)
+    with pytest.raises(ValueError, match="target_velocity must be true or false"):
+        gym.make("PuckWorld-v0", target_velocity="yes")
