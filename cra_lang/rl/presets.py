@@ -432,6 +432,14 @@ PUCK_SEARCH = DeepHyper("puck-search", learning_rate=1e-3, target_update_interva
 # steps over 10 seeds (0.11 with gamma 0.99) -- better, and still no solution
 PUCK_BEST = DeepHyper("puck-best", learning_rate=1e-3, target_update_interval=250, gamma=0.95,
                       obs_normalize="box")
+# issue 29: puck-best with the two learner levers that helped on their own and together
+# (docs/deep.md, "What blocks PuckWorld"): each action held for 4 env steps (train_freq counts
+# decisions, so a quarter of the gradient steps) and the counters as thermometer codes; CDQN's
+# late mean greedy success 0.30 [0.27, 0.34] at 200k steps (3 seeds) against puck-best's 0.09.
+# The option layer holds its actions itself and refuses action_repeat, so HCRA-DQN and
+# HRM-DQN get the code without the repeat.
+PUCK_K4 = replace(PUCK_BEST, name="puck-k4", action_repeat=4, counter_encoding="thermometer")
+PUCK_K4_OPTIONS = replace(PUCK_K4, action_repeat=1)
 SMOKE = DeepHyper("smoke", learning_starts=200, learning_rate=1e-3, exploration_fraction=0.3,
                   exploration_final_eps=0.05, buffer_size=50_000, target_update_interval=250,
                   train_freq=2, beta=2, eval_every=400, eval_episodes=10)
@@ -467,6 +475,11 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
     _deep(PUCK_BEST, "puck-search with obs_normalize box and gamma 0.95: the best point of the "
           "PuckWorld search's four rounds (greedy success 0.21 at 100k steps, 10 seeds; "
           "docs/deep.md)"),
+    Preset(PUCK_K4.name, "puck-best with action_repeat 4 and counter_encoding thermometer: the "
+           "best setting of issue 29's lever study (CDQN late mean greedy success 0.30 at 200k "
+           "steps, 3 seeds; docs/deep.md); hcra-dqn and hrm-dqn without the repeat",
+           "deep", 300_000, PUCK_K4.eval_every, PUCK_K4.eval_episodes,
+           algos={"hcra-dqn": PUCK_K4_OPTIONS, "hrm-dqn": PUCK_K4_OPTIONS}, default=PUCK_K4),
     _deep(SMOKE, "tests only: tiny budgets, faster learning"),
     _deep(SB3_CONTINUOUS, "SB3's SAC/TD3 defaults (lr 3e-4, batch 256, tau 0.005, 256x256) "
           "for continuous actions"),

@@ -30,18 +30,23 @@ declare -A CELLS=(  # algo preset extra-flags
   [k4_thermo_double]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer --set double_q=1"
   [k4_thermo_net256]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer --set net_arch=256,256"
   [k4_thermo_lr3e-4]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer --set learning_rate=3e-4"
+  [k4_thermo_rs0.01]="cdqn+rs puck-best --set action_repeat=4 --set counter_encoding=thermometer --set omega=0.01"
+  [k4_thermo_rs0.001]="cdqn+rs puck-best --set action_repeat=4 --set counter_encoding=thermometer --set omega=0.001"
+  [one_target_k4_thermo]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer SPEC=t1_dense"
   [k4_thermo_vel]="cdqn puck-best --set action_repeat=4 --set counter_encoding=thermometer --env-arg target_velocity=true"
 )
 ORDER=(k4 k4_nstep3 nstep3 k4_gamma0.99 thermometer onehot ppo)
 ROUND2=(k4_thermo k4_thermo_tui1000 k4_thermo_double k4_thermo_net256 k4_thermo_lr3e-4
-        k4_thermo_vel)
+        k4_thermo_vel k4_thermo_rs0.01 k4_thermo_rs0.001)
 for cell in "${@:-${ORDER[@]}}"; do
   [ -n "${CELLS[$cell]+x}" ] || { echo "unknown cell $cell (one of: ${ORDER[*]})" >&2; exit 2; }
   read -r algo preset extra <<< "${CELLS[$cell]}"
+  spec=$SPEC
+  if [[ $extra == *"SPEC="* ]]; then spec=${extra##*SPEC=}; extra=${extra%SPEC=*}; fi
   engine=(--engine lockstep)
   [[ $extra == *"--engine"* ]] && engine=()
   # shellcheck disable=SC2086  # extra holds flags
-  nice -n 10 "$PY" -m cra_lang.cli train "specs/puckworld/$SPEC.cra" --env PuckWorld-v0 \
+  nice -n 10 "$PY" -m cra_lang.cli train "specs/puckworld/$spec.cra" --env PuckWorld-v0 \
     --algo "$algo" --preset "$preset" --steps "$STEPS" --seeds "$SEEDS" "${engine[@]}" \
     --workers 1 --eval-every 5000 --eval-episodes 10 --quiet --out "$OUT/$cell" --resume $extra
   "$PY" scripts/experiments/puckworld_search_table.py "$OUT/$cell"

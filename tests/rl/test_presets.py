@@ -143,3 +143,18 @@ def test_puck_best_is_the_search_point_it_names():
     shipped = {k: v for k, v in PRESETS["puck-best"].default.to_dict().items() if k != "name"}
     shipped["net_arch"] = list(shipped["net_arch"])
     assert trained == shipped
+
+
+def test_puck_k4_is_the_lever_point_it_names():
+    """`puck-k4` holds exactly the values of issue 29's best lever point (k = 4, thermometer),
+    and gives the option layer, which refuses action repeat, the same values without it."""
+    point = Path(__file__).resolve().parents[2] / "docs/results/puckworld/levers2/k4_thermo"
+    config = json.loads((point / "config.json").read_text())
+    trained = {k: v for k, v in config["hypers"]["cdqn"].items() if k != "name"}
+    preset = PRESETS["puck-k4"]
+    shipped = {k: v for k, v in preset.hyper("cdqn").to_dict().items() if k != "name"}
+    shipped["net_arch"] = list(shipped["net_arch"])
+    assert trained == shipped
+    for algo in ("hcra-dqn", "hrm-dqn"):
+        h = preset.hyper(algo)
+        assert h.action_repeat == 1 and h.counter_encoding == "thermometer"
