@@ -21,11 +21,17 @@ ROOT = Path(__file__).resolve().parents[3]
 CLEAN = ("MKL_CBWR", "ATEN_CPU_CAPABILITY", "CRA_NUMERICS", "CRA_NUMERICS_SET")
 
 
-def _fresh(code: str, **env: str) -> subprocess.CompletedProcess:
+def _clean_env() -> dict[str, str]:
+    """This process's environment without any numerics setting, so a subprocess starts as a
+    user's would (a persona of scripts/test_as_other_cpus.py sets ATEN_CPU_CAPABILITY, which
+    request() would rightly keep as the user's own)."""
     import os
 
-    base = {k: v for k, v in os.environ.items() if k not in CLEAN}
-    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=base | env,
+    return {k: v for k, v in os.environ.items() if k not in CLEAN}
+
+
+def _fresh(code: str, **env: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=_clean_env() | env,
                           capture_output=True, text=True, timeout=120)
 
 
@@ -140,17 +146,17 @@ def test_cra_train_records_the_numerics_in_the_config_and_every_curve(tmp_path) 
             "--steps", "200", "--seeds", "1", "--eval-every", "100", "--eval-episodes", "1",
             "--workers", "1", "--quiet", "--out", str(out)]
     done = subprocess.run([sys.executable, *args, "--numerics", "portable"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
+                          env=_clean_env(), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert json.loads((out / "config.json").read_text())["numerics"] == "portable"
     curve = json.loads((out / "cdqn" / "seed_0.json").read_text())
     assert curve["agent"]["numerics"] == "portable: MKL CNR COMPATIBLE, ATen AVX2"
     again = subprocess.run([sys.executable, *args, "--seeds", "2", "--resume"], cwd=ROOT,
-                           capture_output=True, text=True, timeout=300)
+                           env=_clean_env(), capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr[-2000:]
     assert json.loads((out / "cdqn" / "seed_1.json").read_text())["agent"]["numerics"] \
         .startswith("invariant: MKL CNR AUTO")
     bad = subprocess.run([sys.executable, *args, "--numerics", "fast"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+                         env=_clean_env(), capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "invalid choice: 'fast'" in bad.stderr
     assert "Traceback" not in bad.stderr
