@@ -9,6 +9,8 @@ CIs over seeds (cra_lang.experiments.stats) of the final success, the best evalu
 the run (the evaluations from 40% of the budget on: a plateau's level, less noisy than one
 evaluation of 10 episodes), the final return and the final progress (greedy steps that advanced
 the configuration without failing; 33 = the whole task).
+--paired DIR A B: algorithm A against B on the same seeds of one folder: each seed's late mean
+success (as above) of A minus B, with its bootstrap CI and how many seeds are higher.
 """
 
 from __future__ import annotations
@@ -71,13 +73,38 @@ def markdown(folder: Path) -> list[str]:
     return rows
 
 
+def late_means(curves: list[dict]) -> dict[int, float]:
+    """{seed: mean greedy success over the last 60% of the run}."""
+    steps, succ = matrix(curves, "success")
+    late = succ[:, np.asarray(steps) >= 0.4 * steps[-1]].mean(1)
+    return {c["seed"]: float(v) for c, v in zip(curves, late, strict=True)}
+
+
+def paired(folder: Path, a: str, b: str) -> str:
+    """A minus B in late mean success over the seeds both finished."""
+    runs = load(folder)
+    missing = [x for x in (a, b) if x not in runs]
+    if missing:
+        raise SystemExit(f"error: {folder} has no finished runs of {', '.join(missing)}")
+    la, lb = late_means(runs[a]), late_means(runs[b])
+    seeds = sorted(set(la) & set(lb))
+    diff = np.array([la[s] - lb[s] for s in seeds])
+    higher = int((diff > 0).sum())
+    return (f"{folder.name}: {a} - {b}, late mean success, {len(seeds)} paired seeds: "
+            f"{ci(diff, 3)}; {a} higher on {higher}, lower on {int((diff < 0).sum())}")
+
+
 HEADER = ("| point | algo | seeds | steps | final success | best evaluation | late mean success | "
           "final return | final progress | steps/s per seed |\n"
           "|---|---|---|---|---|---|---|---|---|---|")
 
 if __name__ == "__main__":
     args = sys.argv[1:]
-    if args and args[0] == "--markdown":
+    if args and args[0] == "--paired":
+        if len(args) != 4:
+            raise SystemExit("usage: puckworld_search_table.py --paired DIR A B")
+        print(paired(Path(args[1]), args[2], args[3]))
+    elif args and args[0] == "--markdown":
         print("\n".join([HEADER, *(r for a in args[1:] for r in markdown(Path(a)))]))
     else:
         print("\n".join(describe(Path(a)) for a in args))
