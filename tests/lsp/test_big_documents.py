@@ -28,14 +28,6 @@ def chain(n: int) -> str:
     return "\n".join([*lines, "u0 -> x on b"]) + "\n"
 
 
-@pytest.fixture(scope="module")
-def server():
-    s = Server()
-    s.initialize()
-    yield s
-    assert s.close() == 0
-
-
 def _hover(server: Server, doc: str, pos: dict[str, int]) -> int:
     return server.start_request("textDocument/hover", {"textDocument": {"uri": doc},
                                                        "position": pos})

@@ -13,14 +13,6 @@ from tests.lsp.rpc import Server, position, uri
 INVALID_PARAMS = -32602
 
 
-@pytest.fixture(scope="module")
-def server():
-    s = Server()
-    s.initialize()
-    yield s
-    assert s.close() == 0
-
-
 def test_a_lone_surrogate_still_gets_its_diagnostics(server: Server):
     text = "# \ud800 before the error\nstates s0 start s0 accept d\nmachine m\ud800\n"
     got = server.open(uri("surrogate.cra"), text)

@@ -21,6 +21,8 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
+from tests.rl.deep.numerics_probe import seed_hashes
+
 LEVERS = {"action_repeat": 1, "n_step": 1, "counter_encoding": "scaled"}
 
 
@@ -56,29 +58,6 @@ def _lockstep_cases(explicit: bool) -> list[tuple[str, str, Any, tuple[int, ...]
     return cases
 
 
-def _tensors(agent: Any) -> list[Any]:
-    out = []
-    for owner in (getattr(agent, "q", None), getattr(getattr(agent, "high", None), "q", None)):
-        if owner is not None:
-            out += [owner.params, owner.target]
-    return out
-
-
-def _lockstep_hashes(agent: Any, evals: list) -> dict[str, str]:
-    k = len(agent.seeds)
-    rows = [t.detach().reshape(k, -1).cpu().contiguous() for t in _tensors(agent)]
-    out = {}
-    for i, seed in enumerate(agent.seeds):
-        h = hashlib.sha256()
-        for r in rows:
-            h.update(r[i].numpy().tobytes())
-        for t, e in evals:
-            h.update(repr((t, *(float(e[key][i]) for key in ("return", "success",
-                                                             "progress")))).encode())
-        out[str(seed)] = h.hexdigest()[:16]
-    return out
-
-
 def _sb3_cases(explicit: bool) -> list[tuple[str, str, str, str, dict[str, Any], int]]:
     from tests.rl.deep import toy
     from tests.rl.deep.puck_config import SPARSE
@@ -111,7 +90,7 @@ def main(argv: list[str]) -> int:
     for name, algo, cfg, seeds in _lockstep_cases(explicit):
         agent = build(cfg, algo, list(seeds), torch.device("cpu"))
         evals, _, _ = run(agent, cfg.eval_every, cfg.eval_episodes)
-        result["runs"][name] = _lockstep_hashes(agent, evals)
+        result["runs"][name] = seed_hashes(agent, evals, keys=("return", "success", "progress"))
     for name, algo, spec, env_id, kw, steps, hyper in _sb3_cases(explicit):
         preset = replace(deep_hyper("smoke"), **hyper)
         model, evaluate, callbacks = build_sb3(deep_variant(algo), load_machine(spec), env_id,

@@ -40,7 +40,9 @@ def _tensors(agent: Any) -> list[Any]:
     return out
 
 
-def seed_hashes(agent: Any, evals: list) -> dict[str, str]:
+def seed_hashes(agent: Any, evals: list, keys: tuple[str, ...] = ("return", "success")
+                ) -> dict[str, str]:
+    """{seed: hash of its final tensors and of `keys` of its greedy evaluations}."""
     k = len(agent.seeds)
     rows = [t.detach().reshape(k, -1).cpu().contiguous() for t in _tensors(agent)]
     out = {}
@@ -49,7 +51,7 @@ def seed_hashes(agent: Any, evals: list) -> dict[str, str]:
         for r in rows:
             h.update(r[i].numpy().tobytes())
         for t, e in evals:
-            h.update(repr((t, *(float(e[key][i]) for key in ("return", "success")))).encode())
+            h.update(repr((t, *(float(e[key][i]) for key in keys))).encode())
         out[str(seed)] = h.hexdigest()[:16]
     return out
 
